@@ -1,0 +1,1 @@
+"""hexapose HTTP service (FastAPI) over the numeric core in ``planners``."""

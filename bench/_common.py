@@ -1,0 +1,53 @@
+"""Shared helpers for bench scripts: one-core setup, timing, table printing and JSON output."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def best_of(fn: Callable[[], Any], repeats: int = 5) -> float:
+    """Best wall time of ``repeats`` calls, seconds (after one warm-up call)."""
+    fn()
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def pin_one_core() -> None:
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+
+
+def report(name: str, rows: list[dict[str, Any]]) -> Path:
+    """Print ``rows`` as a table and write them with machine info to ``results/<name>.json``."""
+    keys = list(rows[0])
+    widths = [max(len(k), *(len(_fmt(r[k])) for r in rows)) for k in keys]
+    print("  ".join(k.ljust(w) for k, w in zip(keys, widths, strict=True)))
+    for r in rows:
+        print("  ".join(_fmt(r[k]).ljust(w) for k, w in zip(keys, widths, strict=True)))
+    RESULTS.mkdir(exist_ok=True)
+    out = RESULTS / f"{name}.json"
+    meta = {"python": platform.python_version(), "machine": platform.machine(), "cpus": 1}
+    out.write_text(json.dumps({"bench": name, "meta": meta, "rows": rows}, indent=2))
+    print(f"wrote {out}")
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)

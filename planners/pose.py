@@ -1,0 +1,137 @@
+"""Body pose ↔ support-leg mapping (DESIGN.md §3).
+
+A body pose is (p, R): ``p (..., 3)`` the body origin in the world frame O, ``R (..., 3, 3)`` the
+rotation ``O_R_C``. Feet of support legs are fixed in O: ``feet_world (n, 3)``; ``hip_body (n, 3)``
+are the matching hip mounts and ``eta (n,)`` their side signs. Outputs are shaped
+``(..., n, 3)`` (one row per support leg).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .kinematics import fk_bias_acceleration
+
+
+def feet_hip_from_pose(
+    p: np.ndarray, R: np.ndarray, feet_world: np.ndarray, hip_body: np.ndarray
+) -> np.ndarray:
+    """``Gi_P_i = Rᵀ (O_P_i − p) − C_P_Gi`` → ``(..., n, 3)`` metres, hip frames."""
+    rel = feet_world - p[..., None, :]  # (..., n, 3) world frame
+    feet_body = np.einsum("...ji,...nj->...ni", R, rel)  # Rᵀ rel
+    return feet_body - hip_body
+
+
+def foot_rate_body(
+    R: np.ndarray,
+    omega_world: np.ndarray,
+    v_world: np.ndarray,
+    p: np.ndarray,
+    feet_world: np.ndarray,
+) -> np.ndarray:
+    """Rate of each planted foot seen in the body frame: ``ċ = −Rᵀ(ṗ + ω × (O_P − p))``.
+
+    Shapes: ``R (..., 3, 3)``, ``omega_world, v_world, p (..., 3)`` → ``(..., n, 3)`` m/s.
+    """
+    rel = feet_world - p[..., None, :]
+    w = np.broadcast_to(omega_world[..., None, :], rel.shape)
+    vel_world = v_world[..., None, :] + np.cross(w, rel)
+    return -np.einsum("...ji,...nj->...ni", R, vel_world)
+
+
+def joint_rates(
+    J: np.ndarray,
+    R: np.ndarray,
+    omega_world: np.ndarray,
+    v_world: np.ndarray,
+    p: np.ndarray,
+    feet_world: np.ndarray,
+) -> np.ndarray:
+    """Joint velocities that keep the feet planted (the paper's mapping plus translation).
+
+    ``q̇_i = −J_i⁻¹ Rᵀ (ṗ + ω × (O_P_i − p))``, solved (never inverted).
+    ``J (..., n, 3, 3)`` → ``(..., n, 3)`` rad/s.
+    """
+    c_dot = foot_rate_body(R, omega_world, v_world, p, feet_world)
+    return np.linalg.solve(J, c_dot[..., None])[..., 0]
+
+
+def joint_accelerations(
+    q: np.ndarray,
+    qd: np.ndarray,
+    J: np.ndarray,
+    R: np.ndarray,
+    omega_world: np.ndarray,
+    omega_dot_world: np.ndarray,
+    v_world: np.ndarray,
+    a_world: np.ndarray,
+    p: np.ndarray,
+    feet_world: np.ndarray,
+    lengths: np.ndarray,
+    eta: np.ndarray,
+) -> np.ndarray:
+    """Joint accelerations that keep the feet planted, analytic (second derivative of the mapping).
+
+    With ``c = Rᵀ(O_P − p)`` the foot in the body frame, ``ω_b = Rᵀω`` and ``v_b = Rᵀṗ``:
+    ``c̈ = −(Rᵀp̈ − ω_b × v_b + Rᵀω̇ × c + ω_b × ċ)`` and ``J q̈ = c̈ − J̇ q̇``.
+    ``q, qd (..., n, 3)``, ``J (..., n, 3, 3)``; pose rates ``(..., 3)`` → ``(..., n, 3)`` rad/s².
+    """
+
+    def to_body(v: np.ndarray) -> np.ndarray:
+        return np.einsum("...ji,...j->...i", R, v)
+
+    c = np.einsum("...ji,...nj->...ni", R, feet_world - p[..., None, :])
+    c_dot = foot_rate_body(R, omega_world, v_world, p, feet_world)
+    w_b, v_b = to_body(omega_world), to_body(v_world)
+    wd_b, a_b = to_body(omega_dot_world), to_body(a_world)
+    lin = a_b - np.cross(w_b, v_b)  # (..., 3)
+    c_ddot = -(
+        lin[..., None, :]
+        + np.cross(np.broadcast_to(wd_b[..., None, :], c.shape), c)
+        + np.cross(np.broadcast_to(w_b[..., None, :], c.shape), c_dot)
+    )
+    rhs = c_ddot - fk_bias_acceleration(q, qd, lengths, eta)
+    return np.linalg.solve(J, rhs[..., None])[..., 0]
+
+
+def estimate_pose(
+    feet_world: np.ndarray, feet_body: np.ndarray, weights: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Body pose from measured feet: weighted Kabsch / orthogonal Procrustes with translation.
+
+    Minimises ``Σ w_i |R b_i + p − w_i|²`` over rotations (det +1) and translations.
+    ``feet_world, feet_body (N, 3)``, N ≥ 3 and not collinear. Returns ``(p (3,), R (3, 3), rms)``
+    where ``rms`` is the root-mean-square residual in metres.
+    """
+    W = np.asarray(feet_world, dtype=float)
+    B = np.asarray(feet_body, dtype=float)
+    if W.shape != B.shape or W.ndim != 2 or W.shape[1] != 3:
+        raise ValueError(
+            f"feet_world and feet_body must both be (N, 3); got {W.shape} and {B.shape}"
+        )
+    if W.shape[0] < 3:
+        raise ValueError(f"estimate_pose needs at least 3 feet, got {W.shape[0]}")
+    w = np.ones(len(W)) if weights is None else np.asarray(weights, dtype=float)
+    w = w / w.sum()
+    cw, cb = w @ W, w @ B
+    H = ((B - cb) * w[:, None]).T @ (W - cw)  # Σ w b̃ w̃ᵀ
+    U, S, Vt = np.linalg.svd(H)
+    if S[1] < 1e-12 * max(S[0], 1e-300):
+        raise ValueError("estimate_pose: the feet are collinear; the rotation is not determined")
+    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
+    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    p = cw - R @ cb
+    resid = B @ R.T + p - W
+    rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
+    return p, R, rms
+
+
+def tripod_rotation_paper(feet_world: np.ndarray, feet_body: np.ndarray) -> np.ndarray:
+    """The paper's tripod formula ``R = [P_a P_b P_c][C_P_a C_P_b C_P_c]⁻¹`` (p = 0 only).
+
+    ``feet_world, feet_body (3, 3)`` with one foot per row. Valid only for exact data with the body
+    origin at the world origin; for noisy data it returns a matrix that is not a rotation. Kept as a
+    reference for tests; use :func:`estimate_pose`.
+    """
+    # R Bᵀ = Wᵀ  ⇔  B Rᵀ = W
+    return np.linalg.solve(np.asarray(feet_body, float), np.asarray(feet_world, float)).T

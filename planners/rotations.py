@@ -1,0 +1,88 @@
+"""Posture conventions (DESIGN.md §1, §3): E = (ψ, θ, φ), ``O_R_C = Rz(ψ) Ry(θ) Rx(φ)``.
+
+Y is forward in hexapose, so the paper's "pitch" θ (about Y) tilts the body sideways and its "roll"
+φ (about X) tilts it nose up/down; the names are kept as in the paper.
+All functions broadcast over leading axes: ``E (..., 3)``, ``R (..., 3, 3)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def euler_to_matrix(E: np.ndarray) -> np.ndarray:
+    """``E (..., 3)`` = (ψ, θ, φ) → ``O_R_C (..., 3, 3)``."""
+    E = np.asarray(E, dtype=float)
+    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
+    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
+    cph, sph = np.cos(E[..., 2]), np.sin(E[..., 2])
+    R = np.empty(E.shape[:-1] + (3, 3))
+    R[..., 0, 0] = cps * cth
+    R[..., 0, 1] = -sps * cph + cps * sth * sph
+    R[..., 0, 2] = sps * sph + cps * sth * cph
+    R[..., 1, 0] = sps * cth
+    R[..., 1, 1] = cps * cph + sps * sth * sph
+    R[..., 1, 2] = -cps * sph + sps * sth * cph
+    R[..., 2, 0] = -sth
+    R[..., 2, 1] = cth * sph
+    R[..., 2, 2] = cth * cph
+    return R
+
+
+def matrix_to_euler(R: np.ndarray) -> np.ndarray:
+    """``O_R_C (..., 3, 3)`` → ``E (..., 3)`` with θ ∈ [−π/2, π/2] (ψ, φ ∈ (−π, π])."""
+    R = np.asarray(R, dtype=float)
+    E = np.empty(R.shape[:-2] + (3,))
+    E[..., 0] = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    E[..., 1] = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    E[..., 2] = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    return E
+
+
+def euler_rate_matrix(E: np.ndarray) -> np.ndarray:
+    """W(ψ, θ) with ω_world = W Ė (singular at cos θ = 0). ``(..., 3)`` → ``(..., 3, 3)``."""
+    E = np.asarray(E, dtype=float)
+    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
+    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
+    W = np.zeros(E.shape[:-1] + (3, 3))
+    W[..., 0, 1] = -sps
+    W[..., 0, 2] = cps * cth
+    W[..., 1, 1] = cps
+    W[..., 1, 2] = sps * cth
+    W[..., 2, 0] = 1.0
+    W[..., 2, 2] = -sth
+    return W
+
+
+def euler_rates_to_omega(E: np.ndarray, Ed: np.ndarray) -> np.ndarray:
+    """World angular velocity ω = W(E) Ė. ``(..., 3), (..., 3)`` → ``(..., 3)`` rad/s."""
+    return np.einsum("...ij,...j->...i", euler_rate_matrix(E), Ed)
+
+
+def euler_accels_to_omega_dot(E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray) -> np.ndarray:
+    """World angular acceleration ω̇ = W Ë + Ẇ Ė. All ``(..., 3)`` → ``(..., 3)`` rad/s²."""
+    E, Ed, Edd = (np.asarray(a, dtype=float) for a in (E, Ed, Edd))
+    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
+    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
+    dps, dth, dph = Ed[..., 0], Ed[..., 1], Ed[..., 2]
+    Wd_Ed = np.empty(E.shape)
+    Wd_Ed[..., 0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph
+    Wd_Ed[..., 1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
+    Wd_Ed[..., 2] = -cth * dth * dph
+    return euler_rates_to_omega(E, Edd) + Wd_Ed
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """[v]× for ``v (..., 3)`` → ``(..., 3, 3)``."""
+    v = np.asarray(v, dtype=float)
+    S = np.zeros(v.shape + (3,))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
+
+
+def geodesic_angle(R0: np.ndarray, R1: np.ndarray) -> np.ndarray:
+    """Angle of the relative rotation R0ᵀ R1, rad. ``(..., 3, 3)`` pairs → ``(...)``."""
+    c = (np.einsum("...ji,...ji->...", R0, R1) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))

@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from planners.rotations import (
+    euler_accels_to_omega_dot,
+    euler_rates_to_omega,
+    euler_to_matrix,
+    geodesic_angle,
+    matrix_to_euler,
+    skew,
+)
+
+euler = st.tuples(st.floats(-3.1, 3.1), st.floats(-1.5, 1.5), st.floats(-3.1, 3.1)).map(np.array)
+
+
+@given(E=euler)
+def test_matrix_matches_scipy_zyx_and_round_trips(E: np.ndarray) -> None:
+    R = euler_to_matrix(E)
+    np.testing.assert_allclose(R, Rotation.from_euler("ZYX", E).as_matrix(), atol=1e-14)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)
+    np.testing.assert_allclose(euler_to_matrix(matrix_to_euler(R)), R, atol=1e-12)
+
+
+def test_pitch_about_forward_axis_tilts_sideways() -> None:
+    R = euler_to_matrix(np.array([0.0, 0.3, 0.0]))
+    np.testing.assert_allclose(R @ [0, 1, 0], [0, 1, 0], atol=1e-15)  # Y (forward) fixed
+
+
+@given(E=euler, Ed=st.tuples(*[st.floats(-2, 2)] * 3).map(np.array))
+def test_omega_is_the_rate_of_R(E: np.ndarray, Ed: np.ndarray) -> None:
+    h = 1e-6
+    Rd = (euler_to_matrix(E + h * Ed) - euler_to_matrix(E - h * Ed)) / (2 * h)
+    np.testing.assert_allclose(
+        Rd @ euler_to_matrix(E).T, skew(euler_rates_to_omega(E, Ed)), atol=1e-8
+    )
+
+
+def test_omega_dot_matches_finite_difference(rng) -> None:
+    E, Ed, Edd = rng.normal(size=(3, 50, 3)) * np.array([0.5, 1.0, 1.0])[:, None, None]
+    h = 1e-6
+
+    def w(t: float) -> np.ndarray:
+        return euler_rates_to_omega(E + t * Ed + 0.5 * t**2 * Edd, Ed + t * Edd)
+
+    fd = (w(h) - w(-h)) / (2 * h)
+    np.testing.assert_allclose(euler_accels_to_omega_dot(E, Ed, Edd), fd, atol=1e-7)
+
+
+def test_geodesic_angle(rng) -> None:
+    R0 = Rotation.random(20, random_state=1).as_matrix()
+    ang = rng.uniform(0, 3, 20)
+    axis = Rotation.random(20, random_state=2).apply([1.0, 0, 0])
+    R1 = R0 @ Rotation.from_rotvec(axis * ang[:, None]).as_matrix()
+    np.testing.assert_allclose(geodesic_angle(R0, R1), ang, atol=1e-7)
