@@ -147,9 +147,39 @@ def ik(
     return IKSolution(q=q, reachable=reason == IKReason.OK, reason=reason, jacobian=J)
 
 
-def _ik_block(
-    p: np.ndarray, lengths: np.ndarray, eta: np.ndarray, with_jacobian: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+@dataclass(frozen=True)
+class LegGeometry:
+    """Intermediates of the IK, shared by :func:`ik` and the workspace map (all shaped ``(...)``).
+
+    ``c1, s1`` = cos, sin θ1; ``c2, s2`` = cos, sin θ2; ``A`` = cos(θ3 + π) (θ3 = arccos A − π);
+    ``xp`` = x' = r − l1; ``r`` = horizontal distance hip → foot. Unreachable entries hold
+    arbitrary finite or NaN values; ``reason`` says which.
+    """
+
+    ex: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    r: np.ndarray
+    xp: np.ndarray
+    D: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    sb: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def reachable(self) -> np.ndarray:
+        return self.reason == IKReason.OK
+
+    def cos_sin_theta2(self) -> tuple[np.ndarray, np.ndarray]:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv_D = 1.0 / self.D
+        ca, sa = self.xp * inv_D, self.z * inv_D
+        return ca * self.B - sa * self.sb, sa * self.B + ca * self.sb
+
+
+def leg_geometry(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> LegGeometry:
+    """Reachability and the IK's geometric intermediates for foot points ``p (..., 3)``."""
     l1, l2, l3 = (float(v) for v in lengths)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     ex = eta * x
@@ -157,53 +187,53 @@ def _ik_block(
     xp = r - l1
     D2 = xp * xp + z * z
     D = np.sqrt(D2)
-
     too_far = D > l2 + l3
     too_close = D < abs(l2 - l3)
     behind = ex <= 0.0
     reason = np.array(too_far, dtype=np.int8)
     reason[too_close] = IKReason.TOO_CLOSE
     reason[behind] = IKReason.BEHIND_HIP
-    reachable = ~(too_far | too_close | behind)
-
-    # cos of the knee's interior angle, and of the angle between D and the femur. Points exactly
-    # on the boundary are reachable; round-off may put them just past ±1, hence the clip. NaN is
-    # planted where unreachable and propagates to every output.
+    # Points exactly on the boundary are reachable; round-off may put the cosines just past ±1.
     with np.errstate(divide="ignore", invalid="ignore"):
-        A = np.where(
-            reachable, np.clip((l2 * l2 + l3 * l3 - D2) / (2.0 * l2 * l3), -1.0, 1.0), np.nan
-        )
+        A = np.clip((l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3)), -1.0, 1.0)
         B = np.clip((l2 * l2 - l3 * l3 + D2) / (2.0 * l2 * D), -1.0, 1.0)
-        yn = y + 0.0 * A  # NaN where unreachable
-        q = np.empty(np.shape(ex) + (3,))
-        q[..., 0] = np.arctan2(yn, ex)
-        t2 = np.arctan2(z, xp) + np.arccos(B)
-        q[..., 1] = np.where(t2 > np.pi, t2 - 2.0 * np.pi, t2) + 0.0 * A  # θ2 in (−π, π]
-        q[..., 2] = np.arccos(A) - np.pi
+    sb = np.sqrt(1.0 - B * B)
+    return LegGeometry(ex, y, z, r, xp, D, A, B, sb, reason)
+
+
+def _ik_block(
+    p: np.ndarray, lengths: np.ndarray, eta: np.ndarray, with_jacobian: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    g = leg_geometry(p, lengths, eta)
+    l2 = float(lengths[1])
+    nan = np.where(g.reachable, 0.0, np.nan)  # planted in every output where unreachable
+    with np.errstate(invalid="ignore"):
+        yn = g.y + nan
+        q = np.empty(np.shape(g.ex) + (3,))
+        q[..., 0] = np.arctan2(yn, g.ex)
+        t2 = np.arctan2(g.z, g.xp) + np.arccos(g.B)
+        q[..., 1] = np.where(t2 > np.pi, t2 - 2.0 * np.pi, t2) + nan  # θ2 in (−π, π]
+        q[..., 2] = np.arccos(g.A) - np.pi + nan
 
     J = None
     if with_jacobian:
+        c2, s2 = g.cos_sin_theta2()
+        l3c23 = g.xp - l2 * c2  # l2 c2 + l3 c23 = x'
+        l3s23 = g.z - l2 * s2  # l2 s2 + l3 s23 = z
         with np.errstate(divide="ignore", invalid="ignore"):
-            inv_r = 1.0 / r
-            inv_D = 1.0 / D
-            sb = np.sqrt(1.0 - B * B)
-            ca, sa = xp * inv_D, z * inv_D
-            c2 = ca * B - sa * sb
-            s2 = sa * B + ca * sb
-        l3c23 = xp - l2 * c2  # l2 c2 + l3 c23 = x'
-        l3s23 = z - l2 * s2  # l2 s2 + l3 s23 = z
-        ux, uy = x * inv_r, y * inv_r  # η cos θ1, sin θ1
-        J = np.empty(np.shape(ex) + (3, 3))
+            inv_r = 1.0 / g.r
+        ux, uy = eta * g.ex * inv_r, g.y * inv_r  # η cos θ1, sin θ1
+        J = np.empty(np.shape(g.ex) + (3, 3))
         J[..., 0, 0] = -eta * yn
-        J[..., 0, 1] = -z * ux
+        J[..., 0, 1] = -g.z * ux
         J[..., 0, 2] = -l3s23 * ux
-        J[..., 1, 0] = ex + 0.0 * A
-        J[..., 1, 1] = -z * uy
+        J[..., 1, 0] = g.ex + nan
+        J[..., 1, 1] = -g.z * uy
         J[..., 1, 2] = -l3s23 * uy
         J[..., 2, 0] = 0.0
-        J[..., 2, 1] = xp
-        J[..., 2, 2] = l3c23 + 0.0 * A
-    return q, reason, J
+        J[..., 2, 1] = g.xp
+        J[..., 2, 2] = l3c23 + nan
+    return q, g.reason, J
 
 
 def ik_paper_literal(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:

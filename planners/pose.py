@@ -18,8 +18,19 @@ def feet_hip_from_pose(
 ) -> np.ndarray:
     """``Gi_P_i = Rᵀ (O_P_i − p) − C_P_Gi`` → ``(..., n, 3)`` metres, hip frames."""
     rel = feet_world - p[..., None, :]  # (..., n, 3) world frame
-    feet_body = np.einsum("...ji,...nj->...ni", R, rel)  # Rᵀ rel
-    return feet_body - hip_body
+    return rotate_transpose(R, rel) - hip_body
+
+
+def rotate_transpose(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``Rᵀ v`` for ``R (..., 3, 3)`` and ``v (..., n, 3)`` → ``(..., n, 3)``.
+
+    Written out per component: einsum over 3 × 3 axes is several times slower on large stacks.
+    """
+    out = np.empty(np.broadcast_shapes(v.shape, R.shape[:-2] + (1, 3)))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    for i in range(3):
+        out[..., i] = R[..., 0, i, None] * x + R[..., 1, i, None] * y + R[..., 2, i, None] * z
+    return out
 
 
 def foot_rate_body(

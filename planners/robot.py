@@ -197,6 +197,13 @@ class Robot(_Frozen):
 
     __hash__ = BaseModel.__hash__
 
+    def model_copy(self, *, update: Any = None, deep: bool = False) -> Robot:
+        """A validated copy (pydantic's own copy would keep stale cached arrays and skip
+        validation of ``update``)."""
+        data = self.model_dump()
+        data.update(update or {})
+        return type(self).model_validate(data)
+
     # ---- derived arrays (read-only) -------------------------------------------------------------
     @cached_property
     def eta(self) -> np.ndarray:

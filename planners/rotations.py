@@ -13,10 +13,26 @@ import numpy as np
 def euler_to_matrix(E: np.ndarray) -> np.ndarray:
     """``E (..., 3)`` = (ψ, θ, φ) → ``O_R_C (..., 3, 3)``."""
     E = np.asarray(E, dtype=float)
-    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
-    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
-    cph, sph = np.cos(E[..., 2]), np.sin(E[..., 2])
-    R = np.empty(E.shape[:-1] + (3, 3))
+    return _zyx(E[..., 0], E[..., 1], E[..., 2])
+
+
+def euler_grid_to_matrix(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """Rotations of the grid ``yaw × pitch × roll`` (1-D axes) → ``(nψ, nθ, nφ, 3, 3)``.
+
+    Trigonometry is evaluated once per axis value and broadcast.
+    """
+    return _zyx(
+        np.asarray(yaw, float)[:, None, None],
+        np.asarray(pitch, float)[None, :, None],
+        np.asarray(roll, float)[None, None, :],
+    )
+
+
+def _zyx(psi: np.ndarray, theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    cps, sps = np.cos(psi), np.sin(psi)
+    cth, sth = np.cos(theta), np.sin(theta)
+    cph, sph = np.cos(phi), np.sin(phi)
+    R = np.empty(np.broadcast_shapes(psi.shape, theta.shape, phi.shape) + (3, 3))
     R[..., 0, 0] = cps * cth
     R[..., 0, 1] = -sps * cph + cps * sth * sph
     R[..., 0, 2] = sps * sph + cps * sth * cph

@@ -84,3 +84,12 @@ def test_leg_order_is_canonicalised() -> None:
     data = get_preset("phantomx").to_dict()
     data["legs"] = list(reversed(data["legs"]))
     assert [leg.name for leg in Robot.model_validate(data).legs] == list(LEG_NAMES)
+
+
+def test_model_copy_revalidates_and_refreshes_arrays() -> None:
+    robot = get_preset("phantomx")
+    assert robot.com.tolist() == [0.0, 0.0, 0.0]
+    moved = robot.model_copy(update={"com_body": (0.01, 0.02, 0.0)})
+    assert moved.com.tolist() == [0.01, 0.02, 0.0]
+    with pytest.raises(ValidationError, match="mass"):
+        robot.model_copy(update={"mass": -1.0})

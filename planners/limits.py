@@ -1,0 +1,69 @@
+"""Limits a plan must satisfy: the robot's, optionally overridden per request."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .robot import JOINT_NAMES, Robot
+
+
+@dataclass(frozen=True)
+class Limits:
+    """All limits in SI units. Per-joint-type arrays are shaped ``(3,)`` (coxa, femur, tibia);
+    position limits are per leg, ``(6, 3)``. ``inf`` disables a rate limit.
+
+    ``manipulability_floor`` bounds the normalised manipulability
+    ``|det J| / (l2 l3 (l1 + l2 + l3)) = (r / (l1 + l2 + l3)) |sin θ3|`` ∈ [0, 1] from below.
+    """
+
+    q_min: np.ndarray = field(repr=False)
+    q_max: np.ndarray = field(repr=False)
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    torque: np.ndarray
+    tau_stall: np.ndarray
+    omega_no_load: np.ndarray
+    min_stability_margin: float = 0.015
+    manipulability_floor: float = 0.05
+    foot_drift_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                arr = np.array(v, dtype=float)
+                arr.setflags(write=False)
+                object.__setattr__(self, f.name, arr)
+                if f.name in ("q_min", "q_max"):
+                    if not np.all(np.isfinite(arr)):
+                        raise ValueError(f"limits.{f.name} must be finite")
+                    continue
+                for j, name in enumerate(JOINT_NAMES):
+                    if not arr[j] > 0 or math.isnan(arr[j]):
+                        raise ValueError(f"limits.{f.name}.{name} must be > 0, got {arr[j]!r}")
+            elif not math.isfinite(v):
+                raise ValueError(f"limits.{f.name} must be finite, got {v!r}")
+        bad = np.argwhere(self.q_min >= self.q_max)
+        if len(bad):
+            i, j = bad[0]
+            raise ValueError(f"limits: q_min >= q_max for leg {i}, joint {JOINT_NAMES[j]}")
+
+    @classmethod
+    def from_robot(cls, robot: Robot, **overrides: Any) -> Limits:
+        """The robot's limits; keyword overrides replace fields (arrays or scalars)."""
+        base = cls(
+            q_min=robot.q_min,
+            q_max=robot.q_max,
+            velocity=robot.velocity_max,
+            acceleration=robot.acceleration_max,
+            jerk=robot.jerk_max,
+            torque=robot.torque_max,
+            tau_stall=robot.tau_stall,
+            omega_no_load=robot.omega_no_load,
+        )
+        return replace(base, **overrides) if overrides else base

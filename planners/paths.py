@@ -1,0 +1,79 @@
+"""Posture paths and time laws.
+
+A posture path maps a path parameter s ∈ [0, 1] to a body pose: the translation is linear in s;
+the orientation is linear in Euler angles (the paper) or follows the SO(3) geodesic (no Euler
+singularity). A time law gives s(t) and its derivatives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .rotations import euler_accels_to_omega_dot, euler_rates_to_omega, euler_to_matrix
+
+PathKind = Literal["euler", "geodesic"]
+
+
+def quintic_s(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ and its first three derivatives with respect to τ."""
+    t = np.asarray(tau, dtype=float)
+    t2 = t * t
+    s = t2 * t * (10.0 + t * (-15.0 + 6.0 * t))
+    s1 = 30.0 * t2 * (1.0 - t) ** 2
+    s2 = 60.0 * t * (1.0 - t) * (1.0 - 2.0 * t)
+    s3 = 60.0 * (1.0 - 6.0 * t + 6.0 * t2)
+    return s, s1, s2, s3
+
+
+@dataclass(frozen=True)
+class BodyMotion:
+    """Body motion samples, world frame: ``(n, 3)`` arrays and ``R (n, 3, 3)``."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    R: np.ndarray
+    omega: np.ndarray
+    omega_dot: np.ndarray
+
+
+@dataclass(frozen=True)
+class PosturePath:
+    """Straight posture path from (p0, E0) to (p1, E1). Vectors ``(3,)``; Euler E = (ψ, θ, φ)."""
+
+    p0: np.ndarray
+    E0: np.ndarray
+    p1: np.ndarray
+    E1: np.ndarray
+    kind: PathKind = "euler"
+
+    def motion(self, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray) -> BodyMotion:
+        """Body motion for path parameter ``s (n,)`` and its time derivatives ṡ, s̈ ``(n,)``."""
+        s, sd, sdd = (np.asarray(a, dtype=float)[:, None] for a in (s, sd, sdd))
+        dp = self.p1 - self.p0
+        position, velocity, acceleration = self.p0 + dp * s, dp * sd, dp * sdd
+        if self.kind == "euler":
+            dE = self.E1 - self.E0
+            E, Ed, Edd = self.E0 + dE * s, dE * sd, dE * sdd
+            R = euler_to_matrix(E)
+            omega = euler_rates_to_omega(E, Ed)
+            omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
+        elif self.kind == "geodesic":
+            R0 = euler_to_matrix(self.E0)
+            rho = Rotation.from_matrix(R0.T @ euler_to_matrix(self.E1)).as_rotvec()  # body frame
+            R = R0 @ Rotation.from_rotvec(s * rho).as_matrix()
+            axis_world = R0 @ rho  # R(s) ρ = R0 ρ: the axis is fixed in the world
+            omega, omega_dot = axis_world * sd, axis_world * sdd
+        else:
+            raise ValueError(f"path kind must be 'euler' or 'geodesic', got {self.kind!r}")
+        return BodyMotion(position, velocity, acceleration, R, omega, omega_dot)
+
+    def poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(p (n, 3), R (n, 3, 3))`` at path parameters ``s (n,)``."""
+        z = np.zeros_like(np.asarray(s, dtype=float))
+        m = self.motion(s, z, z)
+        return m.position, m.R

@@ -1,0 +1,75 @@
+"""Figures (matplotlib, imported only when a figure is drawn). Degrees on axes."""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+
+from .workspace import CATEGORIES, WorkspaceMap
+
+_COLOURS = {
+    "feasible": "#2ca02c",
+    "reach": "#7f7f7f",
+    "coxa": "#1f77b4",
+    "femur": "#ff7f0e",
+    "tibia": "#9467bd",
+    "singularity": "#d62728",
+    "stability": "#000000",
+}
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def workspace_slice_png(
+    ws: WorkspaceMap,
+    *,
+    yaw_index: int | None = None,
+    translation_index: tuple[int, int, int] = (0, 0, 0),
+    title: str | None = None,
+) -> bytes:
+    """PNG of the θ–φ plane of ``ws`` at one yaw (default: the middle one), each cell shaded by
+    its binding constraint (first failing kind: reach, coxa, femur, tibia, singularity,
+    stability)."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    plt = _pyplot()
+    _, _, _, yaw, pitch, roll = ws.grid.axes
+    k = len(yaw) // 2 if yaw_index is None else yaw_index
+    if not 0 <= k < len(yaw):
+        raise ValueError(f"yaw_index {k} outside 0..{len(yaw) - 1}")
+    cat = ws.binding()[translation_index][k]  # (n_pitch, n_roll)
+    cmap = ListedColormap([_COLOURS[c] for c in CATEGORIES])
+    fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
+    extent = (
+        float(np.degrees(roll[0])), float(np.degrees(roll[-1])),
+        float(np.degrees(pitch[0])), float(np.degrees(pitch[-1])),
+    )  # fmt: skip
+    ax.imshow(
+        cat, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=len(CATEGORIES) - 0.5,
+        aspect="auto", interpolation="nearest",
+    )  # fmt: skip
+    ax.set_xlabel("roll φ (about X), deg")
+    ax.set_ylabel("pitch θ (about Y, sideways), deg")
+    frac = float((cat == 0).mean())
+    ax.set_title(
+        title or f"posture workspace at ψ = {np.degrees(yaw[k]):.1f}° ({frac:.0%} feasible)"
+    )
+    present = sorted(set(np.unique(cat).tolist()))
+    ax.legend(
+        handles=[Patch(color=_COLOURS[CATEGORIES[i]], label=CATEGORIES[i]) for i in present],
+        loc="upper right", fontsize=8, framealpha=0.8,
+    )  # fmt: skip
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()

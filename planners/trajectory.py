@@ -1,0 +1,155 @@
+"""Sampled trajectories and the map from body motion to the joint motion of the support legs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinematics import ik
+from .pose import feet_hip_from_pose, joint_accelerations, joint_rates
+from .robot import JOINT_NAMES, Robot
+from .rotations import (
+    euler_accels_to_omega_dot,
+    euler_rates_to_omega,
+    euler_to_matrix,
+    matrix_to_euler,
+)
+from .stance import Stance
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A sampled posture transition.
+
+    Attributes (n samples, m support legs, world frame unless said otherwise):
+        t: ``(n,)`` s, strictly increasing.
+        position, velocity, acceleration: ``(n, 3)`` body origin p, ṗ, p̈ (m, m/s, m/s²).
+        euler: ``(n, 3)`` posture E = (ψ, θ, φ), rad.
+        omega, omega_dot: ``(n, 3)`` world angular velocity and acceleration.
+        q, qd, qdd: ``(n, m, 3)`` joint angles, rates and accelerations of the support legs.
+        support: names of the m support legs.
+    """
+
+    support: tuple[str, ...]
+    t: np.ndarray = field(repr=False)
+    position: np.ndarray = field(repr=False)
+    velocity: np.ndarray = field(repr=False)
+    acceleration: np.ndarray = field(repr=False)
+    euler: np.ndarray = field(repr=False)
+    omega: np.ndarray = field(repr=False)
+    omega_dot: np.ndarray = field(repr=False)
+    q: np.ndarray = field(repr=False)
+    qd: np.ndarray = field(repr=False)
+    qdd: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        n, m = len(self.t), len(self.support)
+        for name, shape in (
+            ("position", (n, 3)),
+            ("velocity", (n, 3)),
+            ("acceleration", (n, 3)),
+            ("euler", (n, 3)),
+            ("omega", (n, 3)),
+            ("omega_dot", (n, 3)),
+            ("q", (n, m, 3)),
+            ("qd", (n, m, 3)),
+            ("qdd", (n, m, 3)),
+        ):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != shape:
+                raise ValueError(f"trajectory.{name} must be shaped {shape}, got {arr.shape}")
+            object.__setattr__(self, name, arr)
+        if n < 1 or np.any(np.diff(self.t) <= 0):
+            raise ValueError("trajectory.t must be non-empty and strictly increasing")
+
+    @property
+    def n(self) -> int:
+        return len(self.t)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Full joint names in column order of ``q.reshape(n, -1)``."""
+        return [f"{leg}.{j}" for leg in self.support for j in JOINT_NAMES]
+
+    @property
+    def R(self) -> np.ndarray:
+        """``(n, 3, 3)`` body rotations O_R_C."""
+        return euler_to_matrix(self.euler)
+
+
+@dataclass(frozen=True)
+class MappedMotion:
+    """A trajectory built from body motion, with IK reachability per sample and leg."""
+
+    trajectory: Trajectory
+    reachable: np.ndarray  # (n, m) bool
+
+
+def map_body_motion(
+    robot: Robot,
+    stance: Stance,
+    t: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    R: np.ndarray,
+    omega: np.ndarray,
+    omega_dot: np.ndarray,
+) -> MappedMotion:
+    """Joint motion of the support legs that keeps the feet planted for the given body motion.
+
+    Body motion arrays are shaped ``(n, 3)`` (world frame), ``R (n, 3, 3)``. q comes from IK,
+    q̇ from the differential mapping, q̈ from its analytic derivative (DESIGN.md §3); NaN where
+    a foot is unreachable.
+    """
+    idx = stance.leg_index
+    hip, eta = robot.hip_body[idx], robot.eta[idx]
+    feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
+    sol = ik(feet_hip, robot.link_lengths, eta, with_jacobian=True)
+    assert sol.jacobian is not None
+    J = np.where(sol.reachable[..., None, None], sol.jacobian, np.eye(3))  # solvable everywhere
+    qd = joint_rates(J, R, omega, velocity, position, stance.feet_world)
+    qdd = joint_accelerations(
+        np.nan_to_num(sol.q), qd, J, R, omega, omega_dot, velocity, acceleration, position,
+        stance.feet_world, robot.link_lengths, eta,
+    )  # fmt: skip
+    bad = ~sol.reachable[..., None]
+    qd = np.where(bad, np.nan, qd)
+    qdd = np.where(bad, np.nan, qdd)
+    traj = Trajectory(
+        support=stance.support,
+        t=t,
+        position=position,
+        velocity=velocity,
+        acceleration=acceleration,
+        euler=matrix_to_euler(R),
+        omega=omega,
+        omega_dot=omega_dot,
+        q=sol.q,
+        qd=qd,
+        qdd=qdd,
+    )
+    return MappedMotion(traj, sol.reachable)
+
+
+def map_euler_motion(
+    robot: Robot,
+    stance: Stance,
+    t: np.ndarray,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    E: np.ndarray,
+    Ed: np.ndarray,
+    Edd: np.ndarray,
+) -> MappedMotion:
+    """:func:`map_body_motion` for a posture given as Euler angles and their rates ``(n, 3)``."""
+    return map_body_motion(
+        robot, stance, t, position, velocity, acceleration,
+        euler_to_matrix(E), euler_rates_to_omega(E, Ed), euler_accels_to_omega_dot(E, Ed, Edd),
+    )  # fmt: skip

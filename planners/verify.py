@@ -1,0 +1,327 @@
+"""The one feasibility verifier shared by every back-end (DESIGN.md §4, §5).
+
+It trusts nothing a back-end claims beyond the sampled pose (p, E) and joint motion (q, q̇, q̈):
+reachability comes from IK of the pose, foot drift from replaying q through FK and the pose,
+torques from statics at q, and q̇, q̈ must agree with the numerical derivatives of q, q̇
+(consistency), so that no velocity can be reported that does not belong to its positions.
+Checks run densely at every sample; a sample whose value is NaN counts as failing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from .kinematics import fk, ik, jacobian
+from .limits import Limits
+from .pose import feet_hip_from_pose
+from .robot import JOINT_NAMES, Robot
+from .stance import Stance
+from .statics import foot_forces_min_norm, joint_torques
+from .trajectory import Trajectory
+
+CHECKS: tuple[str, ...] = (
+    "reachability",
+    "joint_position",
+    "joint_velocity",
+    "joint_acceleration",
+    "joint_jerk",
+    "joint_torque",
+    "torque_speed",
+    "singularity",
+    "stability",
+    "foot_drift",
+    "consistency",
+)
+Status = Literal["passed", "failed", "skipped"]
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """Where a check is closest to (or furthest past) its limit.
+
+    ``margin`` is the slack (limit side minus value; negative = violated) and ``ratio`` how much of
+    the limit is used (> 1 = violated); for two-sided position limits, the ratio is the distance
+    from the range's centre over its half width.
+    """
+
+    time: float
+    sample: int
+    value: float
+    limit: float
+    margin: float
+    ratio: float
+    leg: str | None = None
+    joint: str | None = None  # full name, e.g. "RF.femur"
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    name: str
+    status: Status
+    worst: WorstCase | None = None
+    n_failed: int = 0  # samples with at least one failure
+    n_samples: int = 0
+    first_failure_time: float | None = None
+    detail: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return self.status != "failed"
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    feasible: bool
+    checks: tuple[CheckResult, ...]
+    min_normal_force: float = field(default=float("nan"))  # N, smallest foot normal force
+
+    def __getitem__(self, name: str) -> CheckResult:
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise KeyError(f"no check named {name!r}; checks are {list(CHECKS)}")
+
+    def __iter__(self) -> Iterator[CheckResult]:
+        return iter(self.checks)
+
+    @property
+    def failed(self) -> tuple[CheckResult, ...]:
+        return tuple(c for c in self.checks if c.status == "failed")
+
+    @property
+    def first_failure(self) -> CheckResult | None:
+        """The failed check whose first failing sample is earliest (ties: check order)."""
+        failed = self.failed
+        if not failed:
+            return None
+        return min(failed, key=lambda c: (c.first_failure_time or 0.0, CHECKS.index(c.name)))
+
+    def summary(self) -> str:
+        if self.feasible:
+            return "feasible"
+        parts = []
+        for c in self.failed:
+            w = c.worst
+            where = f" at {w.joint or w.leg or '-'}, t = {w.time:.4f} s" if w else ""
+            parts.append(f"{c.name}{where}: {c.detail}")
+        return "infeasible: " + "; ".join(parts)
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """``consistency_rtol``: allowed disagreement between q̇ (q̈) and the numerical derivative of
+    q (q̇), as a fraction of the velocity (acceleration) limit of the joint."""
+
+    consistency_rtol: float = 0.02
+
+
+def _names(support: tuple[str, ...]) -> np.ndarray:
+    return np.array([[f"{leg}.{j}" for j in JOINT_NAMES] for leg in support])
+
+
+class _Ctx:
+    def __init__(self, traj: Trajectory) -> None:
+        self.t = traj.t
+        self.support = traj.support
+        self.joint_names = _names(traj.support)
+
+    def from_ratio(
+        self,
+        name: str,
+        ratio: np.ndarray,
+        value: np.ndarray,
+        limit: np.ndarray,
+        margin: np.ndarray,
+        detail: str,
+    ) -> CheckResult:
+        """A check from a ``(n, m, 3)`` or ``(n, m)`` or ``(n,)`` ratio array (> 1 fails)."""
+        r = np.where(np.isnan(ratio), np.inf, ratio)
+        n = len(self.t)
+        flat = r.reshape(n, -1)
+        fail = (flat > 1.0).any(axis=1)
+        k, col = np.unravel_index(int(np.argmax(flat)), flat.shape)
+        leg = joint = None
+        if r.ndim >= 2:
+            li = col // 3 if r.ndim == 3 else col
+            leg = self.support[li]
+            if r.ndim == 3:
+                joint = str(self.joint_names[li, col % 3])
+
+        def pick(a: np.ndarray) -> float:
+            return float(np.broadcast_to(a, r.shape).reshape(n, -1)[k, col])
+
+        worst = WorstCase(
+            time=float(self.t[k]),
+            sample=int(k),
+            value=pick(value),
+            limit=pick(limit),
+            margin=pick(margin),
+            ratio=float(flat[k, col]),
+            leg=leg,
+            joint=joint,
+        )
+        n_failed = int(fail.sum())
+        first = float(self.t[np.argmax(fail)]) if n_failed else None
+        return CheckResult(
+            name, "failed" if n_failed else "passed", worst, n_failed, n, first, detail
+        )
+
+
+def verify(
+    robot: Robot,
+    stance: Stance,
+    traj: Trajectory,
+    limits: Limits | None = None,
+    options: VerifyOptions | None = None,
+) -> FeasibilityReport:
+    """Check ``traj`` densely against ``limits`` (default: the robot's). Never raises for an
+    infeasible trajectory; raises ValueError only when ``traj`` does not match ``stance``."""
+    if traj.support != stance.support:
+        raise ValueError(
+            f"trajectory support {list(traj.support)} differs from stance {list(stance.support)}"
+        )
+    lim = limits or Limits.from_robot(robot)
+    opt = options or VerifyOptions()
+    ctx = _Ctx(traj)
+    idx = stance.leg_index
+    L, eta, hip = robot.link_lengths, robot.eta[idx], robot.hip_body[idx]
+    q, qd, qdd, t = traj.q, traj.qd, traj.qdd, traj.t
+    R = traj.R
+    checks: list[CheckResult] = []
+
+    # reachability of the pose itself, from IK (not from the back-end's q)
+    sol = ik(feet_hip_from_pose(traj.position, R, stance.feet_world, hip), L, eta)
+    unreach = (~sol.reachable).astype(float)
+    checks.append(
+        ctx.from_ratio(
+            "reachability", 2.0 * unreach, unreach, np.zeros(1), -unreach,
+            "every support foot reachable by IK (value 1 = unreachable)",
+        )
+    )  # fmt: skip
+
+    lo, hi = lim.q_min[idx], lim.q_max[idx]
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    margin_q = np.minimum(q - lo, hi - q)
+    near = np.where(q - lo < hi - q, lo, hi)
+    checks.append(
+        ctx.from_ratio(
+            "joint_position", np.abs(q - mid) / half, q, near, margin_q,
+            "q_min ≤ q ≤ q_max per leg and joint, rad",
+        )
+    )  # fmt: skip
+
+    def rate_check(name: str, value: np.ndarray, limit: np.ndarray, unit: str) -> CheckResult:
+        if not np.isfinite(limit).any():
+            return CheckResult(name, "skipped", n_samples=len(t), detail="no limit given")
+        a = np.abs(value)
+        return ctx.from_ratio(name, a / limit, value, limit, limit - a, f"|value| ≤ limit, {unit}")
+
+    checks.append(rate_check("joint_velocity", qd, lim.velocity, "rad/s"))
+    checks.append(rate_check("joint_acceleration", qdd, lim.acceleration, "rad/s²"))
+    if np.isfinite(lim.jerk).any() and len(t) >= 3:
+        jerk = np.gradient(qdd, t, axis=0)
+        checks.append(rate_check("joint_jerk", jerk, lim.jerk, "rad/s³ (numerical, from q̈)"))
+    else:
+        checks.append(
+            CheckResult("joint_jerk", "skipped", n_samples=len(t), detail="no jerk limit given")
+        )
+
+    # quasi-static torques at the back-end's q (NaN q propagates and fails)
+    J = jacobian(q, L, eta)
+    com = traj.position + np.einsum("nij,j->ni", R, robot.com)
+    forces = foot_forces_min_norm(stance.feet_world, com, robot.mass)
+    tau = joint_torques(J, R, forces)
+    checks.append(rate_check("joint_torque", tau, lim.torque, "N·m (quasi-static, min-norm)"))
+    if np.isfinite(lim.omega_no_load).any():
+        capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
+        a = np.abs(tau)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(capacity > 0, a / capacity, np.inf)
+        checks.append(
+            ctx.from_ratio(
+                "torque_speed", ratio, tau, capacity, capacity - a,
+                "|τ| ≤ τ_stall (1 − |q̇| / ω_no_load), N·m",
+            )
+        )  # fmt: skip
+    else:
+        checks.append(
+            CheckResult("torque_speed", "skipped", n_samples=len(t), detail="no torque-speed curve")
+        )
+
+    l1, l2, l3 = L
+    r = l1 + l2 * np.cos(q[..., 1]) + l3 * np.cos(q[..., 1] + q[..., 2])
+    w = r / (l1 + l2 + l3) * np.abs(np.sin(q[..., 2]))  # normalised manipulability (n, m)
+    floor = lim.manipulability_floor
+    checks.append(
+        ctx.from_ratio(
+            "singularity", floor / np.maximum(w, 1e-300), w, np.full(1, floor), w - floor,
+            "normalised manipulability (r / Σl) |sin θ3| ≥ floor",
+        )
+    )  # fmt: skip
+
+    margin = stance.stability_margin(com)
+    m_min = lim.min_stability_margin
+    checks.append(
+        ctx.from_ratio(
+            "stability",
+            1.0 + (m_min - margin) / max(abs(m_min), 1e-3),  # > 1 exactly when margin < m_min
+            margin, np.full(1, m_min), margin - m_min,
+            "signed CoM margin in the support polygon ≥ minimum, m",
+        )
+    )  # fmt: skip
+
+    feet = traj.position[:, None, :] + np.einsum("nij,nmj->nmi", R, hip + fk(q, L, eta))
+    drift = np.linalg.norm(feet - stance.feet_world, axis=-1)  # (n, m)
+    tol = lim.foot_drift_tol
+    checks.append(
+        ctx.from_ratio(
+            "foot_drift", drift / tol, drift, np.full(1, tol), tol - drift,
+            "FK replay of q and the pose: planted feet move ≤ tolerance, m",
+        )
+    )  # fmt: skip
+
+    checks.append(_consistency(ctx, t, q, qd, qdd, lim, opt))
+    feasible = all(c.passed for c in checks)
+    return FeasibilityReport(feasible, tuple(checks), float(np.nanmin(forces[..., 2])))
+
+
+def _consistency(
+    ctx: _Ctx,
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    lim: Limits,
+    opt: VerifyOptions,
+) -> CheckResult:
+    """Trapezoid residuals: ``Δq/Δt − mean(q̇)`` against ``rtol · v_max`` and likewise for q̇, q̈.
+
+    For smooth motion the residual is O(Δt²); a wrong sign or a velocity that does not belong to
+    its positions gives O(|q̇|).
+    """
+    n = len(t)
+    if n < 2:
+        return CheckResult("consistency", "skipped", n_samples=n, detail="a single sample")
+    dt = np.diff(t)[:, None, None]
+    res_v = np.diff(q, axis=0) / dt - 0.5 * (qd[1:] + qd[:-1])
+    res_a = np.diff(qd, axis=0) / dt - 0.5 * (qdd[1:] + qdd[:-1])
+    tol_v = opt.consistency_rtol * np.where(np.isfinite(lim.velocity), lim.velocity, 1.0)
+    tol_a = opt.consistency_rtol * np.where(np.isfinite(lim.acceleration), lim.acceleration, 1.0)
+    ratio = np.maximum(np.abs(res_v) / tol_v, np.abs(res_a) / tol_a)
+    use_v = np.abs(res_v) / tol_v >= np.abs(res_a) / tol_a
+    value = np.where(use_v, res_v, res_a)
+    limit = np.where(use_v, tol_v, tol_a)
+    # residual k belongs to the interval [t_k, t_k+1]; report it at its first sample
+    pad = np.zeros((1, *ratio.shape[1:]))
+    return ctx.from_ratio(
+        "consistency",
+        np.concatenate([ratio, pad]),
+        np.concatenate([value, pad]),
+        np.concatenate([np.broadcast_to(limit, value.shape), pad + 1.0]),
+        np.concatenate([limit - np.abs(value), pad]),
+        f"q̇ and q̈ match Δq/Δt and Δq̇/Δt within {opt.consistency_rtol:g} of the limit",
+    )

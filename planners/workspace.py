@@ -1,0 +1,460 @@
+"""The posture workspace Q_N: the set of body poses feasible for every support leg (DESIGN.md §4).
+
+Q_N is computed **directly**: a pose is feasible when every support foot is reachable, inside its
+joint limits and away from singularity, and the CoM projection lies inside the support polygon
+with at least the minimum margin. Vectorised over a grid of (ψ, θ, φ) and body translations.
+
+The paper writes ``Q_N = ∩ Q_T`` over stable tripods T ⊂ S. The two agree whenever every support
+leg belongs to some stable tripod (tested). When a grounded leg is in no stable tripod (for example
+a 4-leg stance whose CoM sits in only one of its triangles, or a CoM offset), the literal
+intersection never looks at that leg's joint limits and would call poses feasible that the leg
+cannot reach; hexapose therefore uses the direct definition and provides the tripod form only for
+comparison (:func:`tripod_intersection`).
+
+Failures are a bitmask per pose: for canonical leg index i (0..5, order RF RM RR LR LM LF), bit
+``5 i + k`` with k = 0 reach, 1 coxa, 2 femur, 3 tibia limit, 4 singularity; bit 30 stability.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .kinematics import ik
+from .limits import Limits
+from .paths import PathKind, PosturePath
+from .pose import feet_hip_from_pose
+from .robot import JOINT_NAMES, LEG_NAMES, Robot
+from .rotations import euler_grid_to_matrix, euler_to_matrix
+from .stance import Stance, convex_hull_ccw, signed_margin
+
+LEG_BITS = ("reach", "coxa", "femur", "tibia", "singularity")
+STABILITY_BIT = 30
+_BLOCK = 8192  # poses per block: temporaries stay in cache
+
+
+def failure_names(code: int) -> list[str]:
+    """Names of the failures in a bitmask, e.g. ``["RF.femur", "LM.reach", "stability"]``."""
+    names = []
+    for i, leg in enumerate(LEG_NAMES):
+        for k, what in enumerate(LEG_BITS):
+            if code >> (5 * i + k) & 1:
+                names.append(f"{leg}.{what}")
+    if code >> STABILITY_BIT & 1:
+        names.append("stability")
+    return names
+
+
+CATEGORIES = ("feasible", "reach", "coxa", "femur", "tibia", "singularity", "stability")
+
+
+def binding_category(codes: np.ndarray) -> np.ndarray:
+    """Per pose, the index into :data:`CATEGORIES` of the first failing kind (0 = feasible), in
+    the order reach, joint limits (coxa, femur, tibia), singularity, stability."""
+    codes = np.asarray(codes, dtype=np.uint32)
+    out = np.zeros(codes.shape, dtype=np.int8)
+    stab = (codes >> STABILITY_BIT) & 1
+    out[stab.astype(bool)] = 6
+    for k in reversed(range(5)):
+        mask = np.zeros(codes.shape, dtype=bool)
+        for i in range(6):
+            mask |= ((codes >> (5 * i + k)) & 1).astype(bool)
+        out[mask] = k + 1
+    return out
+
+
+class PoseChecker:
+    """Vectorised pose feasibility for one robot, stance and set of limits.
+
+    Every test is an algebraic inequality on the hip-frame foot point (x, y, z), with
+    r² = x² + y², x' = r − l1, D² = x'² + z², no arctan or arccos:
+
+    - reach: (l2 − l3)² ≤ D² ≤ (l2 + l3)² and η x > 0;
+    - tibia: θ3 = arccos(A) − π is monotone in D², so its limits are bounds on D²;
+    - coxa and femur: ``cos(θ − mid) ≥ cos(half width)``, multiplied through by r (coxa) or
+      D² (femur); equal to the interval test for ranges within (−π, π];
+    - singularity: (r / Σl)² (1 − A²) ≥ floor², the square of the verifier's measure.
+
+    Tests compare it against the angle-based verifier.
+    """
+
+    def __init__(self, robot: Robot, stance: Stance, limits: Limits | None = None) -> None:
+        self.robot, self.stance = robot, stance
+        self.limits = lim = limits or Limits.from_robot(robot)
+        idx = stance.leg_index
+        self.eta = robot.eta[idx]
+        self.hip = robot.hip_body[idx]
+        l1, l2, l3 = (float(v) for v in robot.link_lengths)
+        self.l1, self.l2, self.l3 = l1, l2, l3
+        lo, hi = lim.q_min[idx], lim.q_max[idx]
+        mid, half = (lo + hi) / 2, (hi - lo) / 2
+        self.cos_mid, self.sin_mid = np.cos(mid), np.sin(mid)  # (m, 3)
+        self.cos_half = np.where(half >= np.pi, -np.inf, np.cos(np.minimum(half, np.pi)))
+        # θ3 = arccos(A) − π, A = (l2² + l3² − D²) / (2 l2 l3): θ3 ∈ [lo, hi] ⇔ D² in [d2_lo, d2_hi]
+        a_max = np.cos(np.clip(lo[:, 2] + np.pi, 0.0, np.pi))
+        a_min = np.cos(np.clip(hi[:, 2] + np.pi, 0.0, np.pi))
+        s = l2 * l2 + l3 * l3
+        self.d2_lo = np.maximum(s - 2 * l2 * l3 * a_max, (l2 - l3) ** 2)
+        self.d2_hi = np.minimum(s - 2 * l2 * l3 * a_min, (l2 + l3) ** 2)
+        self.sing2 = (lim.manipulability_floor * (l1 + l2 + l3)) ** 2
+        self.hull = stance.hull()
+        self.bit_base = (5 * idx).astype(np.uint32)
+        # (m, 1) columns for the (legs, poses) layout of the kernel
+        self.eta_col = self.eta[:, None]
+        self.hip_col = [self.hip[:, i, None] for i in range(3)]
+        self.cos_mid_col = [self.cos_mid[:, j, None] for j in range(3)]
+        self.sin_mid_col = [self.sin_mid[:, j, None] for j in range(3)]
+        self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
+        self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
+        self.edges = _edge_lines(self.hull) if len(self.hull) >= 3 else None
+
+    def codes(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint32."""
+        out = np.empty(len(p), dtype=np.uint32)
+        for s in range(0, len(p), _BLOCK):
+            out[s : s + _BLOCK] = self._codes_block(p[s : s + _BLOCK], R[s : s + _BLOCK])
+        return out
+
+    def _codes_block(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        # Arrays are laid out (m legs, N poses) so that every inner loop runs over poses;
+        # per-leg constants are (m, 1) columns.
+        l1, l2, l3 = self.l1, self.l2, self.l3
+        n = len(p)
+        Rjin = np.ascontiguousarray(R.transpose(1, 2, 0))  # (3 j, 3 i, N): R[n, j, i]
+        # Rᵀ P for all poses in one GEMM, then the per-pose offset Rᵀ p
+        if n and np.all(p == p[0]):  # one body position (orientation grids): fold it into GEMM
+            v = ((self.stance.feet_world - p[0]) @ Rjin.reshape(3, 3 * n)).reshape(-1, 3, n)
+        else:
+            v = (self.stance.feet_world @ Rjin.reshape(3, 3 * n)).reshape(-1, 3, n)
+            v -= (Rjin * p.T[:, None, :]).sum(axis=0)  # Rᵀ p, (3, N)
+        x = v[:, 0] - self.hip_col[0]
+        y = v[:, 1] - self.hip_col[1]
+        z = v[:, 2] - self.hip_col[2]
+        ex = self.eta_col * x
+        r2 = x * x + y * y
+        r = np.sqrt(r2)
+        xp = r - l1
+        D2 = xp * xp + z * z
+        bad_reach = (ex <= 0.0) | (D2 > (l2 + l3) ** 2) | (D2 < (l2 - l3) ** 2)
+        cm, sm, ch = self.cos_mid_col, self.sin_mid_col, self.cos_half_col
+        bad_coxa = ex * cm[0] + y * sm[0] < ch[0] * r
+        BD = (l2 * l2 - l3 * l3 + D2) * (0.5 / l2)  # D cos β
+        sbD = np.sqrt(np.maximum(D2 - BD * BD, 0.0))  # D sin β
+        # D² cos(θ2 − mid) with θ2 = atan2(z, x') + β
+        cos2 = xp * (BD * cm[1] + sbD * sm[1]) + z * (BD * sm[1] - sbD * cm[1])
+        bad_femur = cos2 < ch[1] * D2
+        bad_tibia = (D2 < self.d2_lo_col) | (D2 > self.d2_hi_col)
+        A = (l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3))
+        bad_sing = r2 * (1.0 - A * A) < self.sing2
+        leg_code = (
+            bad_coxa.view(np.uint8) << 1
+            | bad_femur.view(np.uint8) << 2
+            | bad_tibia.view(np.uint8) << 3
+            | bad_sing.view(np.uint8) << 4
+        )
+        leg_code = np.where(bad_reach, np.uint8(1), leg_code).astype(np.uint32)
+        code = np.zeros(n, dtype=np.uint32)
+        for k, base in enumerate(self.bit_base):
+            code |= leg_code[k] << base
+        com = p + R @ self.robot.com if np.any(self.robot.com) else p
+        stable = self._margin(com[:, 0], com[:, 1]) >= self.limits.min_stability_margin
+        return code | (~stable).astype(np.uint32) << STABILITY_BIT
+
+    def _margin(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if self.limits.min_stability_margin > 0 and self.edges is not None:
+            # inside distance: equals the signed margin wherever that is ≥ m > 0
+            nx, ny, c = self.edges[0]
+            d = x * nx + y * ny + c
+            for nx, ny, c in self.edges[1:]:
+                np.minimum(d, x * nx + y * ny + c, out=d)
+            return d
+        return signed_margin(np.stack([x, y], axis=-1), self.hull)
+
+    def names(self, p: np.ndarray, R: np.ndarray) -> list[list[str]]:
+        return [failure_names(int(c)) for c in self.codes(p, R)]
+
+
+def _edge_lines(hull_ccw: np.ndarray) -> list[tuple[float, float, float]]:
+    """Inward unit normals and offsets (nx, ny, c) of a CCW polygon's edges."""
+    edge = np.roll(hull_ccw, -1, axis=0) - hull_ccw
+    length = np.linalg.norm(edge, axis=1)
+    nx, ny = -edge[:, 1] / length, edge[:, 0] / length
+    c = -(nx * hull_ccw[:, 0] + ny * hull_ccw[:, 1])
+    return [(float(a), float(b), float(d)) for a, b, d in zip(nx, ny, c, strict=True)]
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """Axes of a workspace grid. Angles in rad; translations in m, relative to ``base_position``
+    (default: the robot's standing body position)."""
+
+    yaw: np.ndarray
+    pitch: np.ndarray
+    roll: np.ndarray
+    dx: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    dy: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    dz: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    base_position: np.ndarray | None = None
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(np.atleast_1d(a)) for a in self.axes)
+
+    @property
+    def axes(self) -> tuple[np.ndarray, ...]:
+        return tuple(
+            np.atleast_1d(np.asarray(a, dtype=float))
+            for a in (self.dx, self.dy, self.dz, self.yaw, self.pitch, self.roll)
+        )
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
+
+
+@dataclass(frozen=True)
+class WorkspaceMap:
+    """Feasibility over a grid shaped ``(n_dx, n_dy, n_dz, n_yaw, n_pitch, n_roll)``."""
+
+    grid: GridSpec
+    codes: np.ndarray = field(repr=False)  # uint32 failure bitmasks
+
+    @property
+    def mask(self) -> np.ndarray:
+        """Feasible cells (bool, grid-shaped)."""
+        return self.codes == 0
+
+    @property
+    def feasible_fraction(self) -> float:
+        return float(self.mask.mean())
+
+    def failure_counts(self) -> dict[str, int]:
+        """How many cells fail each constraint (a cell may fail several)."""
+        counts: dict[str, int] = {}
+        flat = self.codes.ravel()
+        for i, leg in enumerate(LEG_NAMES):
+            for k, what in enumerate(LEG_BITS):
+                n = int(((flat >> (5 * i + k)) & 1).sum())
+                if n:
+                    counts[f"{leg}.{what}"] = n
+        n = int(((flat >> STABILITY_BIT) & 1).sum())
+        if n:
+            counts["stability"] = n
+        return counts
+
+    def binding(self) -> np.ndarray:
+        """Grid-shaped index into :data:`CATEGORIES` (see :func:`binding_category`)."""
+        return binding_category(self.codes)
+
+
+def grid_poses(robot: Robot, grid: GridSpec) -> tuple[np.ndarray, np.ndarray]:
+    """All poses of a grid: ``p (N, 3)``, ``R (N, 3, 3)`` in C order of :attr:`GridSpec.shape`."""
+    dx, dy, dz, yaw, pitch, roll = grid.axes
+    base = robot.default_body_position if grid.base_position is None else grid.base_position
+    R_E = euler_grid_to_matrix(yaw, pitch, roll).reshape(-1, 3, 3)
+    T = np.stack(np.meshgrid(dx, dy, dz, indexing="ij"), axis=-1).reshape(-1, 3)
+    R = R_E if len(T) == 1 else np.broadcast_to(R_E, (len(T), *R_E.shape)).reshape(-1, 3, 3)
+    p = np.repeat(np.asarray(base, dtype=float) + T, len(R_E), axis=0)
+    return p, R
+
+
+def map_workspace(
+    robot: Robot, stance: Stance, grid: GridSpec, limits: Limits | None = None
+) -> WorkspaceMap:
+    """Q_N over ``grid`` (direct definition)."""
+    p, R = grid_poses(robot, grid)
+    codes = PoseChecker(robot, stance, limits).codes(p, R)
+    return WorkspaceMap(grid, codes.reshape(grid.shape))
+
+
+@dataclass(frozen=True)
+class TripodComparison:
+    """Paper's ``∩ Q_T`` next to the direct Q_N on one set of poses (all arrays ``(N,)``)."""
+
+    direct: np.ndarray  # feasible by the direct definition
+    tripod: np.ndarray  # feasible by the intersection over stable tripods
+    covered: np.ndarray  # every support leg belongs to some stable tripod
+    any_stable_tripod: np.ndarray
+
+
+def tripod_intersection(
+    robot: Robot, stance: Stance, p: np.ndarray, R: np.ndarray, limits: Limits | None = None
+) -> TripodComparison:
+    """Evaluate the paper's tripod formulation for poses ``p (N, 3)``, ``R (N, 3, 3)``.
+
+    A tripod T ⊂ S is stable at a pose when the CoM margin in T's triangle is ≥ the minimum; then
+    ``Q_T`` requires T's three legs to be feasible. With no stable tripod the intersection is
+    vacuous (every pose passes), one more reason the direct definition is used.
+    """
+    checker = PoseChecker(robot, stance, limits)
+    lim = checker.limits
+    codes = checker.codes(p, R)
+    com_xy = (p + R @ robot.com)[:, :2]
+    leg_ok = {
+        name: ((codes >> np.uint32(5 * LEG_NAMES.index(name))) & np.uint32(0b11111)) == 0
+        for name in stance.support
+    }
+    tripod_ok = np.ones(len(p), dtype=bool)
+    covered = {name: np.zeros(len(p), dtype=bool) for name in stance.support}
+    any_stable = np.zeros(len(p), dtype=bool)
+    for T in itertools.combinations(range(stance.n), 3):
+        names = [stance.support[i] for i in T]
+        hull = convex_hull_ccw(stance.feet_world[list(T), :2])
+        stable = signed_margin(com_xy, hull) >= lim.min_stability_margin
+        any_stable |= stable
+        legs = np.logical_and.reduce([leg_ok[n] for n in names])
+        tripod_ok &= ~stable | legs
+        for n in names:
+            covered[n] |= stable
+    all_covered = np.logical_and.reduce(list(covered.values()))
+    return TripodComparison(codes == 0, tripod_ok, all_covered, any_stable)
+
+
+@dataclass(frozen=True)
+class PoseFeasibility:
+    """Pointwise feasibility of one pose, from IK angles (independent of :class:`PoseChecker`).
+
+    ``q (m, 3)`` joint angles (NaN where unreachable), ``manipulability (m,)`` normalised,
+    ``margin`` the signed stability margin (m), ``failures`` names as in :func:`failure_names`.
+    """
+
+    feasible: bool
+    failures: tuple[str, ...]
+    q: np.ndarray = field(repr=False)
+    manipulability: np.ndarray = field(repr=False)
+    margin: float = 0.0
+
+
+def check_pose(
+    robot: Robot,
+    stance: Stance,
+    position: np.ndarray,
+    euler: np.ndarray,
+    limits: Limits | None = None,
+) -> PoseFeasibility:
+    """Is the body pose (p, E) feasible for every support leg? Angle-based, with values."""
+    lim = limits or Limits.from_robot(robot)
+    idx = stance.leg_index
+    R = euler_to_matrix(np.asarray(euler, float))
+    p = np.asarray(position, float)
+    feet_hip = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body[idx])
+    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx])
+    q = sol.q
+    l1, l2, l3 = robot.link_lengths
+    r = l1 + l2 * np.cos(q[:, 1]) + l3 * np.cos(q[:, 1] + q[:, 2])
+    w = r / (l1 + l2 + l3) * np.abs(np.sin(q[:, 2]))
+    failures: list[str] = []
+    for k, leg in enumerate(stance.support):
+        i = LEG_NAMES.index(leg)
+        if not sol.reachable[k]:
+            failures.append(f"{leg}.reach")
+            continue
+        for j, joint in enumerate(JOINT_NAMES):
+            if not lim.q_min[i, j] <= q[k, j] <= lim.q_max[i, j]:
+                failures.append(f"{leg}.{joint}")
+        if w[k] < lim.manipulability_floor:
+            failures.append(f"{leg}.singularity")
+    margin = float(stance.stability_margin(p + R @ robot.com))
+    if margin < lim.min_stability_margin:
+        failures.append("stability")
+    return PoseFeasibility(not failures, tuple(failures), q, w, margin)
+
+
+@dataclass(frozen=True)
+class PathLimit:
+    """How far a straight posture path stays feasible.
+
+    ``fraction`` ∈ [0, 1] of the path before the first violation (1.0: the whole path is
+    feasible); ``failures`` names what fails just past it (empty when fraction is 1).
+    """
+
+    fraction: float
+    failures: tuple[str, ...]
+    start_feasible: bool
+
+
+def path_limit(
+    robot: Robot,
+    stance: Stance,
+    start: tuple[np.ndarray, np.ndarray],
+    goal: tuple[np.ndarray, np.ndarray],
+    *,
+    kind: PathKind = "euler",
+    limits: Limits | None = None,
+    samples: int = 1001,
+    tol: float = 1e-9,
+) -> PathLimit:
+    """First violation along the straight path from ``start = (p0, E0)`` to ``goal = (p1, E1)``.
+
+    The path is sampled at ``samples`` points, then the first transition is refined by bisection
+    to ``tol`` in path fraction.
+    """
+    checker = PoseChecker(robot, stance, limits)
+    path = PosturePath(
+        np.asarray(start[0], float), np.asarray(start[1], float),
+        np.asarray(goal[0], float), np.asarray(goal[1], float), kind,
+    )  # fmt: skip
+
+    def codes_at(s: np.ndarray) -> np.ndarray:
+        p, R = path.poses(s)
+        return checker.codes(p, R)
+
+    s = np.linspace(0.0, 1.0, samples)
+    c = codes_at(s)
+    if c[0] != 0:
+        return PathLimit(0.0, tuple(failure_names(int(c[0]))), False)
+    bad = np.nonzero(c)[0]
+    if len(bad) == 0:
+        return PathLimit(1.0, (), True)
+    lo, hi = s[bad[0] - 1], s[bad[0]]
+    code_hi = int(c[bad[0]])
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        cm = int(codes_at(np.array([mid]))[0])
+        if cm == 0:
+            lo = mid
+        else:
+            hi, code_hi = mid, cm
+    return PathLimit(float(lo), tuple(failure_names(code_hi)), True)
+
+
+def max_tilt(
+    robot: Robot,
+    stance: Stance,
+    direction: float,
+    *,
+    yaw: float = 0.0,
+    position: np.ndarray | None = None,
+    limits: Limits | None = None,
+    max_angle: float = math.radians(89.0),
+) -> tuple[float, tuple[str, ...]]:
+    """Largest feasible tilt from level in direction ``direction`` of the (θ, φ) plane.
+
+    The tilt of magnitude a is E = (yaw, a cos(direction), a sin(direction)); direction 0 tilts
+    about Y (the paper's "pitch", sideways), π/2 about X (its "roll", nose up/down). Returns the
+    angle (rad) reached before the first violation and what fails there.
+    """
+    p = robot.default_body_position if position is None else np.asarray(position, float)
+    E0 = np.array([yaw, 0.0, 0.0])
+    E1 = np.array([yaw, max_angle * math.cos(direction), max_angle * math.sin(direction)])
+    res = path_limit(robot, stance, (p, E0), (p, E1), limits=limits)
+    return res.fraction * max_angle, res.failures
+
+
+__all__ = [
+    "CATEGORIES",
+    "GridSpec",
+    "PathLimit",
+    "PoseChecker",
+    "PoseFeasibility",
+    "WorkspaceMap",
+    "check_pose",
+    "failure_names",
+    "map_workspace",
+    "max_tilt",
+    "path_limit",
+    "tripod_intersection",
+]
