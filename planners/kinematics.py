@@ -36,6 +36,30 @@ IK_REASON_TEXT = {
 
 
 @dataclass(frozen=True)
+class LegTrig:
+    """cos/sin of θ1, θ2, θ2 + θ3 and r = l1 + l2 cos θ2 + l3 cos θ23, all shaped ``(...)``.
+
+    :func:`ik` produces it algebraically (no trigonometric calls); :func:`leg_trig` from angles.
+    FK, the Jacobian and J̇q̇ all need exactly these."""
+
+    c1: np.ndarray
+    s1: np.ndarray
+    c2: np.ndarray
+    s2: np.ndarray
+    c23: np.ndarray
+    s23: np.ndarray
+    r: np.ndarray
+
+
+def leg_trig(q: np.ndarray, lengths: np.ndarray) -> LegTrig:
+    """:class:`LegTrig` of joint angles ``q (..., 3)``."""
+    t23 = q[..., 1] + q[..., 2]
+    c2, c23 = np.cos(q[..., 1]), np.cos(t23)
+    r = lengths[0] + lengths[1] * c2 + lengths[2] * c23
+    return LegTrig(np.cos(q[..., 0]), np.sin(q[..., 0]), c2, np.sin(q[..., 1]), c23, np.sin(t23), r)
+
+
+@dataclass(frozen=True)
 class IKSolution:
     """Result of :func:`ik`.
 
@@ -51,39 +75,41 @@ class IKSolution:
     reachable: np.ndarray
     reason: np.ndarray
     jacobian: np.ndarray | None = None
+    trig: LegTrig | None = None  # with the Jacobian: cos/sin of the solution, found algebraically
 
 
 def fk(q: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:
     """Foot position in the hip frame. ``q (..., 3)`` → ``(..., 3)`` metres."""
-    l1, l2, l3 = lengths
-    t1, t2, t3 = q[..., 0], q[..., 1], q[..., 2]
-    t23 = t2 + t3
-    r = l1 + l2 * np.cos(t2) + l3 * np.cos(t23)
-    out = np.empty(np.broadcast_shapes(q.shape, np.shape(eta) + (3,)))
-    out[..., 0] = eta * np.cos(t1) * r
-    out[..., 1] = np.sin(t1) * r
-    out[..., 2] = l2 * np.sin(t2) + l3 * np.sin(t23)
+    return fk_from_trig(leg_trig(q, lengths), lengths, eta)
+
+
+def fk_from_trig(g: LegTrig, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(g.r.shape, np.shape(eta)) + (3,))
+    out[..., 0] = eta * g.c1 * g.r
+    out[..., 1] = g.s1 * g.r
+    out[..., 2] = lengths[1] * g.s2 + lengths[2] * g.s23
     return out
 
 
 def jacobian(q: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:
     """Analytic foot Jacobian ∂(x, y, z)/∂(θ1, θ2, θ3). ``q (..., 3)`` → ``(..., 3, 3)``."""
+    return jacobian_from_trig(leg_trig(q, lengths), lengths, eta)
+
+
+def jacobian_from_trig(g: LegTrig, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:
     _, l2, l3 = lengths
-    t1, t2, t3 = q[..., 0], q[..., 1], q[..., 2]
-    t23 = t2 + t3
-    c1, s1 = np.cos(t1), np.sin(t1)
-    r = lengths[0] + l2 * np.cos(t2) + l3 * np.cos(t23)
-    dr2 = -l2 * np.sin(t2) - l3 * np.sin(t23)
-    dr3 = -l3 * np.sin(t23)
-    J = np.zeros(np.broadcast_shapes(q.shape[:-1], np.shape(eta)) + (3, 3))
-    J[..., 0, 0] = -eta * s1 * r
-    J[..., 0, 1] = eta * c1 * dr2
-    J[..., 0, 2] = eta * c1 * dr3
-    J[..., 1, 0] = c1 * r
-    J[..., 1, 1] = s1 * dr2
-    J[..., 1, 2] = s1 * dr3
-    J[..., 2, 1] = l2 * np.cos(t2) + l3 * np.cos(t23)
-    J[..., 2, 2] = l3 * np.cos(t23)
+    dr2 = -l2 * g.s2 - l3 * g.s23
+    dr3 = -l3 * g.s23
+    J = np.zeros(np.broadcast_shapes(g.r.shape, np.shape(eta)) + (3, 3))
+    ec1 = eta * g.c1
+    J[..., 0, 0] = -eta * g.s1 * g.r
+    J[..., 0, 1] = ec1 * dr2
+    J[..., 0, 2] = ec1 * dr3
+    J[..., 1, 0] = g.c1 * g.r
+    J[..., 1, 1] = g.s1 * dr2
+    J[..., 1, 2] = g.s1 * dr3
+    J[..., 2, 1] = l2 * g.c2 + l3 * g.c23
+    J[..., 2, 2] = l3 * g.c23
     return J
 
 
@@ -95,26 +121,32 @@ def jacobian_det(q: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.ndarr
 
 
 def fk_bias_acceleration(
-    q: np.ndarray, qd: np.ndarray, lengths: np.ndarray, eta: ArrayLike
+    q: np.ndarray | None,
+    qd: np.ndarray,
+    lengths: np.ndarray,
+    eta: ArrayLike,
+    trig: LegTrig | None = None,
 ) -> np.ndarray:
     """The velocity-product term J̇ q̇ of the foot acceleration p̈ = J q̈ + J̇ q̇, hip frame.
 
-    ``q, qd (..., 3)`` → ``(..., 3)`` m/s². Closed form from differentiating the FK twice.
+    ``q, qd (..., 3)`` → ``(..., 3)`` m/s². Closed form from differentiating the FK twice;
+    ``trig`` (from :func:`ik` or :func:`leg_trig`) saves recomputing the trigonometry of q.
     """
-    l1, l2, l3 = lengths
-    t1, t2, t3 = q[..., 0], q[..., 1], q[..., 2]
+    _, l2, l3 = lengths
+    if trig is None:
+        assert q is not None, "give q or trig"
+    g = trig if trig is not None else leg_trig(q, lengths)  # type: ignore[arg-type]
     w1, w2 = qd[..., 0], qd[..., 1]
     w23 = w2 + qd[..., 2]
-    t23 = t2 + t3
-    c1, s1 = np.cos(t1), np.sin(t1)
-    c2, s2, c23, s23 = np.cos(t2), np.sin(t2), np.cos(t23), np.sin(t23)
-    r = l1 + l2 * c2 + l3 * c23
-    rd = -(l2 * s2 * w2 + l3 * s23 * w23)
-    rdd = -(l2 * c2 * w2 * w2 + l3 * c23 * w23 * w23)
-    out = np.empty(np.broadcast_shapes(q.shape, np.shape(eta) + (3,)))
-    out[..., 0] = eta * (-c1 * w1 * w1 * r - 2.0 * s1 * w1 * rd + c1 * rdd)
-    out[..., 1] = -s1 * w1 * w1 * r + 2.0 * c1 * w1 * rd + s1 * rdd
-    out[..., 2] = -(l2 * s2 * w2 * w2 + l3 * s23 * w23 * w23)
+    a2, a23 = l2 * w2, l3 * w23
+    rd = -(a2 * g.s2 + a23 * g.s23)
+    rdd = -(a2 * w2 * g.c2 + a23 * w23 * g.c23)
+    w1r = w1 * w1 * g.r
+    w1rd = 2.0 * w1 * rd
+    out = np.empty(np.broadcast_shapes(qd.shape, np.shape(eta) + (3,)))
+    out[..., 0] = eta * (-g.c1 * w1r - g.s1 * w1rd + g.c1 * rdd)
+    out[..., 1] = -g.s1 * w1r + g.c1 * w1rd + g.s1 * rdd
+    out[..., 2] = -(a2 * w2 * g.s2 + a23 * w23 * g.s23)
     return out
 
 
@@ -122,29 +154,43 @@ _BLOCK = 2048  # rows per block: temporaries stay in cache (see bench/bench_kine
 
 
 def ik(
-    p: np.ndarray, lengths: np.ndarray, eta: ArrayLike, *, with_jacobian: bool = False
+    p: np.ndarray,
+    lengths: np.ndarray,
+    eta: ArrayLike,
+    *,
+    with_jacobian: bool = False,
+    with_trig: bool = False,
 ) -> IKSolution:
     """Inverse kinematics, knee-down branch, with reachability and (optionally) the Jacobian.
 
     ``p (..., 3)`` foot points in the hip frame. The Jacobian is built from the IK's own geometric
-    intermediates (no further trigonometry), so asking for it costs little. Large inputs are
-    processed in cache-sized blocks along the first axis.
+    intermediates (no further trigonometry), so asking for it costs little; ``with_trig`` (which
+    implies the Jacobian) adds the solution's :class:`LegTrig`, found the same way. Large inputs
+    are processed in cache-sized blocks along the
+    first axis.
     """
     p = np.asarray(p, dtype=float)
     eta_arr = np.asarray(eta, dtype=float)
     lead = np.broadcast_shapes(p.shape[:-1], eta_arr.shape)
-    if p.ndim >= 2 and p.shape[0] > _BLOCK and lead == p.shape[:-1]:
-        q = np.empty(lead + (3,))
-        reason = np.empty(lead, dtype=np.int8)
-        J = np.empty(lead + (3, 3)) if with_jacobian else None
-        for s in range(0, p.shape[0], _BLOCK):
-            blk = _ik_block(p[s : s + _BLOCK], lengths, eta_arr, with_jacobian)
-            q[s : s + _BLOCK], reason[s : s + _BLOCK] = blk[0], blk[1]
-            if J is not None:
-                J[s : s + _BLOCK] = blk[2]
-    else:
-        q, reason, J = _ik_block(p, lengths, eta_arr, with_jacobian)
-    return IKSolution(q=q, reachable=reason == IKReason.OK, reason=reason, jacobian=J)
+    with_jacobian = with_jacobian or with_trig
+    if not (p.ndim >= 2 and p.shape[0] > _BLOCK and lead == p.shape[:-1]):
+        q, reason, J, trig = _ik_block(p, lengths, eta_arr, with_jacobian, with_trig)
+        return IKSolution(q, reason == IKReason.OK, reason, J, trig)
+    q = np.empty(lead + (3,))
+    reason = np.empty(lead, dtype=np.int8)
+    J = np.empty(lead + (3, 3)) if with_jacobian else None
+    tr = [np.empty(lead) for _ in LegTrig.__dataclass_fields__] if with_trig else []
+    for s in range(0, p.shape[0], _BLOCK):
+        sl = slice(s, s + _BLOCK)
+        q_b, reason_b, J_b, trig_b = _ik_block(p[sl], lengths, eta_arr, with_jacobian, with_trig)
+        q[sl], reason[sl] = q_b, reason_b
+        if J is not None and J_b is not None:
+            J[sl] = J_b
+        if trig_b is not None:
+            for arr, name in zip(tr, LegTrig.__dataclass_fields__, strict=True):
+                arr[sl] = getattr(trig_b, name)
+    trig = LegTrig(*tr) if with_trig else None
+    return IKSolution(q, reason == IKReason.OK, reason, J, trig)
 
 
 @dataclass(frozen=True)
@@ -156,6 +202,7 @@ class LegGeometry:
     arbitrary finite or NaN values; ``reason`` says which.
     """
 
+    x: np.ndarray
     ex: np.ndarray
     y: np.ndarray
     z: np.ndarray
@@ -198,14 +245,14 @@ def leg_geometry(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> LegGeome
         A = np.clip((l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3)), -1.0, 1.0)
         B = np.clip((l2 * l2 - l3 * l3 + D2) / (2.0 * l2 * D), -1.0, 1.0)
     sb = np.sqrt(1.0 - B * B)
-    return LegGeometry(ex, y, z, r, xp, D, A, B, sb, reason)
+    return LegGeometry(x, ex, y, z, r, xp, D, A, B, sb, reason)
 
 
 def _ik_block(
-    p: np.ndarray, lengths: np.ndarray, eta: np.ndarray, with_jacobian: bool
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    p: np.ndarray, lengths: np.ndarray, eta: np.ndarray, with_jacobian: bool, with_trig: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, LegTrig | None]:
     g = leg_geometry(p, lengths, eta)
-    l2 = float(lengths[1])
+    l2, l3 = float(lengths[1]), float(lengths[2])
     nan = np.where(g.reachable, 0.0, np.nan)  # planted in every output where unreachable
     with np.errstate(invalid="ignore"):
         yn = g.y + nan
@@ -214,26 +261,28 @@ def _ik_block(
         t2 = np.arctan2(g.z, g.xp) + np.arccos(g.B)
         q[..., 1] = np.where(t2 > np.pi, t2 - 2.0 * np.pi, t2) + nan  # θ2 in (−π, π]
         q[..., 2] = np.arccos(g.A) - np.pi + nan
-
-    J = None
-    if with_jacobian:
-        c2, s2 = g.cos_sin_theta2()
-        l3c23 = g.xp - l2 * c2  # l2 c2 + l3 c23 = x'
-        l3s23 = g.z - l2 * s2  # l2 s2 + l3 s23 = z
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv_r = 1.0 / g.r
-        ux, uy = eta * g.ex * inv_r, g.y * inv_r  # η cos θ1, sin θ1
-        J = np.empty(np.shape(g.ex) + (3, 3))
-        J[..., 0, 0] = -eta * yn
-        J[..., 0, 1] = -g.z * ux
-        J[..., 0, 2] = -l3s23 * ux
-        J[..., 1, 0] = g.ex + nan
-        J[..., 1, 1] = -g.z * uy
-        J[..., 1, 2] = -l3s23 * uy
-        J[..., 2, 0] = 0.0
-        J[..., 2, 1] = g.xp
-        J[..., 2, 2] = l3c23 + nan
-    return q, g.reason, J
+    if not with_jacobian:
+        return q, g.reason, None, None
+    c2, s2 = g.cos_sin_theta2()
+    l3c23 = g.xp - l2 * c2 + nan  # l2 c2 + l3 c23 = x'
+    l3s23 = g.z - l2 * s2  # l2 s2 + l3 s23 = z
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_r = 1.0 / g.r
+    ux, uy = g.x * inv_r, yn * inv_r  # η cos θ1, sin θ1
+    J = np.empty(np.shape(g.ex) + (3, 3))
+    J[..., 0, 0] = -eta * yn
+    J[..., 0, 1] = -g.z * ux
+    J[..., 0, 2] = -l3s23 * ux
+    J[..., 1, 0] = g.ex + nan
+    J[..., 1, 1] = -g.z * uy
+    J[..., 1, 2] = -l3s23 * uy
+    J[..., 2, 0] = 0.0
+    J[..., 2, 1] = g.xp
+    J[..., 2, 2] = l3c23
+    trig = None
+    if with_trig:
+        trig = LegTrig(eta * ux, uy, c2, s2, l3c23 * (1.0 / l3), l3s23 * (1.0 / l3), g.r)
+    return q, g.reason, J, trig
 
 
 def ik_paper_literal(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.ndarray:
@@ -248,6 +297,56 @@ def ik_paper_literal(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.n
     q[..., 1] = np.arccos((l2**2 + D**2 - l3**2) / (2 * l2 * D)) - np.arctan2(z, xp)
     q[..., 2] = np.arccos((l2**2 + l3**2 - D**2) / (2 * l2 * l3)) - np.pi
     return q
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis, broadcasting (written out: faster than np.cross on stacks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
+
+
+def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a · b over the last axis of length 3 (written out: a reduction over 3 is slow)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+@dataclass(frozen=True)
+class Factor3:
+    """A stack of 3 × 3 matrices prepared for repeated solves by Cramer's rule: rows of the
+    adjugate (cross products of J's columns) and 1 / det J."""
+
+    r0: np.ndarray
+    r1: np.ndarray
+    r2: np.ndarray
+    inv_det: np.ndarray
+
+    @classmethod
+    def of(cls, J: np.ndarray) -> Factor3:
+        c0, c1, c2 = J[..., :, 0], J[..., :, 1], J[..., :, 2]
+        r0 = cross3(c1, c2)
+        return cls(r0, cross3(c2, c0), cross3(c0, c1), 1.0 / dot3(c0, r0))
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x = np.empty(np.broadcast_shapes(self.r0.shape, b.shape))
+        x[..., 0] = dot3(self.r0, b) * self.inv_det
+        x[..., 1] = dot3(self.r1, b) * self.inv_det
+        x[..., 2] = dot3(self.r2, b) * self.inv_det
+        return x
+
+
+def solve3(J: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``J x = b`` for stacks of 3 × 3 systems, ``J (..., 3, 3)``, ``b (..., 3)``.
+
+    Cramer's rule with column cross products: x_k = b · (c_{k+1} × c_{k+2}) / det J. Exact for
+    regular J and much faster than LAPACK per tiny matrix; callers keep away from singular J
+    (the verifier's singularity floor), where any solve is ill-conditioned.
+    """
+    return Factor3.of(J).solve(b)
 
 
 def manipulability(J: np.ndarray) -> np.ndarray:

@@ -74,6 +74,8 @@ class PosturePath:
 
     def poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(p (n, 3), R (n, 3, 3))`` at path parameters ``s (n,)``."""
-        z = np.zeros_like(np.asarray(s, dtype=float))
-        m = self.motion(s, z, z)
-        return m.position, m.R
+        s = np.asarray(s, dtype=float)
+        position = self.p0 + (self.p1 - self.p0) * s[:, None]
+        if self.kind == "euler":
+            return position, euler_to_matrix(self.E0 + (self.E1 - self.E0) * s[:, None])
+        return position, self.motion(s, np.zeros_like(s), np.zeros_like(s)).R

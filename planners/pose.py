@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import fk_bias_acceleration
+from .kinematics import Factor3, LegTrig, cross3, fk_bias_acceleration, leg_trig, solve3
 
 
 def feet_hip_from_pose(
@@ -19,6 +19,11 @@ def feet_hip_from_pose(
     """``Gi_P_i = Rᵀ (O_P_i − p) − C_P_Gi`` → ``(..., n, 3)`` metres, hip frames."""
     rel = feet_world - p[..., None, :]  # (..., n, 3) world frame
     return rotate_transpose(R, rel) - hip_body
+
+
+def rotate(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R v`` for ``R (..., 3, 3)`` and ``v (..., n, 3)`` → ``(..., n, 3)`` (see below)."""
+    return rotate_transpose(np.swapaxes(R, -1, -2), v)
 
 
 def rotate_transpose(R: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -45,9 +50,8 @@ def foot_rate_body(
     Shapes: ``R (..., 3, 3)``, ``omega_world, v_world, p (..., 3)`` → ``(..., n, 3)`` m/s.
     """
     rel = feet_world - p[..., None, :]
-    w = np.broadcast_to(omega_world[..., None, :], rel.shape)
-    vel_world = v_world[..., None, :] + np.cross(w, rel)
-    return -np.einsum("...ji,...nj->...ni", R, vel_world)
+    vel_world = v_world[..., None, :] + cross3(omega_world[..., None, :], rel)
+    return -rotate_transpose(R, vel_world)
 
 
 def joint_rates(
@@ -63,13 +67,10 @@ def joint_rates(
     ``q̇_i = −J_i⁻¹ Rᵀ (ṗ + ω × (O_P_i − p))``, solved (never inverted).
     ``J (..., n, 3, 3)`` → ``(..., n, 3)`` rad/s.
     """
-    c_dot = foot_rate_body(R, omega_world, v_world, p, feet_world)
-    return np.linalg.solve(J, c_dot[..., None])[..., 0]
+    return solve3(J, foot_rate_body(R, omega_world, v_world, p, feet_world))
 
 
-def joint_accelerations(
-    q: np.ndarray,
-    qd: np.ndarray,
+def joint_rates_and_accelerations(
     J: np.ndarray,
     R: np.ndarray,
     omega_world: np.ndarray,
@@ -80,29 +81,35 @@ def joint_accelerations(
     feet_world: np.ndarray,
     lengths: np.ndarray,
     eta: np.ndarray,
-) -> np.ndarray:
-    """Joint accelerations that keep the feet planted, analytic (second derivative of the mapping).
+    *,
+    q: np.ndarray | None = None,
+    qd: np.ndarray | None = None,
+    trig: LegTrig | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """q̇ and q̈ that keep the feet planted, analytic, sharing one factorisation of J.
 
     With ``c = Rᵀ(O_P − p)`` the foot in the body frame, ``ω_b = Rᵀω`` and ``v_b = Rᵀṗ``:
-    ``c̈ = −(Rᵀp̈ − ω_b × v_b + Rᵀω̇ × c + ω_b × ċ)`` and ``J q̈ = c̈ − J̇ q̇``.
-    ``q, qd (..., n, 3)``, ``J (..., n, 3, 3)``; pose rates ``(..., 3)`` → ``(..., n, 3)`` rad/s².
+    ``ċ = −(v_b + ω_b × c)``, ``c̈ = −(Rᵀp̈ − ω_b × v_b + Rᵀω̇ × c + ω_b × ċ)``, and
+    ``J q̇ = ċ``, ``J q̈ = c̈ − J̇ q̇``. Give ``q`` or its ``trig`` (from :func:`ik`) for J̇q̇; a
+    given ``qd`` is used in J̇q̇ instead of the one computed here.
     """
 
     def to_body(v: np.ndarray) -> np.ndarray:
-        return np.einsum("...ji,...j->...i", R, v)
+        return rotate_transpose(R, v[..., None, :])[..., 0, :]
 
-    c = np.einsum("...ji,...nj->...ni", R, feet_world - p[..., None, :])
-    c_dot = foot_rate_body(R, omega_world, v_world, p, feet_world)
+    c = rotate_transpose(R, feet_world - p[..., None, :])
     w_b, v_b = to_body(omega_world), to_body(v_world)
     wd_b, a_b = to_body(omega_dot_world), to_body(a_world)
-    lin = a_b - np.cross(w_b, v_b)  # (..., 3)
-    c_ddot = -(
-        lin[..., None, :]
-        + np.cross(np.broadcast_to(wd_b[..., None, :], c.shape), c)
-        + np.cross(np.broadcast_to(w_b[..., None, :], c.shape), c_dot)
-    )
-    rhs = c_ddot - fk_bias_acceleration(q, qd, lengths, eta)
-    return np.linalg.solve(J, rhs[..., None])[..., 0]
+    c_dot = -(v_b[..., None, :] + cross3(w_b[..., None, :], c))
+    F = Factor3.of(J)
+    qd_out = F.solve(c_dot)
+    lin = a_b - cross3(w_b, v_b)  # (..., 3)
+    c_ddot = -(lin[..., None, :] + cross3(wd_b[..., None, :], c) + cross3(w_b[..., None, :], c_dot))
+    if trig is None:
+        assert q is not None, "give q or trig"
+        trig = leg_trig(q, lengths)
+    bias = fk_bias_acceleration(q, qd_out if qd is None else qd, lengths, eta, trig)
+    return qd_out, F.solve(c_ddot - bias)
 
 
 def estimate_pose(

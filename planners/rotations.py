@@ -72,7 +72,10 @@ def euler_rate_matrix(E: np.ndarray) -> np.ndarray:
 
 def euler_rates_to_omega(E: np.ndarray, Ed: np.ndarray) -> np.ndarray:
     """World angular velocity ω = W(E) Ė. ``(..., 3), (..., 3)`` → ``(..., 3)`` rad/s."""
-    return np.einsum("...ij,...j->...i", euler_rate_matrix(E), Ed)
+    W = euler_rate_matrix(E)
+    return (
+        W[..., 0] * Ed[..., 0, None] + W[..., 1] * Ed[..., 1, None] + W[..., 2] * Ed[..., 2, None]
+    )
 
 
 def euler_accels_to_omega_dot(E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray) -> np.ndarray:

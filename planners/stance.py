@@ -44,27 +44,37 @@ def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
     """Signed distance of ``points_xy (..., 2)`` to a CCW convex polygon ``(h, 2)`` → ``(...)``.
 
     Inside: the smallest distance to an edge line (exact for convex polygons). Outside, or for a
-    degenerate polygon (h < 3): minus the distance to the nearest boundary segment.
+    degenerate polygon (h < 3): minus the distance to the nearest boundary segment (computed only
+    for those points).
     """
     P = np.asarray(points_xy, dtype=float)
-    h = len(hull_ccw)
+    shape = P.shape[:-1]
+    P = P.reshape(-1, 2)
     a = hull_ccw
-    b = np.roll(hull_ccw, -1, axis=0) if h > 1 else hull_ccw
-    edge = b - a  # (h, 2)
-    length = np.linalg.norm(edge, axis=1)
-    rel = P[..., None, :] - a  # (..., h, 2)
-    # distance to each segment
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.einsum("...hk,hk->...h", rel, edge) / (length**2), 0.0, 1.0)
-    t = np.nan_to_num(t)
-    nearest = rel - t[..., None] * edge
-    seg_dist = np.linalg.norm(nearest, axis=-1).min(axis=-1)
-    if h < 3:
-        return -seg_dist
-    # inward normal of a CCW edge (dx, dy) is (−dy, dx)
-    line_dist = (rel[..., 0] * -edge[:, 1] + rel[..., 1] * edge[:, 0]) / length
-    inside_dist = line_dist.min(axis=-1)
-    return np.where(inside_dist >= 0.0, inside_dist, -seg_dist)
+    h = len(a)
+    edge = (np.roll(a, -1, axis=0) - a) if h > 1 else np.zeros_like(a)
+    out = np.empty(len(P))
+    if h >= 3:
+        length = np.linalg.norm(edge, axis=1)
+        nx, ny = -edge[:, 1] / length, edge[:, 0] / length  # inward unit normals
+        c = -(nx * a[:, 0] + ny * a[:, 1])
+        x, y = P[:, 0], P[:, 1]
+        inside = x * nx[0] + y * ny[0] + c[0]
+        for k in range(1, h):
+            np.minimum(inside, x * nx[k] + y * ny[k] + c[k], out=inside)
+        out[:] = inside
+        outside = inside < 0.0
+    else:
+        outside = np.ones(len(P), dtype=bool)
+    if outside.any():
+        Q = P[outside]
+        rel = Q[:, None, :] - a  # (k, h, 2)
+        len2 = np.sum(edge * edge, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.clip(np.einsum("khd,hd->kh", rel, edge) / len2, 0.0, 1.0)
+        t = np.nan_to_num(t)
+        out[outside] = -np.linalg.norm(rel - t[..., None] * edge, axis=-1).min(axis=-1)
+    return out.reshape(shape)
 
 
 @dataclass(frozen=True)

@@ -12,28 +12,34 @@ from __future__ import annotations
 
 import numpy as np
 
+from .kinematics import cross3, dot3
+from .pose import rotate_transpose
 from .robot import GRAVITY
-from .rotations import skew
 
 
 def foot_forces_min_norm(
     feet_world: np.ndarray, com_world: np.ndarray, mass: float, gravity: float = GRAVITY
 ) -> np.ndarray:
     """Minimum-norm ground reaction forces. ``feet_world (m, 3)``, ``com_world (n, 3)`` →
-    ``(n, m, 3)`` newtons, world frame."""
-    n, m = len(com_world), len(feet_world)
-    rel = feet_world[None, :, :] - com_world[:, None, :]  # (n, m, 3)
-    A = np.zeros((n, 6, 3 * m))
-    A[:, 0:3, :] = np.tile(np.eye(3), m)
-    A[:, 3:6, :] = np.concatenate(list(np.moveaxis(skew(rel), 1, 0)), axis=-1)
-    b = np.zeros((n, 6))
-    b[:, 2] = mass * gravity
-    f = np.einsum("nij,nj->ni", np.linalg.pinv(A), b)
-    return f.reshape(n, m, 3)
+    ``(n, m, 3)`` newtons, world frame.
+
+    Closed form: with ρ_i = P_i − P̄ (feet about their centroid), d = P̄ − c and F = m g ẑ, the
+    minimiser of Σ|f_i|² under Σ f_i = F, Σ (P_i − c) × f_i = 0 is ``f_i = F/m + μ × ρ_i``
+    with ``K μ = −d × F``, ``K = Σ (|ρ_i|² I − ρ_i ρ_iᵀ)`` (Lagrange conditions; K is constant
+    because the feet are planted, and regular unless they are collinear).
+    """
+    feet = np.asarray(feet_world, dtype=float)
+    m = len(feet)
+    rho = feet - feet.mean(axis=0)
+    K = np.eye(3) * np.sum(rho * rho) - rho.T @ rho
+    F = np.array([0.0, 0.0, mass * gravity])
+    d = feet.mean(axis=0) - np.asarray(com_world, dtype=float)  # (n, 3)
+    mu = np.linalg.solve(K, -cross3(d, F).T).T  # (n, 3)
+    return F / m + cross3(mu[:, None, :], rho[None, :, :])
 
 
 def joint_torques(J: np.ndarray, R: np.ndarray, forces_world: np.ndarray) -> np.ndarray:
     """``τ = −Jᵀ Rᵀ f``. ``J (n, m, 3, 3)``, ``R (n, 3, 3)``, ``forces_world (n, m, 3)`` →
     ``(n, m, 3)`` N·m."""
-    f_body = np.einsum("nji,nmj->nmi", R, forces_world)
-    return -np.einsum("nmji,nmj->nmi", J, f_body)
+    f_body = rotate_transpose(R, forces_world)
+    return -np.stack([dot3(J[..., :, k], f_body) for k in range(3)], axis=-1)

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import ik
-from .pose import feet_hip_from_pose, joint_accelerations, joint_rates
+from .kinematics import ik, leg_trig
+from .pose import feet_hip_from_pose, joint_rates_and_accelerations
 from .robot import JOINT_NAMES, Robot
 from .rotations import (
     euler_accels_to_omega_dot,
@@ -88,6 +88,7 @@ class MappedMotion:
 
     trajectory: Trajectory
     reachable: np.ndarray  # (n, m) bool
+    jacobian: np.ndarray  # (n, m, 3, 3) at q (identity where unreachable)
 
 
 def map_body_motion(
@@ -110,17 +111,21 @@ def map_body_motion(
     idx = stance.leg_index
     hip, eta = robot.hip_body[idx], robot.eta[idx]
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
-    sol = ik(feet_hip, robot.link_lengths, eta, with_jacobian=True)
-    assert sol.jacobian is not None
-    J = np.where(sol.reachable[..., None, None], sol.jacobian, np.eye(3))  # solvable everywhere
-    qd = joint_rates(J, R, omega, velocity, position, stance.feet_world)
-    qdd = joint_accelerations(
-        np.nan_to_num(sol.q), qd, J, R, omega, omega_dot, velocity, acceleration, position,
-        stance.feet_world, robot.link_lengths, eta,
+    sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True)
+    assert sol.jacobian is not None and sol.trig is not None
+    ok = sol.reachable
+    if ok.all():
+        J, trig = sol.jacobian, sol.trig
+    else:  # solvable everywhere; the NaN q marks what is unreachable
+        J = np.where(ok[..., None, None], sol.jacobian, np.eye(3))
+        trig = leg_trig(np.nan_to_num(sol.q), robot.link_lengths)
+    qd, qdd = joint_rates_and_accelerations(
+        J, R, omega, omega_dot, velocity, acceleration, position, stance.feet_world,
+        robot.link_lengths, eta, trig=trig,
     )  # fmt: skip
-    bad = ~sol.reachable[..., None]
-    qd = np.where(bad, np.nan, qd)
-    qdd = np.where(bad, np.nan, qdd)
+    if not ok.all():
+        qd = np.where(ok[..., None], qd, np.nan)
+        qdd = np.where(ok[..., None], qdd, np.nan)
     traj = Trajectory(
         support=stance.support,
         t=t,
@@ -134,7 +139,7 @@ def map_body_motion(
         qd=qd,
         qdd=qdd,
     )
-    return MappedMotion(traj, sol.reachable)
+    return MappedMotion(traj, sol.reachable, J)
 
 
 def map_euler_motion(

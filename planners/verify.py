@@ -15,9 +15,9 @@ from typing import Literal
 
 import numpy as np
 
-from .kinematics import fk, ik, jacobian
+from .kinematics import fk_from_trig, ik, jacobian_from_trig, leg_trig
 from .limits import Limits
-from .pose import feet_hip_from_pose
+from .pose import feet_hip_from_pose, rotate
 from .robot import JOINT_NAMES, Robot
 from .stance import Stance
 from .statics import foot_forces_min_norm, joint_torques
@@ -151,8 +151,10 @@ class _Ctx:
             if r.ndim == 3:
                 joint = str(self.joint_names[li, col % 3])
 
+        where = np.unravel_index(int(k) * flat.shape[1] + int(col), r.shape)
+
         def pick(a: np.ndarray) -> float:
-            return float(np.broadcast_to(a, r.shape).reshape(n, -1)[k, col])
+            return float(np.broadcast_to(a, r.shape)[where])  # no copy of the broadcast
 
         worst = WorstCase(
             time=float(self.t[k]),
@@ -223,7 +225,7 @@ def verify(
     checks.append(rate_check("joint_velocity", qd, lim.velocity, "rad/s"))
     checks.append(rate_check("joint_acceleration", qdd, lim.acceleration, "rad/s²"))
     if np.isfinite(lim.jerk).any() and len(t) >= 3:
-        jerk = np.gradient(qdd, t, axis=0)
+        jerk = np.gradient(qdd, t, axis=0, edge_order=2)  # 2nd order at the ends too
         checks.append(rate_check("joint_jerk", jerk, lim.jerk, "rad/s³ (numerical, from q̈)"))
     else:
         checks.append(
@@ -231,8 +233,9 @@ def verify(
         )
 
     # quasi-static torques at the back-end's q (NaN q propagates and fails)
-    J = jacobian(q, L, eta)
-    com = traj.position + np.einsum("nij,j->ni", R, robot.com)
+    trig = leg_trig(q, L)  # one trigonometric pass serves the Jacobian and the FK replay
+    J = jacobian_from_trig(trig, L, eta)
+    com = traj.position + R @ robot.com
     forces = foot_forces_min_norm(stance.feet_world, com, robot.mass)
     tau = joint_torques(J, R, forces)
     checks.append(rate_check("joint_torque", tau, lim.torque, "N·m (quasi-static, min-norm)"))
@@ -258,7 +261,7 @@ def verify(
     floor = lim.manipulability_floor
     checks.append(
         ctx.from_ratio(
-            "singularity", floor / np.maximum(w, 1e-300), w, np.full(1, floor), w - floor,
+            "singularity", _floor_ratio(w, floor), w, np.full(1, floor), w - floor,
             "normalised manipulability (r / Σl) |sin θ3| ≥ floor",
         )
     )  # fmt: skip
@@ -268,13 +271,13 @@ def verify(
     checks.append(
         ctx.from_ratio(
             "stability",
-            1.0 + (m_min - margin) / max(abs(m_min), 1e-3),  # > 1 exactly when margin < m_min
+            _floor_ratio(margin, m_min),
             margin, np.full(1, m_min), margin - m_min,
             "signed CoM margin in the support polygon ≥ minimum, m",
         )
     )  # fmt: skip
 
-    feet = traj.position[:, None, :] + np.einsum("nij,nmj->nmi", R, hip + fk(q, L, eta))
+    feet = traj.position[:, None, :] + rotate(R, hip + fk_from_trig(trig, L, eta))
     drift = np.linalg.norm(feet - stance.feet_world, axis=-1)  # (n, m)
     tol = lim.foot_drift_tol
     checks.append(
@@ -298,30 +301,47 @@ def _consistency(
     lim: Limits,
     opt: VerifyOptions,
 ) -> CheckResult:
-    """Trapezoid residuals: ``Δq/Δt − mean(q̇)`` against ``rtol · v_max`` and likewise for q̇, q̈.
+    """q̇ and q̈ against numerical derivatives of q (and q̇), relative to the joint's limits.
 
-    For smooth motion the residual is O(Δt²); a wrong sign or a velocity that does not belong to
-    its positions gives O(|q̇|).
+    - velocity level, per interval h: the corrected trapezoid rule (Euler–Maclaurin)
+      ``Δq/h − (q̇0 + q̇1)/2 + h (q̈1 − q̈0)/12``, O(h⁴) for smooth motion;
+    - acceleration level, on uniform grids: ``q̈_k − [2 (q₊ − 2 q + q₋)/h² − (q̇₊ − q̇₋)/(2h)]``,
+      O(h⁴) (error −h⁴ q⁽⁶⁾/360); on non-uniform grids the trapezoid rule for q̇ against q̈.
+
+    A velocity that does not belong to its positions (a wrong sign, a copy from elsewhere) leaves
+    a residual of the order of q̇ itself; a smooth plan leaves a residual of O(h⁴).
     """
     n = len(t)
     if n < 2:
         return CheckResult("consistency", "skipped", n_samples=n, detail="a single sample")
-    dt = np.diff(t)[:, None, None]
-    res_v = np.diff(q, axis=0) / dt - 0.5 * (qd[1:] + qd[:-1])
-    res_a = np.diff(qd, axis=0) / dt - 0.5 * (qdd[1:] + qdd[:-1])
+    h = np.diff(t)[:, None, None]
+    res_v = np.diff(q, axis=0) / h - 0.5 * (qd[1:] + qd[:-1]) + h * (qdd[1:] - qdd[:-1]) / 12.0
+    res_v = np.concatenate([res_v, np.zeros_like(q[:1])])  # interval k reported at sample k
+    uniform = n >= 3 and np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0.0)
+    if uniform:
+        h0 = t[1] - t[0]
+        est = 2.0 * (q[2:] - 2.0 * q[1:-1] + q[:-2]) / h0**2 - (qd[2:] - qd[:-2]) / (2.0 * h0)
+        res_a = np.concatenate([np.zeros_like(q[:1]), qdd[1:-1] - est, np.zeros_like(q[:1])])
+    else:
+        res_a = np.diff(qd, axis=0) / h - 0.5 * (qdd[1:] + qdd[:-1])
+        res_a = np.concatenate([res_a, np.zeros_like(q[:1])])
     tol_v = opt.consistency_rtol * np.where(np.isfinite(lim.velocity), lim.velocity, 1.0)
     tol_a = opt.consistency_rtol * np.where(np.isfinite(lim.acceleration), lim.acceleration, 1.0)
-    ratio = np.maximum(np.abs(res_v) / tol_v, np.abs(res_a) / tol_a)
-    use_v = np.abs(res_v) / tol_v >= np.abs(res_a) / tol_a
+    rv, ra = np.abs(res_v) / tol_v, np.abs(res_a) / tol_a
+    use_v = rv >= ra
     value = np.where(use_v, res_v, res_a)
-    limit = np.where(use_v, tol_v, tol_a)
-    # residual k belongs to the interval [t_k, t_k+1]; report it at its first sample
-    pad = np.zeros((1, *ratio.shape[1:]))
+    limit = np.broadcast_to(np.where(use_v, tol_v, tol_a), value.shape)
     return ctx.from_ratio(
-        "consistency",
-        np.concatenate([ratio, pad]),
-        np.concatenate([value, pad]),
-        np.concatenate([np.broadcast_to(limit, value.shape), pad + 1.0]),
-        np.concatenate([limit - np.abs(value), pad]),
-        f"q̇ and q̈ match Δq/Δt and Δq̇/Δt within {opt.consistency_rtol:g} of the limit",
-    )
+        "consistency", np.maximum(rv, ra), value, limit, limit - np.abs(value),
+        f"q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {opt.consistency_rtol:g} of "
+        "the limit",
+    )  # fmt: skip
+
+
+def _floor_ratio(value: np.ndarray, floor: float) -> np.ndarray:
+    """A ratio that exceeds 1 exactly when ``value < floor``: floor / value for a positive floor
+    (inf when value ≤ 0); for a floor ≤ 0, 1 + (floor − value) / 1 mm."""
+    if floor > 0:
+        with np.errstate(divide="ignore"):
+            return np.where(value > 0, floor / np.maximum(value, 1e-300), np.inf)
+    return 1.0 + (floor - value) / 1e-3

@@ -9,8 +9,8 @@ from planners.kinematics import fk, ik
 from planners.pose import (
     estimate_pose,
     feet_hip_from_pose,
-    joint_accelerations,
     joint_rates,
+    joint_rates_and_accelerations,
     tripod_rotation_paper,
 )
 from planners.rotations import euler_accels_to_omega_dot, euler_rates_to_omega, euler_to_matrix
@@ -63,20 +63,11 @@ def test_joint_rates_and_accelerations_match_numerical_derivatives_of_ik(robot) 
     omega = euler_rates_to_omega(E, Ed)
     omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
     qd = joint_rates(sol.jacobian, R, omega, pd, p, stance.feet_world)
-    qdd = joint_accelerations(
-        sol.q,
-        qd,
-        sol.jacobian,
-        R,
-        omega,
-        omega_dot,
-        pd,
-        pdd,
-        p,
-        stance.feet_world,
-        robot.link_lengths,
-        robot.eta,
-    )
+    qd2, qdd = joint_rates_and_accelerations(
+        sol.jacobian, R, omega, omega_dot, pd, pdd, p, stance.feet_world,
+        robot.link_lengths, robot.eta, q=sol.q,
+    )  # fmt: skip
+    np.testing.assert_allclose(qd2, qd, atol=1e-13)
 
     def q_at(tt):
         Et, _, _, pt, _, _ = pose_path(tt)

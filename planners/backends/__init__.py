@@ -1,0 +1,1 @@
+"""Planning back-ends; each registers by name in :mod:`planners.planning`."""

@@ -1,0 +1,300 @@
+"""The paper's back-end: quintic time law s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ along the straight posture path.
+
+With both ends at rest the path is only time-scaled, q(t) = Q(s(t/T)), so
+
+    q̇ = V(τ) / T,   q̈ = A(τ) / T²,   q⃛ = Jk(τ) / T³,
+    V = Q' s',   A = Q'' s'² + Q' s'',   Jk = Q''' s'³ + 3 Q'' s' s'' + Q' s'''
+
+and the minimum T for each limit follows in closed form from one dense pass over τ:
+``max|V| / v``, ``sqrt(max|A| / a)``, ``cbrt(max|Jk| / j)``, and for the torque-speed line
+``|τ_k| ≤ τ_stall (1 − |V_k| / (T ω0))`` ⇒ ``T ≥ |V_k| / (ω0 (1 − |τ_k| / τ_stall))`` per sample
+(quasi-static torques depend on the pose only). Each bound's peak is refined between grid
+points (a parabola through each sampled peak, error O(h³)), so T is the continuous optimum to
+~1e-9 relative, not a grid artefact; T is then raised by 1e-7 relative so that nothing exceeds.
+
+With non-zero start rates (retargeting) the scaling breaks: each coordinate of (p, E) follows the
+general quintic matching the start position, velocity and acceleration and ending at rest, and T
+comes from a 1-D search (geometric scan, then bisection) with the shared verifier.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..paths import PosturePath, quintic_s
+from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
+from ..robot import JOINT_NAMES
+from ..rotations import euler_accels_to_omega_dot, euler_rate_matrix
+from ..trajectory import Trajectory, map_euler_motion
+from ..verify import verify
+from ._common import (
+    check_straight_path,
+    map_path,
+    path_derivatives,
+    peak_to_mean_velocity,
+    straight_path,
+    time_grid,
+    violation_message,
+)
+
+DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
+SAFETY = 1e-7  # relative: T* (1 + SAFETY) covers the O(h³) peak refinement; ratio 1 − 1e-7
+RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "joint_torque", "torque_speed")
+
+
+def _time_law(tau: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s, s1, s2, _ = quintic_s(tau)
+    return s, s1 / T, s2 / T**2
+
+
+class QuinticBackend:
+    info: ClassVar[BackendInfo] = BackendInfo(
+        name="quintic",
+        summary="the paper's quintic time law; exact minimal T in closed form (time scaling)",
+        moving_start=True,
+    )
+
+    def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
+        if not problem.start.at_rest:
+            return _retarget(problem, deadline)
+        violation = check_straight_path(problem)
+        if violation is not None:
+            return BackendOutput(
+                Status.INFEASIBLE, None, violation_message(violation), {"violation": violation}
+            )
+        path = straight_path(problem)
+        bounds = minimum_duration(problem, path)
+        details: dict[str, Any] = {"bounds": bounds}
+        T_min = bounds["T_min"]
+        if not math.isfinite(T_min):
+            return BackendOutput(
+                Status.LIMITS_TOO_TIGHT,
+                None,
+                f"no duration meets the limits: {bounds['binding']['limit']} at "
+                f"{bounds['binding']['joint']} (quasi-static torque exceeds what the servo gives)",
+                details,
+            )
+        opt = problem.options
+        if opt.duration is not None:
+            T = opt.duration
+            details["t_search"] = "fixed"
+            details["min_feasible_T"] = T_min
+        elif opt.t_search == "iterative":
+            found = iterative_search(problem, path, deadline)
+            if found is None:
+                return BackendOutput(
+                    Status.BUDGET_EXCEEDED, None, "iterative T search ran out of budget", details
+                )
+            T, n_iter = found
+            details.update(t_search="iterative", iterations=n_iter, step=opt.iterative_step)
+        else:
+            T = T_min
+            details["t_search"] = "closed_form"
+        t = time_grid(T, opt.dt)
+        if len(t) > opt.max_samples:
+            return BackendOutput(
+                Status.INFEASIBLE, None,
+                f"T = {T:.3f} s at dt = {opt.dt} s needs {len(t)} samples, over the cap "
+                f"of {opt.max_samples}", details,
+            )  # fmt: skip
+        traj = map_path(problem, path, t, *_time_law(t / T, T)).trajectory
+        details.update(T=T, dt=float(t[1] - t[0]) if len(t) > 1 else 0.0)
+        details["peak_to_mean_velocity"] = peak_to_mean_velocity(traj)
+        if opt.duration is not None and T < T_min * (1 - 1e-9):
+            return BackendOutput(
+                Status.INFEASIBLE, traj,
+                f"T = {T:.4f} s is shorter than the minimum feasible {T_min:.4f} s "
+                f"({bounds['binding']['limit']} of {bounds['binding']['joint']})", details,
+            )  # fmt: skip
+        return BackendOutput(Status.OK, traj, "", details)
+
+
+def _refined_peak(val: np.ndarray) -> tuple[float, tuple[int, ...]]:
+    """Maximum over τ of every series ``val (k, ...)``, refined by a parabola through each
+    series' sampled peak and its neighbours (error O(h³)); returns (peak, index of the series
+    and sample that holds it)."""
+    k = np.argmax(val, axis=0)
+    km, kp = np.maximum(k - 1, 0), np.minimum(k + 1, len(val) - 1)
+    f0 = np.take_along_axis(val, k[None], 0)[0]
+    fm = np.take_along_axis(val, km[None], 0)[0]
+    fp = np.take_along_axis(val, kp[None], 0)[0]
+    curv = 2.0 * f0 - fm - fp
+    interior = (k > 0) & (k < len(val) - 1) & (curv > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        peak = np.where(interior, f0 + (fp - fm) ** 2 / (8.0 * curv), f0)
+    where = np.unravel_index(int(np.argmax(peak)), peak.shape)
+    return float(peak[where]), (int(k[where]), *map(int, where))
+
+
+def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, Any]:
+    """Closed-form minimal T of the quintic along ``path`` (see the module docstring).
+
+    Returns ``{velocity, acceleration, [jerk], [torque_speed], min_duration: T bounds in s,
+    T_min, binding: {limit, joint, tau}}``; ``T_min`` is inf when quasi-static torques alone
+    exceed the torque limits somewhere on the path.
+    """
+    lim = problem.limits
+    tau = np.linspace(0.0, 1.0, DENSE)
+    _, s1, s2, s3 = (a[:, None, None] for a in quintic_s(tau))
+    jerk_on = bool(np.isfinite(lim.jerk).any())
+    pd = path_derivatives(problem, path, quintic_s(tau)[0], third=jerk_on)
+    support = problem.stance.support
+
+    def joint(leg: int, j: int) -> str:  # full joint name
+        return f"{support[leg]}.{JOINT_NAMES[j]}"
+
+    torque_use = np.maximum(np.abs(pd.tau) / lim.torque, np.abs(pd.tau) / lim.tau_stall)
+    if np.any(torque_use >= 1.0):  # at rest already: no duration helps
+        k, leg, j = (int(i) for i in np.unravel_index(int(np.argmax(torque_use)), torque_use.shape))
+        return {
+            "torque": math.inf,
+            "T_min": math.inf,
+            "binding": {"limit": "torque", "joint": joint(leg, j), "tau": float(tau[k])},
+        }
+
+    V = pd.d1 * s1  # q̇ · T
+    series: dict[str, np.ndarray] = {
+        "velocity": np.abs(V) / lim.velocity,  # T ≥ this
+        "acceleration": np.sqrt(np.abs(pd.d2 * s1**2 + pd.d1 * s2) / lim.acceleration),
+    }
+    if jerk_on:
+        assert pd.d3 is not None
+        Jk = pd.d3 * s1**3 + 3.0 * pd.d2 * s1 * s2 + pd.d1 * s3
+        series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
+    if np.isfinite(lim.omega_no_load).any():
+        series["torque_speed"] = np.abs(V) / (
+            lim.omega_no_load * (1.0 - np.abs(pd.tau) / lim.tau_stall)
+        )
+    bounds: dict[str, Any] = {}
+    T_best = problem.options.min_duration
+    binding: dict[str, Any] = {"limit": "min_duration", "joint": None, "tau": None}
+    for name, val in series.items():
+        T_name, (k, leg, j) = _refined_peak(val)
+        bounds[name] = T_name
+        if T_name > T_best:
+            T_best = T_name
+            binding = {"limit": name, "joint": joint(leg, j), "tau": float(tau[k])}
+    bounds["min_duration"] = problem.options.min_duration
+    if T_best <= 0:  # start equals goal: nothing moves
+        T_best = max(problem.options.dt, problem.options.min_duration)
+    return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding}
+
+
+def rate_checks_pass(problem: PlanningProblem, traj: Trajectory) -> bool:
+    rep = verify(problem.robot, problem.stance, traj, problem.limits)
+    return all(rep[c].passed for c in RATE_CHECKS)
+
+
+def iterative_search(
+    problem: PlanningProblem, path: PosturePath, deadline: float
+) -> tuple[float, int] | None:
+    """The paper's search: T = step, 2·step, … until every rate and torque check passes on the
+    trajectory sampled at the dense τ grid. Returns (T, iterations), or None when the deadline
+    passes first."""
+    opt = problem.options
+    step = opt.iterative_step
+    T = max(step, math.ceil(opt.min_duration / step - 1e-12) * step)
+    n = 0
+    tau = np.linspace(0.0, 1.0, DENSE)  # checked densely: the output grid may be too coarse
+    while time.perf_counter() < deadline:
+        n += 1
+        t = tau * T
+        traj = map_path(problem, path, t, *_time_law(tau, T)).trajectory
+        if rate_checks_pass(problem, traj):
+            return T, n
+        T += step
+    return None
+
+
+# ---- retargeting from a moving start ---------------------------------------------------------
+
+_M = np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]])
+
+
+def general_quintic(
+    x0: np.ndarray, v0: np.ndarray, a0: np.ndarray, x1: np.ndarray, T: float, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per coordinate: x(0) = x0, ẋ(0) = v0, ẍ(0) = a0, x(T) = x1, ẋ(T) = ẍ(T) = 0.
+    Vectors ``(d,)``, times ``(n,)`` → x, ẋ, ẍ ``(n, d)``."""
+    c0, c1, c2 = x0, v0 * T, 0.5 * a0 * T**2
+    rhs = np.stack([x1 - c0 - c1 - c2, -c1 - 2 * c2, -2 * c2])  # (3, d)
+    c3, c4, c5 = np.linalg.solve(_M, rhs)
+    tau = (t / T)[:, None]
+    x = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
+    xd = (c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))) / T
+    xdd = (2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))) / T**2
+    return x, xd, xdd
+
+
+def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Ė0 = W⁻¹ ω0 and Ë0 = W⁻¹ (ω̇0 − Ẇ Ė0) at the start pose."""
+    st = problem.start
+    W = euler_rate_matrix(st.euler)
+    if abs(math.cos(st.euler[1])) < 1e-6:
+        raise ValueError("start.euler: pitch at ±90° is an Euler singularity; rates undefined")
+    Ed = np.linalg.solve(W, st.omega)
+    Wd_Ed = euler_accels_to_omega_dot(st.euler, Ed, np.zeros(3))
+    Edd = np.linalg.solve(W, st.omega_dot - Wd_Ed)
+    return Ed, Edd
+
+
+def _retarget_trajectory(problem: PlanningProblem, T: float, t: np.ndarray) -> Trajectory:
+    st, g = problem.start, problem.goal
+    Ed0, Edd0 = start_euler_rates(problem)
+    p, pd, pdd = general_quintic(st.position, st.velocity, st.acceleration, g.position, T, t)
+    E, Ed, Edd = general_quintic(st.euler, Ed0, Edd0, g.euler, T, t)
+    return map_euler_motion(problem.robot, problem.stance, t, p, pd, pdd, E, Ed, Edd).trajectory
+
+
+def _retarget(problem: PlanningProblem, deadline: float) -> BackendOutput:
+    opt = problem.options
+    if opt.path != "euler":
+        raise ValueError("options.path: retargeting from a moving start supports 'euler' only")
+    details: dict[str, Any] = {"retarget": True}
+
+    def feasible(T: float) -> bool:
+        t = np.linspace(0.0, T, 201)
+        traj = _retarget_trajectory(problem, T, t)
+        return verify(problem.robot, problem.stance, traj, problem.limits).feasible
+
+    if opt.duration is not None:
+        T = opt.duration
+        details["t_search"] = "fixed"
+    else:
+        T_lo, T_hi = max(opt.min_duration, 0.02), None
+        prev = None
+        T_try = T_lo
+        n = 0
+        while T_try < 60.0:
+            if time.perf_counter() > deadline:
+                return BackendOutput(Status.BUDGET_EXCEEDED, None, "T search ran out of budget")
+            n += 1
+            if feasible(T_try):
+                T_hi = T_try
+                break
+            prev, T_try = T_try, T_try * 1.25
+        if T_hi is None:
+            return BackendOutput(
+                Status.INFEASIBLE, None, "no T up to 60 s gives a feasible retargeting quintic",
+                details,
+            )  # fmt: skip
+        lo = prev if prev is not None else T_hi
+        while prev is not None and T_hi - lo > 1e-4 * T_hi:
+            if time.perf_counter() > deadline:
+                break
+            n += 1
+            mid = 0.5 * (lo + T_hi)
+            if feasible(mid):
+                T_hi = mid
+            else:
+                lo = mid
+        T = T_hi
+        details.update(t_search="scan+bisection", evaluations=n)
+    t = time_grid(T, opt.dt)
+    traj = _retarget_trajectory(problem, T, t)
+    details.update(T=T, dt=float(t[1] - t[0]) if len(t) > 1 else 0.0)
+    return BackendOutput(Status.OK, traj, "", details)

@@ -1,0 +1,250 @@
+"""The planning interface shared by every back-end (DESIGN.md §5).
+
+A :class:`PlanningProblem` goes in; a :class:`PlanResult` comes out of :func:`plan`, whichever
+back-end made it. :func:`plan` times the back-end, then runs the shared verifier on its
+trajectory; the verifier has the last word (a back-end that says "ok" about a trajectory that
+fails a check gets status ``infeasible``).
+
+Back-ends are small classes behind the :class:`Backend` protocol, registered by name. Built-in
+ones are registered as import paths so that heavy dependencies load only when used.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from .limits import Limits
+from .paths import PathKind
+from .robot import Robot
+from .stance import Stance
+from .trajectory import Trajectory
+from .verify import FeasibilityReport, verify
+
+
+class Status(StrEnum):
+    OK = "ok"  # a trajectory that passes every check
+    INFEASIBLE = "infeasible"  # no trajectory of this kind meets the request; the report says why
+    LIMITS_TOO_TIGHT = "limits_too_tight"  # no duration satisfies the limits (e.g. torque at rest)
+    BUDGET_EXCEEDED = "budget_exceeded"  # the compute budget ran out first
+    SOLVER_FAILED = "solver_failed"  # a numerical solver gave up
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """Body pose and (optionally) its rates, world frame: position p (m), Euler E (rad),
+    velocity ṗ, acceleration p̈, angular velocity ω and acceleration ω̇. Vectors ``(3,)``."""
+
+    position: np.ndarray
+    euler: np.ndarray
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    omega: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    omega_dot: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        for name in ("position", "euler", "velocity", "acceleration", "omega", "omega_dot"):
+            v = np.array(getattr(self, name), dtype=float)
+            if v.shape != (3,):
+                raise ValueError(f"{name} must have 3 components, got shape {v.shape}")
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"{name} must be finite, got {v.tolist()}")
+            v.setflags(write=False)
+            object.__setattr__(self, name, v)
+
+    @property
+    def at_rest(self) -> bool:
+        return not any(
+            np.any(getattr(self, n)) for n in ("velocity", "acceleration", "omega", "omega_dot")
+        )
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How to plan.
+
+    Attributes:
+        path: posture path, ``"euler"`` (linear in Euler angles, the paper) or ``"geodesic"``.
+        duration: a fixed transition time T (s); None asks for the minimal one.
+        min_duration: a floor on the minimal T (s).
+        dt: output sample period (s).
+        budget_s: compute budget (s); past it the result is ``budget_exceeded``.
+        t_search: how the quintic finds the minimal T: ``"closed_form"`` (time-scaling law) or
+            ``"iterative"`` (the paper: increase T by ``iterative_step`` until the check passes).
+        iterative_step: step of the iterative search (s).
+    """
+
+    path: PathKind = "euler"
+    duration: float | None = None
+    min_duration: float = 0.0
+    dt: float = 0.01
+    budget_s: float = 10.0
+    t_search: str = "closed_form"
+    iterative_step: float = 0.01
+    max_samples: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        if self.path not in ("euler", "geodesic"):
+            raise ValueError(f"options.path must be 'euler' or 'geodesic', got {self.path!r}")
+        if self.t_search not in ("closed_form", "iterative"):
+            raise ValueError(
+                f"options.t_search must be closed_form or iterative: {self.t_search!r}"
+            )
+        for name in ("dt", "budget_s", "iterative_step"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"options.{name} must be a positive number, got {v!r}")
+        if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"options.duration must be > 0 s, got {self.duration!r}")
+        if not (math.isfinite(self.min_duration) and self.min_duration >= 0):
+            raise ValueError(f"options.min_duration must be >= 0 s, got {self.min_duration!r}")
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    robot: Robot
+    stance: Stance
+    start: BodyState
+    goal: BodyState
+    limits: Limits
+    options: PlanOptions = field(default_factory=PlanOptions)
+
+    @classmethod
+    def create(
+        cls,
+        robot: Robot,
+        goal_euler: Any,
+        *,
+        goal_position: Any = None,
+        stance: Stance | None = None,
+        start: BodyState | None = None,
+        limits: Limits | None = None,
+        **options: Any,
+    ) -> PlanningProblem:
+        """Convenience: defaults are the robot's standing stance, level start, robot limits."""
+        p0 = robot.default_body_position
+        goal = BodyState(
+            position=p0 if goal_position is None else np.asarray(goal_position, float),
+            euler=np.asarray(goal_euler, float),
+        )
+        return cls(
+            robot=robot,
+            stance=stance or Stance.default(robot),
+            start=start or BodyState(position=p0, euler=np.zeros(3)),
+            goal=goal,
+            limits=limits or Limits.from_robot(robot),
+            options=PlanOptions(**options),
+        )
+
+
+@dataclass(frozen=True)
+class BackendOutput:
+    """What a back-end hands back to :func:`plan` before verification."""
+
+    status: Status
+    trajectory: Trajectory | None
+    message: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    backend: str
+    status: Status
+    message: str
+    trajectory: Trajectory | None
+    report: FeasibilityReport | None
+    details: dict[str, Any]
+    compute_time: float  # s, back-end plus verification
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+
+@dataclass(frozen=True)
+class BackendInfo:
+    name: str
+    summary: str
+    baseline: bool = False
+    fixed_duration: bool = True
+    minimal_duration: bool = True
+    moving_start: bool = False
+    paths: tuple[str, ...] = ("euler", "geodesic")
+    requires: tuple[str, ...] = ()
+
+
+class Backend(Protocol):
+    info: ClassVar[BackendInfo]
+
+    def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
+        """Plan; ``deadline`` is a ``time.perf_counter()`` value past which to give up."""
+        ...
+
+
+_REGISTRY: dict[str, str | Callable[[], Backend]] = {
+    "quintic": "planners.backends.quintic:QuinticBackend",
+    "step": "planners.backends.baselines:StepBackend",
+    "linear": "planners.backends.baselines:LinearBackend",
+}
+
+
+def register(name: str, factory: str | Callable[[], Backend]) -> None:
+    """Register a back-end under ``name``: a ``"module:Class"`` path or a factory."""
+    _REGISTRY[name] = factory
+
+
+def backend_names() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def get_backend(name: str) -> Backend:
+    try:
+        entry = _REGISTRY[name]
+    except KeyError:
+        raise KeyError(f"unknown backend {name!r}; backends are {backend_names()}") from None
+    if isinstance(entry, str):
+        module, _, attr = entry.partition(":")
+        factory: Callable[[], Backend] = getattr(importlib.import_module(module), attr)
+    else:
+        factory = entry
+    return factory()
+
+
+def list_backends() -> list[BackendInfo]:
+    """What each registered back-end supports."""
+    return [get_backend(n).info for n in backend_names()]
+
+
+def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
+    """Plan with the named back-end and verify the result with the shared verifier."""
+    impl = get_backend(backend)
+    info = impl.info
+    if problem.options.path not in info.paths:
+        raise ValueError(f"backend {backend!r} supports paths {list(info.paths)}")
+    if not problem.start.at_rest and not info.moving_start:
+        raise ValueError(f"backend {backend!r} needs a start at rest (start rates must be zero)")
+    t0 = time.perf_counter()
+    out = impl.solve(problem, t0 + problem.options.budget_s)
+    report = None
+    status = out.status
+    message = out.message
+    if out.trajectory is not None:
+        report = verify(problem.robot, problem.stance, out.trajectory, problem.limits)
+        if status == Status.OK and not report.feasible:
+            status = Status.INFEASIBLE
+            message = (message + "; " if message else "") + report.summary()
+    elapsed = time.perf_counter() - t0
+    if status == Status.OK and elapsed > problem.options.budget_s:
+        status, message = (
+            Status.BUDGET_EXCEEDED,
+            f"took {elapsed:.3f} s of a {problem.options.budget_s} s budget",
+        )
+    return PlanResult(info.name, status, message, out.trajectory, report, out.details, elapsed)
