@@ -7,6 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from .limits import Limits
+from .robot import JOINT_NAMES, LEG_NAMES
+from .trajectory import Trajectory
 from .workspace import CATEGORIES, WorkspaceMap
 
 _COLOURS = {
@@ -17,6 +20,7 @@ _COLOURS = {
     "tibia": "#9467bd",
     "singularity": "#d62728",
     "stability": "#000000",
+    "unevaluated": "#ffffff",
 }
 
 
@@ -50,10 +54,12 @@ def workspace_slice_png(
     cat = ws.binding()[translation_index][k]  # (n_pitch, n_roll)
     cmap = ListedColormap([_COLOURS[c] for c in CATEGORIES])
     fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
-    extent = (
-        float(np.degrees(roll[0])), float(np.degrees(roll[-1])),
-        float(np.degrees(pitch[0])), float(np.degrees(pitch[-1])),
-    )  # fmt: skip
+
+    def span(a: np.ndarray) -> tuple[float, float]:  # a single value still gets a visible cell
+        lo, hi = float(np.degrees(a[0])), float(np.degrees(a[-1]))
+        return (lo - 0.5, hi + 0.5) if hi == lo else (lo, hi)
+
+    extent = (*span(roll), *span(pitch))
     ax.imshow(
         cat, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=len(CATEGORIES) - 0.5,
         aspect="auto", interpolation="nearest",
@@ -69,6 +75,34 @@ def workspace_slice_png(
         handles=[Patch(color=_COLOURS[CATEGORIES[i]], label=CATEGORIES[i]) for i in present],
         loc="upper right", fontsize=8, framealpha=0.8,
     )  # fmt: skip
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def plan_png(traj: Trajectory, limits: Limits, *, title: str | None = None) -> bytes:
+    """PNG of joint angles and velocities against their limits, one column per joint type."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), dpi=100, sharex=True)
+    idx = [LEG_NAMES.index(leg) for leg in traj.support]
+    for j, joint in enumerate(JOINT_NAMES):
+        ax_q, ax_v = axes[0, j], axes[1, j]
+        for k, leg in enumerate(traj.support):
+            (line,) = ax_q.plot(traj.t, np.degrees(traj.q[:, k, j]), label=leg)
+            ax_v.plot(traj.t, np.degrees(traj.qd[:, k, j]), color=line.get_color())
+            for bound in (limits.q_min[idx[k], j], limits.q_max[idx[k], j]):
+                ax_q.axhline(np.degrees(bound), color=line.get_color(), ls=":", lw=0.8)
+        if np.isfinite(limits.velocity[j]):
+            for sign in (-1, 1):
+                ax_v.axhline(sign * np.degrees(limits.velocity[j]), color="k", ls="--", lw=1)
+        ax_q.set_title(joint)
+        ax_q.set_ylabel("angle, deg")
+        ax_v.set_ylabel("velocity, deg/s")
+        ax_v.set_xlabel("t, s")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    fig.suptitle(title or "joint angles and velocities (dotted/dashed: limits)")
+    fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", bbox_inches="tight")
     plt.close(fig)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,6 +34,7 @@ from .stance import Stance, convex_hull_ccw, signed_margin
 
 LEG_BITS = ("reach", "coxa", "femur", "tibia", "singularity")
 STABILITY_BIT = 30
+UNEVALUATED = np.uint32(1 << 31)  # cells left out when the compute budget ran out
 _BLOCK = 8192  # poses per block: temporaries stay in cache
 
 
@@ -48,7 +50,9 @@ def failure_names(code: int) -> list[str]:
     return names
 
 
-CATEGORIES = ("feasible", "reach", "coxa", "femur", "tibia", "singularity", "stability")
+CATEGORIES = (
+    "feasible", "reach", "coxa", "femur", "tibia", "singularity", "stability", "unevaluated",
+)  # fmt: skip
 
 
 def binding_category(codes: np.ndarray) -> np.ndarray:
@@ -63,6 +67,7 @@ def binding_category(codes: np.ndarray) -> np.ndarray:
         for i in range(6):
             mask |= ((codes >> (5 * i + k)) & 1).astype(bool)
         out[mask] = k + 1
+    out[(codes & UNEVALUATED) != 0] = 7
     return out
 
 
@@ -111,10 +116,13 @@ class PoseChecker:
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
         self.edges = _edge_lines(self.hull) if len(self.hull) >= 3 else None
 
-    def codes(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
-        """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint32."""
-        out = np.empty(len(p), dtype=np.uint32)
+    def codes(self, p: np.ndarray, R: np.ndarray, deadline: float | None = None) -> np.ndarray:
+        """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint32. Past
+        ``deadline`` (a ``time.perf_counter()`` value) the remaining cells are UNEVALUATED."""
+        out = np.full(len(p), UNEVALUATED, dtype=np.uint32)
         for s in range(0, len(p), _BLOCK):
+            if deadline is not None and time.perf_counter() > deadline:
+                break
             out[s : s + _BLOCK] = self._codes_block(p[s : s + _BLOCK], R[s : s + _BLOCK])
         return out
 
@@ -228,13 +236,25 @@ class WorkspaceMap:
         return self.codes == 0
 
     @property
+    def complete(self) -> bool:
+        """False when the compute budget ran out before every cell was evaluated."""
+        return not bool(np.any(self.codes & UNEVALUATED))
+
+    @property
+    def evaluated_fraction(self) -> float:
+        return float(np.mean((self.codes & UNEVALUATED) == 0))
+
+    @property
     def feasible_fraction(self) -> float:
-        return float(self.mask.mean())
+        """Share of feasible cells among those evaluated."""
+        evaluated = (self.codes & UNEVALUATED) == 0
+        return float(self.mask.sum() / evaluated.sum()) if evaluated.any() else 0.0
 
     def failure_counts(self) -> dict[str, int]:
         """How many cells fail each constraint (a cell may fail several)."""
         counts: dict[str, int] = {}
         flat = self.codes.ravel()
+        flat = flat[(flat & UNEVALUATED) == 0]
         for i, leg in enumerate(LEG_NAMES):
             for k, what in enumerate(LEG_BITS):
                 n = int(((flat >> (5 * i + k)) & 1).sum())
@@ -262,11 +282,15 @@ def grid_poses(robot: Robot, grid: GridSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def map_workspace(
-    robot: Robot, stance: Stance, grid: GridSpec, limits: Limits | None = None
+    robot: Robot,
+    stance: Stance,
+    grid: GridSpec,
+    limits: Limits | None = None,
+    deadline: float | None = None,
 ) -> WorkspaceMap:
-    """Q_N over ``grid`` (direct definition)."""
+    """Q_N over ``grid`` (direct definition); see :attr:`WorkspaceMap.complete` for budgets."""
     p, R = grid_poses(robot, grid)
-    codes = PoseChecker(robot, stance, limits).codes(p, R)
+    codes = PoseChecker(robot, stance, limits).codes(p, R, deadline)
     return WorkspaceMap(grid, codes.reshape(grid.shape))
 
 

@@ -1,0 +1,226 @@
+"""API models ↔ core objects. Thin: validation lives in the models and in the core; this maps
+core errors to request fields (:class:`RequestError` → 422) and arrays to JSON-safe lists."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from hexapose_client import models as m
+from pydantic import ValidationError
+
+from planners import JOINT_NAMES, LEG_NAMES, Robot, Stance, get_preset
+from planners.limits import Limits
+from planners.planning import BodyState, PlanningProblem, PlanOptions, PlanResult
+from planners.trajectory import Trajectory
+from planners.verify import FeasibilityReport
+
+from .settings import Settings
+
+
+class RequestError(Exception):
+    """A request that is well-formed JSON but invalid for the core; answered with 422."""
+
+    def __init__(self, loc: Sequence[str | int], msg: str, value: Any = None) -> None:
+        super().__init__(msg)
+        self.errors = [
+            {"loc": ["body", *loc], "msg": msg, "type": "value_error", "input": jsonable(value)}
+        ]
+
+
+class CapExceededError(RequestError):
+    """A request over one of the server's caps (grid points, samples, backends)."""
+
+
+def resolve_robot(ref: str | dict[str, Any]) -> Robot:
+    if isinstance(ref, str):
+        try:
+            return get_preset(ref)
+        except KeyError as e:
+            raise RequestError(["robot"], str(e.args[0]), ref) from None
+    try:
+        return Robot.model_validate(ref)
+    except ValidationError as e:
+        err = e.errors()[0]
+        loc = ["robot", *[str(x) for x in err["loc"]]]
+        raise RequestError(loc, f"{len(e.errors())} error(s); first: {err['msg']}",
+                           err.get("input")) from None  # fmt: skip
+
+
+def build_stance(robot: Robot, spec: m.StanceSpec | None, loc: str = "stance") -> Stance:
+    spec = spec or m.StanceSpec()
+    support = tuple(spec.support) if spec.support is not None else LEG_NAMES
+    try:
+        stance = Stance.default(robot, support)
+        if spec.feet_world:
+            extra = sorted(set(spec.feet_world) - set(stance.support))
+            if extra:
+                raise ValueError(f"feet_world given for legs {extra} that are not in support")
+            feet = stance.feet_world.copy()
+            for i, leg in enumerate(stance.support):
+                if leg in spec.feet_world:
+                    feet[i] = spec.feet_world[leg]
+            stance = Stance(stance.support, feet)
+        if len(stance.hull()) < 3:
+            raise ValueError("the support feet are collinear: no support polygon")
+    except ValueError as e:
+        raise RequestError([loc], str(e), spec.model_dump()) from None
+    return stance
+
+
+def build_limits(robot: Robot, override: m.LimitsOverride | None) -> Limits:
+    if override is None:
+        return Limits.from_robot(robot)
+    kw: dict[str, Any] = {}
+    for name in ("velocity", "acceleration", "jerk", "torque"):
+        v = getattr(override, name)
+        if v is not None:
+            kw[name] = np.array([v.coxa, v.femur, v.tibia])
+    for name, base in (("q_min", robot.q_min), ("q_max", robot.q_max)):
+        per_leg = getattr(override, name)
+        if per_leg:
+            arr = np.array(base, dtype=float)
+            for leg, v in per_leg.items():
+                arr[LEG_NAMES.index(leg)] = [v.coxa, v.femur, v.tibia]
+            kw[name] = arr
+    for name in ("min_stability_margin", "manipulability_floor", "foot_drift_tol"):
+        v = getattr(override, name)
+        if v is not None:
+            kw[name] = v
+    try:
+        return Limits.from_robot(robot, **kw)
+    except ValueError as e:
+        raise RequestError(["limits"], str(e), override.model_dump(exclude_none=True)) from None
+
+
+def body_state(robot: Robot, pose: m.Pose | m.StartState, loc: str) -> BodyState:
+    pos = robot.default_body_position if pose.position is None else np.array(pose.position)
+    rates: dict[str, Any] = {}
+    if isinstance(pose, m.StartState):
+        rates = {
+            k: np.array(getattr(pose, k))
+            for k in ("velocity", "acceleration", "omega", "omega_dot")
+        }
+    if abs(math.cos(pose.euler[1])) < 1e-6:
+        raise RequestError([loc, "euler"], "pitch at ±90° is an Euler singularity", pose.euler)
+    return BodyState(position=pos, euler=np.array(pose.euler), **rates)
+
+
+def budget(requested: float | None, settings: Settings) -> float:
+    b = settings.default_budget_s if requested is None else requested
+    if b > settings.max_budget_s:
+        msg = f"budget {b} s exceeds the cap max_budget_s = {settings.max_budget_s}"
+        raise CapExceededError(["options", "budget_s"], msg, b)
+    return b
+
+
+def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
+    robot = resolve_robot(req.robot)
+    o = req.options
+    if o.duration is not None and o.duration / o.dt > settings.max_samples:
+        raise CapExceededError(["options", "dt"],
+                          f"duration / dt = {o.duration / o.dt:.0f} samples exceeds the cap "
+                          f"max_samples = {settings.max_samples}", o.dt)  # fmt: skip
+    try:
+        options = PlanOptions(
+            path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
+            budget_s=budget(o.budget_s, settings), t_search=o.t_search,
+            iterative_step=o.iterative_step, max_samples=settings.max_samples,
+        )  # fmt: skip
+    except ValueError as e:
+        raise RequestError(["options"], str(e), o.model_dump()) from None
+    return PlanningProblem(
+        robot=robot,
+        stance=build_stance(robot, req.stance),
+        start=body_state(robot, req.start, "start"),
+        goal=body_state(robot, req.goal, "goal"),
+        limits=build_limits(robot, req.limits),
+        options=options,
+    )
+
+
+# ---- core → API ------------------------------------------------------------------------------
+
+
+def jsonable(x: Any) -> Any:
+    """numpy and non-finite floats → JSON-safe values (NaN/±Inf → None)."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, bytes | bytearray):
+        text = bytes(x[:500]).decode("utf-8", errors="replace")
+        return text + ("…" if len(x) > 500 else "")
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _rows(a: np.ndarray) -> list[list[float | None]]:
+    a = np.asarray(a, dtype=float).reshape(len(a), -1)
+    if np.isfinite(a).all():
+        return a.tolist()
+    return [[v if math.isfinite(v) else None for v in row] for row in a.tolist()]
+
+
+def report_model(rep: FeasibilityReport) -> m.Report:
+    checks = []
+    for c in rep.checks:
+        w = None
+        if c.worst is not None:
+            w = m.WorstCase.model_validate(jsonable(c.worst.__dict__))
+        checks.append(m.Check(name=c.name, status=c.status, worst=w, n_failed=c.n_failed,
+                              n_samples=c.n_samples, first_failure_time=c.first_failure_time,
+                              detail=c.detail))  # fmt: skip
+    return m.Report(feasible=rep.feasible, summary=rep.summary(), checks=checks,
+                    min_normal_force=jsonable(rep.min_normal_force))  # fmt: skip
+
+
+def columns(traj: Trajectory) -> m.TrajectoryColumns:
+    return m.TrajectoryColumns.model_construct(
+        joint_names=traj.joint_names,
+        times=traj.t.tolist(),
+        positions=_rows(traj.q),
+        velocities=_rows(traj.qd),
+        accelerations=_rows(traj.qdd),
+        body=m.BodyTrajectory.model_construct(
+            position=_rows(traj.position), euler=_rows(traj.euler), omega=_rows(traj.omega)
+        ),
+    )
+
+
+def ros_trajectory(traj: Trajectory) -> m.JointTrajectory:
+    q, qd, qdd = _rows(traj.q), _rows(traj.qd), _rows(traj.qdd)
+    points = []
+    for k, t in enumerate(traj.t.tolist()):
+        ns_total = round(t * 1e9)
+        points.append(m.JointTrajectoryPoint.model_construct(
+            positions=q[k], velocities=qd[k], accelerations=qdd[k],
+            time_from_start=m.Duration.model_construct(sec=ns_total // 10**9,
+                                                       nanosec=ns_total % 10**9),
+        ))  # fmt: skip
+    return m.JointTrajectory.model_construct(joint_names=traj.joint_names, points=points)
+
+
+def plan_response(res: PlanResult, output: str) -> m.PlanResponse:
+    traj = res.trajectory
+    return m.PlanResponse(
+        backend=res.backend,
+        status=res.status.value,
+        message=res.message,
+        details=jsonable(res.details),
+        compute_time_s=res.compute_time,
+        report=report_model(res.report) if res.report is not None else None,
+        trajectory=columns(traj) if traj is not None and output in ("columns", "both") else None,
+        ros=ros_trajectory(traj) if traj is not None and output in ("ros", "both") else None,
+    )
+
+
+def joint_values(v: Sequence[float]) -> m.JointValues:
+    return m.JointValues(**dict(zip(JOINT_NAMES, (float(x) for x in v), strict=True)))

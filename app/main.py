@@ -1,0 +1,159 @@
+"""The hexapose service: ``uvicorn app.main:app`` or ``hexapose serve``."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
+from fastapi_offline import FastAPIOffline
+from hexapose_client.models import ErrorResponse
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+import planners
+
+from .compute import ComputeGate, SaturatedError
+from .convert import RequestError, jsonable
+from .metrics import Metrics
+from .routes import health, kinematics, meta, plan, workspace
+from .settings import Settings, get_settings
+
+ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorResponse, "description": "the body could not be parsed"},
+    401: {"model": ErrorResponse, "description": "missing or wrong API key (when one is set)"},
+    413: {"model": ErrorResponse, "description": "request body over the configured size"},
+    422: {"model": ErrorResponse, "description": "malformed input; names the field and value"},
+    503: {"model": ErrorResponse, "description": "saturated; retry after Retry-After seconds"},
+}
+
+
+class BodyLimit:
+    """Refuse bodies over ``max_bytes`` with 413: by Content-Length, or while streaming."""
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app, self.max_bytes = app, max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        length = dict(scope["headers"]).get(b"content-length")
+        if length is not None and length.isdigit() and int(length) > self.max_bytes:
+            await _too_large(self.max_bytes, scope, receive, send)
+            return
+        seen = 0
+
+        async def limited() -> Message:
+            nonlocal seen
+            msg = await receive()
+            if msg["type"] == "http.request":
+                seen += len(msg.get("body", b""))
+                if seen > self.max_bytes:
+                    raise _TooLargeError
+            return msg
+
+        try:
+            await self.app(scope, limited, send)
+        except _TooLargeError:
+            await _too_large(self.max_bytes, scope, receive, send)
+
+
+class _TooLargeError(Exception):
+    pass
+
+
+async def _too_large(limit: int, scope: Scope, receive: Receive, send: Send) -> None:
+    resp = JSONResponse({"detail": f"request body over the limit of {limit} bytes"}, 413)
+    await resp(scope, receive, send)
+
+
+def _unique_id(route: APIRoute) -> str:
+    return f"{route.tags[0]}-{route.name}" if route.tags else route.name
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        app.state.gate.shutdown()
+
+    app = FastAPIOffline(
+        title="hexapose",
+        version=planners.__version__,
+        summary="Steady body-posture transitions for six-legged robots",
+        description=(
+            "Plans joint trajectories that keep the feet planted and stay inside joint position, "
+            "speed, acceleration and torque limits, with a feasibility report naming the leg, "
+            "joint, limit and instant that fails. SI units and radians."
+        ),
+        generate_unique_id_function=_unique_id,
+        responses=ERROR_RESPONSES,
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.gate = ComputeGate(
+        settings.max_concurrency, settings.max_queue, settings.retry_after_s
+    )
+    app.state.metrics = metrics = Metrics()
+
+    @app.middleware("http")
+    async def observe(request: Request, call_next: Any) -> Any:
+        t0 = time.perf_counter()
+        request_id = request.headers.get("x-request-id") or uuid.uuid4().hex
+        response = await call_next(request)
+        route = request.scope.get("route")
+        path = getattr(route, "path", "unmatched")
+        metrics.requests.labels(request.method, path, str(response.status_code)).inc()
+        metrics.latency.labels(path).observe(time.perf_counter() - t0)
+        response.headers["x-request-id"] = request_id
+        return response
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        return JSONResponse({"detail": jsonable(_clean(exc.errors()))}, 422)
+
+    @app.exception_handler(RequestError)
+    async def request_error(request: Request, exc: RequestError) -> JSONResponse:
+        return JSONResponse({"detail": exc.errors}, 422)
+
+    @app.exception_handler(SaturatedError)
+    async def saturated(request: Request, exc: SaturatedError) -> JSONResponse:
+        metrics.rejected.labels("saturated").inc()
+        return JSONResponse(
+            {"detail": "server saturated; retry later"}, 503,
+            headers={"Retry-After": str(exc.retry_after)},
+        )  # fmt: skip
+
+    for module in (plan, workspace, kinematics, meta, health):
+        app.include_router(module.router)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"],
+            allow_headers=["content-type", "x-api-key"],
+        )  # fmt: skip
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    return app
+
+
+def _clean(errors: Any) -> Any:
+    """Validation errors without the exception objects pydantic may put in ``ctx``."""
+    out = []
+    for e in errors:
+        e = dict(e)
+        if "ctx" in e:
+            e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
+        e.pop("url", None)
+        out.append(e)
+    return out
+
+
+app = create_app()

@@ -1,0 +1,34 @@
+"""Service settings (pydantic-settings): environment variables prefixed ``HEXAPOSE_``."""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Invalid settings are refused when the service starts."""
+
+    model_config = SettingsConfigDict(env_prefix="HEXAPOSE_", extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=1, le=65535)
+    api_key: SecretStr | None = Field(None, description="if set, /v1 needs header X-API-Key")
+    cors_origins: list[str] = Field(default_factory=list, description="empty: CORS off")
+    max_body_bytes: int = Field(1_000_000, ge=1024)
+    max_grid_points: int = Field(2_000_000, ge=1)
+    max_samples: int = Field(200_000, ge=10, description="cap on output samples of one plan")
+    max_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
+    max_queue: int = Field(8, ge=0, description="waiting requests beyond this get 503")
+    retry_after_s: int = Field(1, ge=0)
+    default_budget_s: float = Field(5.0, gt=0)
+    max_budget_s: float = Field(30.0, gt=0)
+    max_compare_backends: int = Field(8, ge=1)
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()

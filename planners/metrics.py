@@ -1,0 +1,57 @@
+"""Side-by-side metrics of a trajectory (for comparing back-ends)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kinematics import jacobian
+from .limits import Limits
+from .robot import Robot
+from .stance import Stance
+from .statics import foot_forces_min_norm, joint_torques
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class TrajectoryMetrics:
+    """``peak_velocity_ratio``: max |q̇| over the velocity limit; ``rms_jerk``: RMS over joints
+    and samples of the numerical jerk (rad/s³); ``energy``: Σ over joints of ∫ |τ q̇| dt with
+    quasi-static torques (J); ``min_stability_margin``: m."""
+
+    duration: float
+    peak_velocity_ratio: float
+    peak_to_mean_velocity: float
+    rms_jerk: float
+    energy: float
+    min_stability_margin: float
+
+
+def trajectory_metrics(
+    robot: Robot, stance: Stance, traj: Trajectory, limits: Limits
+) -> TrajectoryMetrics:
+    t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
+    idx = stance.leg_index
+    R = traj.R
+    com = traj.position + R @ robot.com
+    tau = joint_torques(
+        jacobian(q, robot.link_lengths, robot.eta[idx]), R,
+        foot_forces_min_norm(stance.feet_world, com, robot.mass),
+    )  # fmt: skip
+    power = np.abs(tau * qd).reshape(len(t), -1).sum(axis=1)
+    energy = float(np.trapezoid(power, t)) if len(t) > 1 else 0.0
+    jerk = np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3 else np.zeros_like(qdd)
+    dq = np.abs(q[-1] - q[0]).ravel()
+    j = int(np.nanargmax(dq)) if np.isfinite(dq).any() else 0
+    mean = dq[j] / traj.duration if traj.duration > 0 else math.nan
+    peak = float(np.nanmax(np.abs(qd.reshape(len(t), -1)[:, j])))
+    return TrajectoryMetrics(
+        duration=traj.duration,
+        peak_velocity_ratio=float(np.nanmax(np.abs(qd) / limits.velocity)),
+        peak_to_mean_velocity=peak / mean if mean and mean > 0 else math.nan,
+        rms_jerk=float(np.sqrt(np.nanmean(jerk**2))),
+        energy=energy,
+        min_stability_margin=float(np.min(stance.stability_margin(com))),
+    )

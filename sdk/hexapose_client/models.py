@@ -1,0 +1,329 @@
+"""The hexapose HTTP API's models: the one source of truth, used by the service and by clients.
+
+Pure pydantic (no numpy). SI units and radians throughout; NaN and ±Inf are rejected everywhere
+(``allow_inf_nan=False``). Legs are ``RF, RM, RR, LR, LM, LF``; joints ``coxa, femur, tibia``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+LegName = Literal["RF", "RM", "RR", "LR", "LM", "LF"]
+LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
+Coord = Annotated[float, Field(ge=-1000.0, le=1000.0)]  # m, rad, m/s, …: physical sizes only
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3, description="x, y, z")]
+JointValue = Annotated[float, Field(ge=-1e6, le=1e6)]
+PositiveSeconds = Annotated[float, Field(gt=0, le=3600)]
+
+
+class _Model(BaseModel):
+    # strict: a JSON true/false or "1.5" is not silently taken for a number
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
+
+
+class JointValues(_Model):
+    """One value per joint of a leg (rad, rad/s, …)."""
+
+    coxa: JointValue
+    femur: JointValue
+    tibia: JointValue
+
+
+class Pose(_Model):
+    """Body pose: origin in the world frame (m; default: the robot's standing position) and
+    Euler angles E = (ψ, θ, φ), R = Rz(ψ) Ry(θ) Rx(φ) (rad). θ tilts sideways (Y is forward)."""
+
+    position: Vec3 | None = None
+    euler: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+class StartState(Pose):
+    """Start pose and its rates, world frame (m/s, m/s², rad/s, rad/s²); zeros = at rest."""
+
+    velocity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    acceleration: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    omega: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    omega_dot: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+class StanceSpec(_Model):
+    """Support legs (at least 3; default all six) and their world foot positions (m; default:
+    the robot's nominal standing feet)."""
+
+    support: list[LegName] | None = Field(
+        None, min_length=3, max_length=6, json_schema_extra={"uniqueItems": True}
+    )
+    feet_world: dict[LegName, Vec3] | None = None
+
+    @field_validator("support")
+    @classmethod
+    def _unique(cls, v: list[str] | None) -> list[str] | None:
+        if v is not None and len(set(v)) != len(v):
+            raise ValueError(f"support legs must be distinct, got {v}")
+        return v
+
+
+class LimitsOverride(_Model):
+    """Per-request limits replacing the robot's (joint-type values apply to every leg)."""
+
+    velocity: JointValues | None = None
+    acceleration: JointValues | None = None
+    jerk: JointValues | None = None
+    torque: JointValues | None = None
+    q_min: dict[LegName, JointValues] | None = None
+    q_max: dict[LegName, JointValues] | None = None
+    min_stability_margin: float | None = Field(None, ge=-1, le=1)
+    manipulability_floor: float | None = Field(None, ge=0, le=1)
+    foot_drift_tol: float | None = Field(None, gt=0, le=1)
+
+
+class PlanOptions(_Model):
+    path: Literal["euler", "geodesic"] = "euler"
+    duration: PositiveSeconds | None = Field(None, description="fixed T (s); null = minimal")
+    min_duration: float = Field(0.0, ge=0, le=3600)
+    dt: float = Field(0.01, ge=1e-4, le=1.0, description="output sample period (s)")
+    budget_s: float | None = Field(None, gt=0, description="compute budget; default from server")
+    t_search: Literal["closed_form", "iterative"] = "closed_form"
+    iterative_step: float = Field(0.01, ge=1e-4, le=10)
+
+
+RobotRef = Annotated[
+    str | dict[str, Any],
+    Field(description="a preset name (GET /v1/robots) or a full description (as returned by "
+          "GET /v1/robots/{name})"),
+]  # fmt: skip
+
+
+class PlanRequest(_Model):
+    robot: RobotRef = "phantomx"
+    stance: StanceSpec = Field(default_factory=StanceSpec)
+    start: StartState = Field(default_factory=StartState)
+    goal: Pose
+    backend: str = Field("quintic", max_length=64)
+    options: PlanOptions = Field(default_factory=PlanOptions)
+    limits: LimitsOverride | None = None
+    output: Literal["columns", "ros", "both", "none"] = "columns"
+
+
+class CompareRequest(PlanRequest):
+    backends: list[str] = Field(
+        default_factory=lambda: ["quintic", "linear", "step"], min_length=1, max_length=8
+    )
+
+
+Row = list[float | None]  # None: undefined at that sample (an unreachable foot)
+
+
+class BodyTrajectory(_Model):
+    position: list[Row]
+    euler: list[Row]
+    omega: list[Row]
+
+
+class TrajectoryColumns(_Model):
+    """Compact columns: row k of ``positions`` holds every joint at ``times[k]``, in the order
+    of ``joint_names`` (e.g. ``RF.coxa``)."""
+
+    joint_names: list[str]
+    times: list[float]
+    positions: list[Row]
+    velocities: list[Row]
+    accelerations: list[Row]
+    body: BodyTrajectory
+
+
+class Duration(_Model):
+    sec: int
+    nanosec: int
+
+
+class JointTrajectoryPoint(_Model):
+    positions: Row
+    velocities: Row
+    accelerations: Row
+    time_from_start: Duration
+
+
+class JointTrajectory(_Model):
+    """Shaped like ROS ``trajectory_msgs/JointTrajectory`` (header omitted)."""
+
+    joint_names: list[str]
+    points: list[JointTrajectoryPoint]
+
+
+class WorstCase(_Model):
+    time: float
+    sample: int
+    value: float | None
+    limit: float | None
+    margin: float | None
+    ratio: float | None
+    leg: str | None = None
+    joint: str | None = None
+
+
+class Check(_Model):
+    name: str
+    status: Literal["passed", "failed", "skipped"]
+    worst: WorstCase | None = None
+    n_failed: int
+    n_samples: int
+    first_failure_time: float | None = None
+    detail: str = ""
+
+
+class Report(_Model):
+    feasible: bool
+    summary: str
+    checks: list[Check]
+    min_normal_force: float | None = None
+
+
+Status = Literal["ok", "infeasible", "limits_too_tight", "budget_exceeded", "solver_failed"]
+
+
+class PlanResponse(_Model):
+    backend: str
+    status: Status
+    message: str
+    details: dict[str, Any]
+    compute_time_s: float
+    report: Report | None = None
+    trajectory: TrajectoryColumns | None = None
+    ros: JointTrajectory | None = None
+
+
+class CompareRow(_Model):
+    backend: str
+    status: Status
+    duration_s: float | None
+    peak_velocity_ratio: float | None = Field(description="max |q̇| / velocity limit")
+    rms_jerk: float | None = Field(description="rad/s³, over joints and samples")
+    energy_j: float | None = Field(description="Σ ∫ |τ q̇| dt, quasi-static torques, J")
+    min_stability_margin_m: float | None
+    compute_time_s: float
+    message: str
+
+
+class CompareResponse(_Model):
+    rows: list[CompareRow]
+
+
+class Axis(_Model):
+    min: float = Field(ge=-3.2, le=3.2)
+    max: float = Field(ge=-3.2, le=3.2)
+    num: int = Field(1, ge=1, le=1001)
+
+
+class TranslationAxis(_Model):
+    min: float = Field(0.0, ge=-1, le=1)
+    max: float = Field(0.0, ge=-1, le=1)
+    num: int = Field(1, ge=1, le=101)
+
+
+class GridSpec(_Model):
+    yaw: Axis = Field(default_factory=lambda: Axis(min=0.0, max=0.0, num=1))
+    pitch: Axis
+    roll: Axis
+    dx: TranslationAxis = Field(default_factory=TranslationAxis)
+    dy: TranslationAxis = Field(default_factory=TranslationAxis)
+    dz: TranslationAxis = Field(default_factory=TranslationAxis)
+
+
+class WorkspaceRequest(_Model):
+    robot: RobotRef = "phantomx"
+    stance: StanceSpec = Field(default_factory=StanceSpec)
+    limits: LimitsOverride | None = None
+    grid: GridSpec
+    base_position: Vec3 | None = None
+    png: bool = False
+    png_yaw_index: int | None = Field(None, ge=0)
+    budget_s: float | None = Field(None, gt=0)
+
+
+class WorkspaceResponse(_Model):
+    status: Literal["ok", "budget_exceeded"]
+    shape: list[int]
+    evaluated_fraction: float
+    feasible_fraction: float
+    failure_counts: dict[str, int]
+    compute_time_s: float
+    png_base64: str | None = None
+
+
+class FKRequest(_Model):
+    robot: RobotRef = "phantomx"
+    q: dict[LegName, JointValues] = Field(min_length=1)
+    pose: Pose | None = Field(None, description="if given, feet are also returned in the world")
+
+
+class FootOut(_Model):
+    hip: list[float]
+    body: list[float]
+    world: list[float] | None = None
+
+
+class FKResponse(_Model):
+    feet: dict[str, FootOut]
+
+
+class IKRequest(_Model):
+    robot: RobotRef = "phantomx"
+    feet_hip: dict[LegName, Vec3] | None = Field(
+        None, min_length=1, description="foot points in hip frames"
+    )
+    pose: Pose | None = Field(None, description="with stance: solve the legs for this body pose")
+    stance: StanceSpec | None = None
+
+
+class LegIK(_Model):
+    reachable: bool
+    reason: str
+    q: JointValues | None
+    within_limits: bool
+    violated_joints: list[str]
+
+
+class IKResponse(_Model):
+    legs: dict[str, LegIK]
+
+
+class PoseEstimateRequest(_Model):
+    robot: RobotRef = "phantomx"
+    q: dict[LegName, JointValues] = Field(
+        min_length=3, description="joint angles of the measured legs (≥ 3)"
+    )
+    feet_world: dict[LegName, Vec3] = Field(min_length=3)
+
+
+class PoseEstimateResponse(_Model):
+    position: list[float]
+    euler: list[float]
+    rms_residual_m: float
+
+
+class RobotSummary(_Model):
+    name: str
+    description: str
+    mass_kg: float
+
+
+class BackendInfo(_Model):
+    name: str
+    summary: str
+    baseline: bool
+    fixed_duration: bool
+    minimal_duration: bool
+    moving_start: bool
+    paths: list[str]
+
+
+class ErrorResponse(_Model):
+    detail: Any
+
+
+class Health(_Model):
+    status: str
+    version: str

@@ -1,0 +1,143 @@
+"""End to end: a real uvicorn on loopback, the SDK against it, the docs page in Chromium."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import pytest
+from hexapose_client import (
+    AsyncClient,
+    AuthenticationError,
+    Client,
+    NotFoundError,
+    ServiceUnavailableError,
+    UnprocessableEntityError,
+    models,
+)
+from live import live_server
+
+GOAL = models.Pose(euler=[0.05, 0.07, -0.1])
+
+
+@pytest.fixture(scope="module")
+def url():
+    with live_server() as u:
+        yield u
+
+
+def test_sdk_sync_against_live_server(url) -> None:
+    with Client(url) as c:
+        assert c.health().status == "ok"
+        res = c.plan(models.PlanRequest(goal=GOAL, output="both"))
+        assert res.status == "ok" and res.report is not None and res.report.feasible
+        assert res.trajectory is not None and res.ros is not None
+        assert len(res.trajectory.times) == len(res.ros.points)
+        assert [r.name for r in c.robots()] == ["phantomx", "pxmark4"]
+        assert "quintic" in [b.name for b in c.backends()]
+        desc = c.robot("pxmark4")
+        assert desc["name"] == "pxmark4"
+        cmp = c.compare(models.CompareRequest(goal=GOAL, backends=["quintic", "linear"]))
+        assert [row.backend for row in cmp.rows] == ["quintic", "linear"]
+        axis = models.Axis(min=-0.3, max=0.3, num=21)
+        ws = c.workspace(models.WorkspaceRequest(grid=models.GridSpec(pitch=axis, roll=axis)))
+        assert ws.status == "ok" and 0 < ws.feasible_fraction < 1
+        with pytest.raises(UnprocessableEntityError) as e:
+            c.plan({"goal": {"euler": [0, 0, 0]}, "robot": "hexbot"})
+        assert e.value.status_code == 422 and e.value.body["detail"][0]["loc"] == ["body", "robot"]
+        assert e.value.request_id
+        with pytest.raises(NotFoundError):
+            c.robot("hexbot")
+
+
+def test_sdk_async_against_live_server(url) -> None:
+    async def go():
+        async with AsyncClient(url) as c:
+            results = await asyncio.gather(
+                *(c.plan(models.PlanRequest(goal=GOAL)) for _ in range(4))
+            )
+            ik = await c.ik(models.IKRequest(pose=GOAL))
+            return results, ik
+
+    results, ik = asyncio.run(go())
+    assert all(r.status == "ok" for r in results)
+    assert all(leg.reachable for leg in ik.legs.values())
+
+
+def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
+    env = {
+        "HEXAPOSE_MAX_CONCURRENCY": "1",
+        "HEXAPOSE_MAX_QUEUE": "0",
+        "HEXAPOSE_RETRY_AFTER_S": "1",
+    }
+    options = models.PlanOptions(t_search="iterative", iterative_step=0.0005)
+    slow = models.PlanRequest(goal=GOAL, options=options)
+    with live_server(env) as u:
+        with Client(u, timeout=60) as c0:
+            t0 = time.perf_counter()
+            c0.plan(slow)
+            slow_s = time.perf_counter() - t0
+        assert slow_s > 0.3, "the slow request must outlast a retry wait to make this test real"
+        busy = threading.Thread(target=lambda: Client(u, timeout=60).plan(slow))
+        busy.start()
+        time.sleep(0.1)
+        with Client(u, max_retries=0) as c:
+            with pytest.raises(ServiceUnavailableError) as e:
+                c.plan(models.PlanRequest(goal=GOAL))
+            assert e.value.response.headers["retry-after"] == "1"
+        with Client(u, max_retries=5) as c:
+            assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
+        busy.join()
+
+
+def test_api_key_with_sdk() -> None:
+    with live_server({"HEXAPOSE_API_KEY": "lab-key"}) as u:
+        with Client(u) as c, pytest.raises(AuthenticationError):
+            c.plan(models.PlanRequest(goal=GOAL))
+        with Client(u, api_key="lab-key") as c:
+            assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"), reason="no chromium here")
+def test_docs_page_renders_in_headless_chromium(url) -> None:
+    assert CHROMIUM is not None, "CI installs Debian's chromium; it is missing"
+    with tempfile.TemporaryDirectory() as profile:
+        out = subprocess.run(
+            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+             "--no-first-run", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", f"--user-data-dir={profile}", "--virtual-time-budget=15000",
+             "--dump-dom", f"{url}/docs"],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    dom = out.stdout
+    assert "swagger-ui" in dom, out.stderr[-2000:]
+    for op in ("/v1/plan", "/v1/plan/compare", "/v1/workspace", "/v1/kinematics/ik", "/healthz"):
+        assert op in dom, f"{op} not rendered"
+    assert "opblock" in dom  # Swagger UI rendered the operations, not just the shell
+
+
+def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        blocked = {'numpy', 'scipy', 'fastapi', 'planners', 'app', 'starlette'}\n"
+        "        if name.split('.')[0] in blocked:\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "import hexapose_client\n"
+        "from hexapose_client import Client, models\n"
+        "models.PlanRequest(goal=models.Pose(euler=[0, 0.1, 0]))\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
