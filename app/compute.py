@@ -1,48 +1,82 @@
-"""CPU-heavy work runs off the event loop in a thread pool with bounded concurrency.
+"""CPU-heavy work runs off the event loop with bounded concurrency.
 
-At most ``max_concurrency`` jobs run and ``max_queue`` wait; a request beyond that is refused at
-once with 503 and Retry-After instead of joining an unbounded queue.
+``process`` mode (the service default): a pool of worker processes, so plans run in parallel on
+every core while the event loop only handles HTTP. ``thread`` mode: a thread pool in this
+process (used by in-process tests). At most ``max_concurrency`` jobs run and ``max_queue`` wait;
+a request beyond that is refused at once with 503 and Retry-After instead of joining an
+unbounded queue. Jobs are top-level functions of plain, picklable data (``app.jobs``).
 """
 
 from __future__ import annotations
 
 import asyncio
+import multiprocessing as mp
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from typing import TypeVar
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Literal, TypeVar
 
 T = TypeVar("T")
 
 
 class SaturatedError(Exception):
-    def __init__(self, retry_after: int) -> None:
-        super().__init__("server saturated")
+    def __init__(self, retry_after: int, why: str = "server saturated; retry later") -> None:
+        super().__init__(why)
         self.retry_after = retry_after
 
 
 class ComputeGate:
-    def __init__(self, max_concurrency: int, max_queue: int, retry_after: int) -> None:
+    def __init__(
+        self,
+        max_concurrency: int,
+        max_queue: int,
+        retry_after: int,
+        mode: Literal["process", "thread"] = "process",
+    ) -> None:
         self._sem = asyncio.Semaphore(max_concurrency)
         self._capacity = max_concurrency + max_queue
         self._admitted = 0
         self._retry_after = retry_after
         self._workers = max_concurrency
-        self._pool: ThreadPoolExecutor | None = None
+        self._mode = mode
+        self._pool: Executor | None = None
 
     @property
     def in_flight(self) -> int:
         return self._admitted
 
-    async def run(self, fn: Callable[[], T]) -> T:
+    def _executor(self) -> Executor:
+        if self._pool is None:  # created on first use, again after a shutdown or a crash
+            if self._mode == "process":
+                ctx = mp.get_context("forkserver")
+                ctx.set_forkserver_preload(["app.jobs"])
+                self._pool = ProcessPoolExecutor(self._workers, mp_context=ctx)
+            else:
+                self._pool = ThreadPoolExecutor(self._workers, thread_name_prefix="hexapose")
+        return self._pool
+
+    async def warm_up(self) -> None:
+        """Start every worker now rather than on the first requests."""
+        from .jobs import warm_up
+
+        loop = asyncio.get_running_loop()
+        pool = self._executor()
+        await asyncio.gather(*(loop.run_in_executor(pool, warm_up) for _ in range(self._workers)))
+
+    async def run(self, fn: Callable[..., T], *args: Any) -> T:
         if self._admitted >= self._capacity:
             raise SaturatedError(self._retry_after)
         self._admitted += 1
         try:
             async with self._sem:
-                if self._pool is None:  # created on first use, again after a shutdown
-                    self._pool = ThreadPoolExecutor(self._workers, thread_name_prefix="hexapose")
                 loop = asyncio.get_running_loop()
-                return await loop.run_in_executor(self._pool, fn)
+                try:
+                    return await loop.run_in_executor(self._executor(), fn, *args)
+                except BrokenProcessPool:
+                    self._pool = None  # a worker died: start afresh, let the client retry
+                    raise SaturatedError(
+                        self._retry_after, "a compute worker failed; retry"
+                    ) from None
         finally:
             self._admitted -= 1
 

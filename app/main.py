@@ -65,6 +65,37 @@ class BodyLimit:
             await _too_large(self.max_bytes, scope, receive, send)
 
 
+class Observe:
+    """Request id and Prometheus metrics, as a pure ASGI middleware: it passes the response's
+    messages through untouched (Starlette's BaseHTTPMiddleware re-streams them, which splits
+    headers from body and costs a delayed-ACK stall of ~40 ms per request)."""
+
+    def __init__(self, app: ASGIApp, metrics: Metrics) -> None:
+        self.app, self.metrics = app, metrics
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.perf_counter()
+        rid = dict(scope["headers"]).get(b"x-request-id") or uuid.uuid4().hex.encode()
+        status = 500
+
+        async def send_with_id(msg: Message) -> None:
+            nonlocal status
+            if msg["type"] == "http.response.start":
+                status = msg["status"]
+                msg["headers"] = [*msg.get("headers", []), (b"x-request-id", rid[:128])]
+            await send(msg)
+
+        try:
+            await self.app(scope, receive, send_with_id)
+        finally:
+            route = getattr(scope.get("route"), "path", "unmatched")
+            self.metrics.requests.labels(scope["method"], route, str(status)).inc()
+            self.metrics.latency.labels(route).observe(time.perf_counter() - t0)
+
+
 class _TooLargeError(Exception):
     pass
 
@@ -83,6 +114,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await app.state.gate.warm_up()
         yield
         app.state.gate.shutdown()
 
@@ -101,21 +133,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.gate = ComputeGate(
-        settings.max_concurrency, settings.max_queue, settings.retry_after_s
+        settings.max_concurrency, settings.max_queue, settings.retry_after_s, settings.compute
     )
     app.state.metrics = metrics = Metrics()
-
-    @app.middleware("http")
-    async def observe(request: Request, call_next: Any) -> Any:
-        t0 = time.perf_counter()
-        request_id = request.headers.get("x-request-id") or uuid.uuid4().hex
-        response = await call_next(request)
-        route = request.scope.get("route")
-        path = getattr(route, "path", "unmatched")
-        metrics.requests.labels(request.method, path, str(response.status_code)).inc()
-        metrics.latency.labels(path).observe(time.perf_counter() - t0)
-        response.headers["x-request-id"] = request_id
-        return response
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -129,7 +149,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def saturated(request: Request, exc: SaturatedError) -> JSONResponse:
         metrics.rejected.labels("saturated").inc()
         return JSONResponse(
-            {"detail": "server saturated; retry later"}, 503,
+            {"detail": str(exc)}, 503,
             headers={"Retry-After": str(exc.retry_after)},
         )  # fmt: skip
 
@@ -141,6 +161,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_headers=["content-type", "x-api-key"],
         )  # fmt: skip
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(Observe, metrics=metrics)
     return app
 
 

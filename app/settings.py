@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from functools import lru_cache
+from typing import Literal
 
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -27,6 +28,9 @@ class Settings(BaseSettings):
     default_budget_s: float = Field(5.0, gt=0)
     max_budget_s: float = Field(30.0, gt=0)
     max_compare_backends: int = Field(8, ge=1)
+    compute: Literal["process", "thread"] = Field(
+        "process", description="worker processes (parallel on every core) or threads"
+    )
 
 
 @lru_cache

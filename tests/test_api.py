@@ -23,7 +23,7 @@ GOAL = {"euler": [0.05, 0.07, -0.1]}
 
 
 def client(**settings) -> TestClient:
-    return TestClient(create_app(Settings(**settings)))
+    return TestClient(create_app(Settings(**{"compute": "thread", **settings})))
 
 
 @pytest.fixture(scope="module")
@@ -145,14 +145,14 @@ def test_budget_exceeded_returns_in_time(api) -> None:
     grid = {"yaw": {"min": -0.3, "max": 0.3, "num": 101},
             "pitch": {"min": -0.3, "max": 0.3, "num": 101},
             "roll": {"min": -0.3, "max": 0.3, "num": 101}}  # fmt: skip
-    r = api.post("/v1/workspace", json={"grid": grid, "budget_s": 0.3})  # the map needs ~0.6 s
+    r = api.post("/v1/workspace", json={"grid": grid, "budget_s": 0.05})  # the map needs ~0.5 s
     body = r.json()
     assert r.status_code == 200 and body["status"] == "budget_exceeded"
-    assert 0 < body["evaluated_fraction"] < 1
+    assert body["evaluated_fraction"] < 1 and body["compute_time_s"] < 1.0
 
 
 def test_saturation_gives_503_with_retry_after() -> None:
-    app = create_app(Settings(max_concurrency=1, max_queue=0, retry_after_s=3))
+    app = create_app(Settings(compute="thread", max_concurrency=1, max_queue=0, retry_after_s=3))
     slow = {"goal": GOAL, "options": {"t_search": "iterative", "iterative_step": 0.002}}
 
     async def go() -> list[httpx.Response]:

@@ -11,7 +11,13 @@ from app.settings import Settings
 
 # small caps keep generated grids and plans quick; they are part of the contract under test
 APP = create_app(
-    Settings(max_grid_points=20_000, max_samples=20_000, max_budget_s=2.0, default_budget_s=1.0)
+    Settings(
+        compute="thread",
+        max_grid_points=20_000,
+        max_samples=20_000,
+        max_budget_s=2.0,
+        default_budget_s=1.0,
+    )
 )
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 

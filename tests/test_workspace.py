@@ -195,3 +195,18 @@ def test_failure_counts_and_png_slice() -> None:
     img = mpimg.imread(io.BytesIO(png))
     assert img.shape[0] > 200 and img.shape[1] > 200
     assert len(np.unique(img.reshape(-1, img.shape[-1]), axis=0)) > 3
+
+
+def test_deadline_leaves_cells_unevaluated_and_says_so() -> None:
+    import time
+
+    robot, stance = PHX, Stance.default(PHX)
+    a = np.radians(np.linspace(-20, 20, 41))
+    grid = GridSpec(a, a, a)
+    late = map_workspace(robot, stance, grid, deadline=time.perf_counter() - 1.0)
+    assert not late.complete and late.evaluated_fraction == 0.0
+    assert late.failure_counts() == {} and late.feasible_fraction == 0.0
+    assert (late.binding() == 7).all()  # "unevaluated" in the PNG legend
+    full = map_workspace(robot, stance, grid, deadline=time.perf_counter() + 60.0)
+    assert full.complete and full.evaluated_fraction == 1.0
+    assert full.feasible_fraction == map_workspace(robot, stance, grid).feasible_fraction

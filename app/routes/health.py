@@ -16,13 +16,13 @@ router = APIRouter(tags=["health"])
 
 
 @router.get("/healthz", response_model=m.Health)
-def healthz() -> m.Health:
+async def healthz() -> m.Health:
     """Liveness: the process answers."""
     return m.Health(status="ok", version=planners.__version__)
 
 
 @router.get("/readyz", response_model=m.Health, responses={503: {"model": m.Health}})
-def readyz(gate: GateDep) -> Response:
+async def readyz(gate: GateDep) -> Response:
     """Readiness: presets load, back-ends import, and there is compute capacity left."""
     try:
         planners.get_preset(planners.DEFAULT_ROBOT)
@@ -36,7 +36,7 @@ def readyz(gate: GateDep) -> Response:
 @router.get(
     "/metrics", response_class=Response, responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}}
 )
-def metrics(metrics: MetricsDep, gate: GateDep) -> Response:
+async def metrics(metrics: MetricsDep, gate: GateDep) -> Response:
     """Prometheus text format."""
     metrics.in_flight.set(gate.in_flight)
     return Response(generate_latest(metrics.registry), media_type=CONTENT_TYPE_LATEST)

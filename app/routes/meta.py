@@ -16,7 +16,7 @@ router = APIRouter(prefix="/v1", tags=["meta"], dependencies=[Depends(require_ap
 
 
 @router.get("/robots", response_model=list[m.RobotSummary])
-def robots() -> list[m.RobotSummary]:
+async def robots() -> list[m.RobotSummary]:
     """The built-in robot presets."""
     return [
         m.RobotSummary(name=n, description=get_preset(n).description, mass_kg=get_preset(n).mass)
@@ -25,7 +25,7 @@ def robots() -> list[m.RobotSummary]:
 
 
 @router.get("/robots/{name}", responses={404: {"model": m.ErrorResponse}})
-def robot(name: str) -> dict[str, Any]:
+async def robot(name: str) -> dict[str, Any]:
     """A preset's full description (usable as ``robot`` in any request), with its sources."""
     if name not in PRESETS:
         raise HTTPException(404, f"unknown robot {name!r}; presets are {sorted(PRESETS)}")
@@ -33,7 +33,7 @@ def robot(name: str) -> dict[str, Any]:
 
 
 @router.get("/backends", response_model=list[m.BackendInfo])
-def backends() -> list[m.BackendInfo]:
+async def backends() -> list[m.BackendInfo]:
     """Registered planning back-ends and what each supports."""
     return [
         m.BackendInfo(

@@ -1,0 +1,145 @@
+"""CPU-heavy jobs as top-level functions of plain data, so that they run in worker processes.
+
+Each takes the validated request as JSON and the settings, and returns a :class:`JobResult`:
+the response body, or the 422 errors of a request the core refused (exceptions do not cross
+the process boundary; values do).
+"""
+
+from __future__ import annotations
+
+import base64
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from hexapose_client import models as m
+
+from planners.metrics import trajectory_metrics
+from planners.planning import PlanningProblem, PlanResult, plan
+from planners.workspace import GridSpec, map_workspace
+
+from .convert import (
+    CapExceededError,
+    RequestError,
+    budget,
+    build_limits,
+    build_problem,
+    build_stance,
+    jsonable,
+    plan_response,
+    resolve_robot,
+)
+from .settings import Settings
+
+
+@dataclass(frozen=True)
+class JobResult:
+    body: bytes = b""
+    errors: list[dict[str, Any]] | None = None
+    labels: dict[str, str] = field(default_factory=dict)  # for metrics
+
+
+def _guarded(fn: Any, req_json: str, settings: Settings) -> JobResult:
+    try:
+        result: JobResult = fn(req_json, settings)
+    except RequestError as e:
+        return JobResult(errors=e.errors)
+    return result
+
+
+def _run(problem: PlanningProblem, backend: str) -> PlanResult:
+    try:
+        return plan(problem, backend)
+    except ValueError as e:  # malformed for this back-end (e.g. a moving start)
+        raise RequestError(["backend"], f"{backend}: {e}", backend) from None
+
+
+def _plan(req_json: str, settings: Settings) -> JobResult:
+    req = m.PlanRequest.model_validate_json(req_json)
+    out = plan_response(_run(build_problem(req, settings), req.backend), req.output)
+    return JobResult(out.model_dump_json(exclude_none=True).encode(),
+                     labels={"backend": out.backend, "status": out.status})  # fmt: skip
+
+
+def _compare(req_json: str, settings: Settings) -> JobResult:
+    req = m.CompareRequest.model_validate_json(req_json)
+    problem = build_problem(req, settings)
+    rows = []
+    for name in req.backends:
+        res = _run(problem, name)
+        row: dict[str, Any] = {
+            "backend": name, "status": res.status.value, "compute_time_s": res.compute_time,
+            "message": res.message, "duration_s": None, "peak_velocity_ratio": None,
+            "rms_jerk": None, "energy_j": None, "min_stability_margin_m": None,
+        }  # fmt: skip
+        if res.trajectory is not None:
+            mt = trajectory_metrics(problem.robot, problem.stance, res.trajectory, problem.limits)
+            row.update(duration_s=mt.duration, peak_velocity_ratio=mt.peak_velocity_ratio,
+                       rms_jerk=mt.rms_jerk, energy_j=mt.energy,
+                       min_stability_margin_m=mt.min_stability_margin)  # fmt: skip
+        rows.append(m.CompareRow.model_validate(jsonable(row)))
+    return JobResult(m.CompareResponse(rows=rows).model_dump_json().encode())
+
+
+def _axis(a: m.Axis | m.TranslationAxis, loc: str) -> np.ndarray:
+    if a.max < a.min:
+        raise RequestError(["grid", loc], f"max ({a.max}) < min ({a.min})", a.model_dump())
+    return np.linspace(a.min, a.max, a.num)
+
+
+def _workspace(req_json: str, settings: Settings) -> JobResult:
+    t0 = time.perf_counter()
+    req = m.WorkspaceRequest.model_validate_json(req_json)
+    g = req.grid
+    n = g.yaw.num * g.pitch.num * g.roll.num * g.dx.num * g.dy.num * g.dz.num
+    if n > settings.max_grid_points:
+        raise CapExceededError(["grid"], f"{n} grid points exceed the cap max_grid_points = "
+                               f"{settings.max_grid_points}", n)  # fmt: skip
+    if req.png_yaw_index is not None and req.png_yaw_index >= g.yaw.num:
+        raise RequestError(["png_yaw_index"], f"must be < grid.yaw.num = {g.yaw.num}",
+                           req.png_yaw_index)  # fmt: skip
+    b = budget(req.budget_s, settings)
+    robot = resolve_robot(req.robot)
+    stance = build_stance(robot, req.stance)
+    limits = build_limits(robot, req.limits)
+    spec = GridSpec(
+        yaw=_axis(g.yaw, "yaw"), pitch=_axis(g.pitch, "pitch"), roll=_axis(g.roll, "roll"),
+        dx=_axis(g.dx, "dx"), dy=_axis(g.dy, "dy"), dz=_axis(g.dz, "dz"),
+        base_position=None if req.base_position is None else np.array(req.base_position),
+    )  # fmt: skip
+    ws = map_workspace(robot, stance, spec, limits, deadline=t0 + b)
+    png = None
+    if req.png:
+        from planners.plot import workspace_slice_png
+
+        png = base64.b64encode(workspace_slice_png(ws, yaw_index=req.png_yaw_index)).decode()
+    out = m.WorkspaceResponse(
+        status="ok" if ws.complete else "budget_exceeded",
+        shape=list(spec.shape),
+        evaluated_fraction=ws.evaluated_fraction,
+        feasible_fraction=ws.feasible_fraction,
+        failure_counts=ws.failure_counts(),
+        compute_time_s=time.perf_counter() - t0,
+        png_base64=png,
+    )
+    return JobResult(out.model_dump_json(exclude_none=True).encode())
+
+
+def plan_job(req_json: str, settings: Settings) -> JobResult:
+    return _guarded(_plan, req_json, settings)
+
+
+def compare_job(req_json: str, settings: Settings) -> JobResult:
+    return _guarded(_compare, req_json, settings)
+
+
+def workspace_job(req_json: str, settings: Settings) -> JobResult:
+    return _guarded(_workspace, req_json, settings)
+
+
+def warm_up() -> bool:
+    """Run once in each new worker process: imports are done, the first plan is fast."""
+    from planners.backends import quintic  # noqa: F401
+
+    return True

@@ -1,0 +1,54 @@
+"""The container recipe and the CLI (no Docker engine runs here: the Dockerfile is read)."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_dockerfile_is_multistage_slim_non_root_with_healthcheck() -> None:
+    text = (ROOT / "Dockerfile").read_text()
+    froms = re.findall(r"^FROM\s+(\S+)", text, re.M)
+    assert len(froms) >= 2 and all("slim" in f for f in froms)
+    assert "COPY --from=build" in text
+    user = re.findall(r"^USER\s+(\S+)", text, re.M)
+    assert user and user[-1] not in ("root", "0")
+    assert re.search(r"^HEALTHCHECK .*\n?.*CMD \[", text, re.M)
+    cmd = re.findall(r"^CMD\s+(.+)$", text, re.M)[-1]
+    assert json.loads(cmd)[:2] == ["hexapose", "serve"]  # exec form, runs the service
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=120)  # fmt: skip
+
+
+def test_cli_plan_json_and_plot(tmp_path) -> None:
+    out = _cli("plan", "--yaw", "3", "--pitch", "4", "--roll", "-5", "--json",
+               "--plot", str(tmp_path / "p.png"))  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    body = json.loads(out.stdout[: out.stdout.rindex("}") + 1])
+    assert body["status"] == "ok" and body["trajectory"]["joint_names"][0] == "RF.coxa"
+    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_reports_infeasible_with_exit_code_1() -> None:
+    out = _cli("plan", "--pitch", "40")
+    assert out.returncode == 1 and "infeasible" in out.stdout
+
+
+def test_cli_bad_input_names_the_field() -> None:
+    out = _cli("plan", "--robot", "hexbot")
+    assert out.returncode == 2 and "hexbot" in out.stdout
+
+
+def test_cli_workspace_and_robots(tmp_path) -> None:
+    out = _cli("workspace", "--out", str(tmp_path / "w.png"), "--n", "31")
+    assert out.returncode == 0, out.stderr and "feasible" in out.stdout
+    assert (tmp_path / "w.png").read_bytes()[:4] == b"\x89PNG"
+    assert "phantomx" in _cli("robots").stdout
