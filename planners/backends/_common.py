@@ -106,9 +106,10 @@ def describe_failures(res: PathLimit) -> dict[str, Any]:
 def check_straight_path(problem: PlanningProblem) -> dict[str, Any] | None:
     """None if the straight posture path stays in Q_N; else the first violation."""
     s, g = problem.start, problem.goal
+    # sampled like the quintic's dense pass (401 in s); a violation found is then bisected
     res = path_limit(
         problem.robot, problem.stance, (s.position, s.euler), (g.position, g.euler),
-        kind=problem.options.path, limits=problem.limits,
+        kind=problem.options.path, limits=problem.limits, samples=401,
     )  # fmt: skip
     return None if res.fraction >= 1.0 else describe_failures(res)
 
