@@ -329,13 +329,18 @@ class Factor3:
     def of(cls, J: np.ndarray) -> Factor3:
         c0, c1, c2 = J[..., :, 0], J[..., :, 1], J[..., :, 2]
         r0 = cross3(c1, c2)
-        return cls(r0, cross3(c2, c0), cross3(c0, c1), 1.0 / dot3(c0, r0))
+        with np.errstate(divide="ignore"):  # exactly singular: inf, flagged downstream
+            inv_det = 1.0 / dot3(c0, r0)
+        return cls(r0, cross3(c2, c0), cross3(c0, c1), inv_det)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
+        """x with ``J x = b``; inf/NaN where J is exactly singular (the verifier counts NaN as a
+        failure and its singularity check names the leg)."""
         x = np.empty(np.broadcast_shapes(self.r0.shape, b.shape))
-        x[..., 0] = dot3(self.r0, b) * self.inv_det
-        x[..., 1] = dot3(self.r1, b) * self.inv_det
-        x[..., 2] = dot3(self.r2, b) * self.inv_det
+        with np.errstate(invalid="ignore", over="ignore"):
+            x[..., 0] = dot3(self.r0, b) * self.inv_det
+            x[..., 1] = dot3(self.r1, b) * self.inv_det
+            x[..., 2] = dot3(self.r2, b) * self.inv_det
         return x
 
 

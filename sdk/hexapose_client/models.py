@@ -15,7 +15,7 @@ LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
 Coord = Annotated[float, Field(ge=-1000.0, le=1000.0)]  # m, rad, m/s, …: physical sizes only
 Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3, description="x, y, z")]
 JointValue = Annotated[float, Field(ge=-1e6, le=1e6)]
-PositiveSeconds = Annotated[float, Field(gt=0, le=3600)]
+PositiveSeconds = Annotated[float, Field(ge=1e-3, le=3600)]  # a transition of ≥ 1 ms
 
 
 class _Model(BaseModel):
