@@ -81,6 +81,9 @@ class ComputeGate:
             self._admitted -= 1
 
     def shutdown(self) -> None:
+        """Cancel queued jobs, wait for running ones (bounded by their budgets) and join the
+        workers: without waiting, the interpreter can exit before the pool tells its worker
+        processes to stop, and they outlive the server."""
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None

@@ -95,6 +95,21 @@ async def paced(url: str, rate: float, seconds: float, pool: int = 8) -> dict[st
             "non-2xx": len(lat) - ok}  # fmt: skip
 
 
+def calibration() -> dict[str, object]:
+    """The same plan in-process, timed in this run: the machine's speed right now (shared
+    machines vary by tens of per cent from one minute to the next)."""
+    import numpy as np
+
+    from planners import get_preset
+    from planners.planning import PlanningProblem, plan
+
+    pr = PlanningProblem.create(get_preset("phantomx"), np.radians([3.0, 4.0, -6.0]))
+    best = _common.best_of(lambda: plan(pr), 50)
+    return {"workers": "-", "run": "in-process plan (calibration)", "requests": 50,
+            "req/s (2xx)": 1.0 / best, "p50 ms": best * 1e3, "p99 ms": float("nan"),
+            "non-2xx": 0}  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
@@ -103,7 +118,7 @@ def main() -> None:
     args = ap.parse_args()
     if shutil.which("wrk") is None:
         sys.exit("bench_api needs wrk: apt-get install wrk")
-    rows = []
+    rows = [calibration()]
     for w in args.workers:
         env = {"HEXAPOSE_MAX_QUEUE": str(4 * args.connections)}  # saturation, not rejection
         with live_server(env, workers=w) as url:

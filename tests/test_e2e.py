@@ -10,6 +10,7 @@ import sys
 import tempfile
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from hexapose_client import (
@@ -94,6 +95,41 @@ def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
         with Client(u, max_retries=5) as c:
             assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
         busy.join()
+
+
+def _children(pid: int) -> set[int]:
+    """Every descendant of ``pid`` (Linux /proc)."""
+    kids: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+def test_no_worker_process_outlives_the_server() -> None:
+    before = {int(p.name) for p in Path("/proc").glob("[0-9]*")}
+    with live_server() as u:
+        with Client(u) as c:
+            assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
+        workers = _children(os.getpid()) - before
+        assert len(workers) >= 3  # uvicorn, the forkserver, its workers
+    deadline = time.monotonic() + 10
+    while (
+        alive := {p for p in workers if Path(f"/proc/{p}").exists()}
+    ) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    zombies = {
+        p for p in alive if "Z" in Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    }
+    assert alive <= zombies, f"left running: {sorted(alive - zombies)}"
 
 
 def test_api_key_with_sdk() -> None:
