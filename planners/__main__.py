@@ -1,6 +1,6 @@
 """``python -m planners``: joint angles of every support leg for a tilted body pose.
 
-Usage: ``python -m planners [ROBOT] [YAW_DEG PITCH_DEG ROLL_DEG]`` (defaults: phantomx, 0 5 10).
+Usage: ``python -m planners [ROBOT] [YAW_DEG PITCH_DEG ROLL_DEG]`` (defaults: phantomx, 0 5 -6).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from .stance import Stance
 
 def main(argv: list[str]) -> int:
     name = argv[0] if argv and not _is_number(argv[0]) else "phantomx"
-    nums = [float(a) for a in argv if _is_number(a)] or [0.0, 5.0, 10.0]
+    nums = [float(a) for a in argv if _is_number(a)] or [0.0, 5.0, -6.0]
     if len(nums) != 3:
         print("give three angles in degrees: yaw pitch roll", file=sys.stderr)
         return 2

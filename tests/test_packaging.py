@@ -52,3 +52,16 @@ def test_cli_workspace_and_robots(tmp_path) -> None:
     assert out.returncode == 0, out.stderr and "feasible" in out.stdout
     assert (tmp_path / "w.png").read_bytes()[:4] == b"\x89PNG"
     assert "phantomx" in _cli("robots").stdout
+
+
+def test_demo_prints_every_leg_within_limits() -> None:
+    out = subprocess.run([sys.executable, "-m", "planners"], capture_output=True, text=True,
+                         cwd=ROOT, timeout=60)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    rows = [
+        line for line in out.stdout.splitlines() if line[:2] in ("RF", "RM", "RR", "LR", "LM", "LF")
+    ]
+    assert len(rows) == 6 and all(r.endswith("reachable") for r in rows), out.stdout
+    out = subprocess.run([sys.executable, "-m", "planners", "0", "5", "10"], capture_output=True,
+                         text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    assert "RR" in out.stdout and "outside joint limits" in out.stdout
