@@ -354,6 +354,16 @@ def solve3(J: np.ndarray, b: np.ndarray) -> np.ndarray:
     return Factor3.of(J).solve(b)
 
 
+def normalised_manipulability(
+    q: np.ndarray, lengths: np.ndarray, trig: LegTrig | None = None
+) -> np.ndarray:
+    """``|det J| / (l2 l3 (l1 + l2 + l3)) = (r / (l1 + l2 + l3)) |sin θ3|`` ∈ [0, 1]: 0 at a
+    singularity (foot on the coxa axis, knee straight or folded). ``q (..., 3)`` → ``(...)``;
+    ``trig`` of q, if the caller has it, saves recomputing r."""
+    g = trig if trig is not None else leg_trig(q, lengths)
+    return g.r / float(np.sum(lengths)) * np.abs(np.sin(q[..., 2]))
+
+
 def manipulability(J: np.ndarray) -> np.ndarray:
     """sqrt(det(J Jᵀ)) = |det J| for square J. ``(..., 3, 3)`` → ``(...)``."""
     return np.abs(np.linalg.det(J))

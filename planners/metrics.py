@@ -29,6 +29,18 @@ class TrajectoryMetrics:
     min_stability_margin: float
 
 
+def peak_to_mean_velocity(traj: Trajectory) -> float:
+    """Peak |q̇| over mean |q̇| for the joint that moves furthest (1.875 for a quintic on a
+    straight joint path); NaN when nothing moves."""
+    dq = np.abs(traj.q[-1] - traj.q[0]).ravel()
+    if not np.isfinite(dq).any() or traj.duration <= 0:
+        return math.nan
+    j = int(np.nanargmax(dq))
+    mean = dq[j] / traj.duration
+    peak = float(np.nanmax(np.abs(traj.qd.reshape(traj.n, -1)[:, j])))
+    return peak / mean if mean > 0 else math.nan
+
+
 def trajectory_metrics(
     robot: Robot, stance: Stance, traj: Trajectory, limits: Limits
 ) -> TrajectoryMetrics:
@@ -43,14 +55,10 @@ def trajectory_metrics(
     power = np.abs(tau * qd).reshape(len(t), -1).sum(axis=1)
     energy = float(np.trapezoid(power, t)) if len(t) > 1 else 0.0
     jerk = np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3 else np.zeros_like(qdd)
-    dq = np.abs(q[-1] - q[0]).ravel()
-    j = int(np.nanargmax(dq)) if np.isfinite(dq).any() else 0
-    mean = dq[j] / traj.duration if traj.duration > 0 else math.nan
-    peak = float(np.nanmax(np.abs(qd.reshape(len(t), -1)[:, j])))
     return TrajectoryMetrics(
         duration=traj.duration,
         peak_velocity_ratio=float(np.nanmax(np.abs(qd) / limits.velocity)),
-        peak_to_mean_velocity=peak / mean if mean and mean > 0 else math.nan,
+        peak_to_mean_velocity=peak_to_mean_velocity(traj),
         rms_jerk=float(np.sqrt(np.nanmean(jerk**2))),
         energy=energy,
         min_stability_margin=float(np.min(stance.stability_margin(com))),

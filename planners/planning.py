@@ -178,7 +178,6 @@ class BackendInfo:
     minimal_duration: bool = True
     moving_start: bool = False
     paths: tuple[str, ...] = ("euler", "geodesic")
-    requires: tuple[str, ...] = ()
 
 
 class Backend(Protocol):

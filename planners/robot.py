@@ -34,11 +34,6 @@ JOINT_FULL_NAMES: tuple[str, ...] = tuple(f"{leg}.{j}" for leg in LEG_NAMES for 
 GRAVITY = 9.80665  # m/s²
 
 
-def joint_full_name(leg_index: int, joint_index: int) -> str:
-    """``"RF.coxa"`` style name of joint ``joint_index`` of leg ``leg_index`` (canonical order)."""
-    return f"{LEG_NAMES[leg_index]}.{JOINT_NAMES[joint_index]}"
-
-
 def _finite(v: float) -> float:
     if not math.isfinite(v):
         raise ValueError(f"must be a finite number, got {v!r}")
@@ -47,7 +42,6 @@ def _finite(v: float) -> float:
 
 Finite = Annotated[float, AfterValidator(_finite)]
 Positive = Annotated[float, Field(gt=0), AfterValidator(_finite)]
-NonNegative = Annotated[float, Field(ge=0), AfterValidator(_finite)]
 Vec3 = tuple[Finite, Finite, Finite]
 
 

@@ -7,7 +7,7 @@ plane): positive inside, negative outside, exact Euclidean distance on both side
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,6 +40,27 @@ def convex_hull_ccw(points_xy: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
+def edge_lines(hull_ccw: np.ndarray) -> list[tuple[float, float, float]]:
+    """Inward unit normals and offsets ``(nx, ny, c)`` of a CCW polygon's edges (h ≥ 3): the
+    signed distance of (x, y) to edge k's line is ``x nx + y ny + c``."""
+    edge = np.roll(hull_ccw, -1, axis=0) - hull_ccw
+    length = np.linalg.norm(edge, axis=1)
+    nx, ny = -edge[:, 1] / length, edge[:, 0] / length
+    c = -(nx * hull_ccw[:, 0] + ny * hull_ccw[:, 1])
+    return [(float(a), float(b), float(d)) for a, b, d in zip(nx, ny, c, strict=True)]
+
+
+def inside_distance(
+    x: np.ndarray, y: np.ndarray, edges: list[tuple[float, float, float]]
+) -> np.ndarray:
+    """Smallest signed distance to the edge lines: the exact margin wherever it is ≥ 0."""
+    nx, ny, c = edges[0]
+    d = x * nx + y * ny + c
+    for nx, ny, c in edges[1:]:
+        np.minimum(d, x * nx + y * ny + c, out=d)
+    return d
+
+
 def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
     """Signed distance of ``points_xy (..., 2)`` to a CCW convex polygon ``(h, 2)`` → ``(...)``.
 
@@ -55,15 +76,8 @@ def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
     edge = (np.roll(a, -1, axis=0) - a) if h > 1 else np.zeros_like(a)
     out = np.empty(len(P))
     if h >= 3:
-        length = np.linalg.norm(edge, axis=1)
-        nx, ny = -edge[:, 1] / length, edge[:, 0] / length  # inward unit normals
-        c = -(nx * a[:, 0] + ny * a[:, 1])
-        x, y = P[:, 0], P[:, 1]
-        inside = x * nx[0] + y * ny[0] + c[0]
-        for k in range(1, h):
-            np.minimum(inside, x * nx[k] + y * ny[k] + c[k], out=inside)
-        out[:] = inside
-        outside = inside < 0.0
+        out[:] = inside_distance(P[:, 0], P[:, 1], edge_lines(a))
+        outside = out < 0.0
     else:
         outside = np.ones(len(P), dtype=bool)
     if outside.any():
@@ -113,12 +127,6 @@ class Stance:
         feet = feet[order]
         feet.setflags(write=False)
         object.__setattr__(self, "feet_world", feet)
-
-    @classmethod
-    def from_mapping(cls, feet: Mapping[str, Sequence[float]]) -> Stance:
-        """From ``{"RF": (x, y, z), ...}`` (world frame, metres)."""
-        names = tuple(feet)
-        return cls(names, np.array([feet[n] for n in names], dtype=float))
 
     @classmethod
     def default(cls, robot: Robot, support: Iterable[str] | None = None) -> Stance:

@@ -15,7 +15,7 @@ from typing import Literal
 
 import numpy as np
 
-from .kinematics import fk_from_trig, ik, jacobian_from_trig, leg_trig
+from .kinematics import fk_from_trig, ik, jacobian_from_trig, leg_trig, normalised_manipulability
 from .limits import Limits
 from .pose import feet_hip_from_pose, rotate
 from .robot import JOINT_NAMES, Robot
@@ -255,9 +255,7 @@ def verify(
             CheckResult("torque_speed", "skipped", n_samples=len(t), detail="no torque-speed curve")
         )
 
-    l1, l2, l3 = L
-    r = l1 + l2 * np.cos(q[..., 1]) + l3 * np.cos(q[..., 1] + q[..., 2])
-    w = r / (l1 + l2 + l3) * np.abs(np.sin(q[..., 2]))  # normalised manipulability (n, m)
+    w = normalised_manipulability(q, L, trig)  # (n, m)
     floor = lim.manipulability_floor
     checks.append(
         ctx.from_ratio(

@@ -24,13 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import ik
+from .kinematics import ik, normalised_manipulability
 from .limits import Limits
 from .paths import PathKind, PosturePath
 from .pose import feet_hip_from_pose
 from .robot import JOINT_NAMES, LEG_NAMES, Robot
 from .rotations import euler_grid_to_matrix, euler_to_matrix
-from .stance import Stance, convex_hull_ccw, signed_margin
+from .stance import Stance, convex_hull_ccw, edge_lines, inside_distance, signed_margin
 
 LEG_BITS = ("reach", "coxa", "femur", "tibia", "singularity")
 STABILITY_BIT = 30
@@ -114,7 +114,7 @@ class PoseChecker:
         self.sin_mid_col = [self.sin_mid[:, j, None] for j in range(3)]
         self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
-        self.edges = _edge_lines(self.hull) if len(self.hull) >= 3 else None
+        self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
 
     def codes(self, p: np.ndarray, R: np.ndarray, deadline: float | None = None) -> np.ndarray:
         """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint32. Past
@@ -173,25 +173,8 @@ class PoseChecker:
 
     def _margin(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.limits.min_stability_margin > 0 and self.edges is not None:
-            # inside distance: equals the signed margin wherever that is ≥ m > 0
-            nx, ny, c = self.edges[0]
-            d = x * nx + y * ny + c
-            for nx, ny, c in self.edges[1:]:
-                np.minimum(d, x * nx + y * ny + c, out=d)
-            return d
+            return inside_distance(x, y, self.edges)  # same verdict as the margin when m > 0
         return signed_margin(np.stack([x, y], axis=-1), self.hull)
-
-    def names(self, p: np.ndarray, R: np.ndarray) -> list[list[str]]:
-        return [failure_names(int(c)) for c in self.codes(p, R)]
-
-
-def _edge_lines(hull_ccw: np.ndarray) -> list[tuple[float, float, float]]:
-    """Inward unit normals and offsets (nx, ny, c) of a CCW polygon's edges."""
-    edge = np.roll(hull_ccw, -1, axis=0) - hull_ccw
-    length = np.linalg.norm(edge, axis=1)
-    nx, ny = -edge[:, 1] / length, edge[:, 0] / length
-    c = -(nx * hull_ccw[:, 0] + ny * hull_ccw[:, 1])
-    return [(float(a), float(b), float(d)) for a, b, d in zip(nx, ny, c, strict=True)]
 
 
 @dataclass(frozen=True)
@@ -367,9 +350,7 @@ def check_pose(
     feet_hip = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body[idx])
     sol = ik(feet_hip, robot.link_lengths, robot.eta[idx])
     q = sol.q
-    l1, l2, l3 = robot.link_lengths
-    r = l1 + l2 * np.cos(q[:, 1]) + l3 * np.cos(q[:, 1] + q[:, 2])
-    w = r / (l1 + l2 + l3) * np.abs(np.sin(q[:, 2]))
+    w = normalised_manipulability(q, robot.link_lengths)
     failures: list[str] = []
     for k, leg in enumerate(stance.support):
         i = LEG_NAMES.index(leg)

@@ -12,7 +12,7 @@ from ..paths import PosturePath
 from ..planning import PlanningProblem
 from ..robot import JOINT_NAMES
 from ..statics import foot_forces_min_norm, joint_torques
-from ..trajectory import MappedMotion, Trajectory, map_body_motion
+from ..trajectory import MappedMotion, map_body_motion
 from ..workspace import PathLimit, path_limit
 
 
@@ -122,12 +122,3 @@ def violation_message(v: dict[str, Any]) -> str:
         + (f" of {where}" if where else "")
         + f" ({', '.join(v['failures'])})"
     )
-
-
-def peak_to_mean_velocity(traj: Trajectory) -> float:
-    """Peak |q̇| over mean |q̇| for the joint that moves furthest."""
-    dq = np.abs(traj.q[-1] - traj.q[0]).ravel()
-    j = int(np.nanargmax(dq))
-    mean = dq[j] / traj.duration if traj.duration > 0 else 0.0
-    peak = float(np.nanmax(np.abs(traj.qd.reshape(traj.n, -1)[:, j])))
-    return peak / mean if mean > 0 else float("nan")

@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..metrics import peak_to_mean_velocity
 from ..paths import PosturePath, quintic_s
 from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
 from ..robot import JOINT_NAMES
@@ -35,7 +36,6 @@ from ._common import (
     check_straight_path,
     map_path,
     path_derivatives,
-    peak_to_mean_velocity,
     straight_path,
     time_grid,
     violation_message,
