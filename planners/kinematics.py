@@ -12,8 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .clearance import BodyClearance
 
 ArrayLike = np.ndarray | float
 
@@ -24,14 +28,14 @@ class IKReason(IntEnum):
     OK = 0
     TOO_FAR = 1  # D > l2 + l3: the foot is beyond the stretched femur + tibia
     TOO_CLOSE = 2  # D < |l2 - l3|: the foot is inside the folded knee's reach
-    BEHIND_HIP = 3  # η·x ≤ 0: the foot is on the body side of the hip (leg would pass under it)
+    BODY_CLEARANCE = 3  # reachable, but a link would hit the body outline (planners.clearance)
 
 
 IK_REASON_TEXT = {
     IKReason.OK: "reachable",
     IKReason.TOO_FAR: "too far: beyond the stretched leg",
     IKReason.TOO_CLOSE: "too close: inside the folded leg",
-    IKReason.BEHIND_HIP: "foot behind the hip: on the body side of the coxa",
+    IKReason.BODY_CLEARANCE: "body clearance: a link of the leg would hit the body",
 }
 
 
@@ -160,14 +164,17 @@ def ik(
     *,
     with_jacobian: bool = False,
     with_trig: bool = False,
+    clearance: BodyClearance | None = None,
 ) -> IKSolution:
     """Inverse kinematics, knee-down branch, with reachability and (optionally) the Jacobian.
 
     ``p (..., 3)`` foot points in the hip frame. The Jacobian is built from the IK's own geometric
     intermediates (no further trigonometry), so asking for it costs little; ``with_trig`` (which
-    implies the Jacobian) adds the solution's :class:`LegTrig`, found the same way. Large inputs
-    are processed in cache-sized blocks along the
-    first axis.
+    implies the Jacobian) adds the solution's :class:`LegTrig`, found the same way. With
+    ``clearance`` (legs on the last leading axis of ``p``), a leg whose links would hit the body
+    is unreachable too (:attr:`IKReason.BODY_CLEARANCE`). Large inputs are processed in
+    cache-sized blocks along the first axis; ``eta`` shaped like the leading axes is sliced
+    with them.
     """
     p = np.asarray(p, dtype=float)
     eta_arr = np.asarray(eta, dtype=float)
@@ -175,21 +182,31 @@ def ik(
     with_jacobian = with_jacobian or with_trig
     if not (p.ndim >= 2 and p.shape[0] > _BLOCK and lead == p.shape[:-1]):
         q, reason, J, trig = _ik_block(p, lengths, eta_arr, with_jacobian, with_trig)
-        return IKSolution(q, reason == IKReason.OK, reason, J, trig)
-    q = np.empty(lead + (3,))
-    reason = np.empty(lead, dtype=np.int8)
-    J = np.empty(lead + (3, 3)) if with_jacobian else None
-    tr = [np.empty(lead) for _ in LegTrig.__dataclass_fields__] if with_trig else []
-    for s in range(0, p.shape[0], _BLOCK):
-        sl = slice(s, s + _BLOCK)
-        q_b, reason_b, J_b, trig_b = _ik_block(p[sl], lengths, eta_arr, with_jacobian, with_trig)
-        q[sl], reason[sl] = q_b, reason_b
-        if J is not None and J_b is not None:
-            J[sl] = J_b
-        if trig_b is not None:
-            for arr, name in zip(tr, LegTrig.__dataclass_fields__, strict=True):
-                arr[sl] = getattr(trig_b, name)
-    trig = LegTrig(*tr) if with_trig else None
+    else:
+        per_row = eta_arr.ndim == p.ndim - 1 and eta_arr.shape[0] == p.shape[0]
+        q = np.empty(lead + (3,))
+        reason = np.empty(lead, dtype=np.int8)
+        J = np.empty(lead + (3, 3)) if with_jacobian else None
+        tr = [np.empty(lead) for _ in LegTrig.__dataclass_fields__] if with_trig else []
+        for s in range(0, p.shape[0], _BLOCK):
+            sl = slice(s, s + _BLOCK)
+            q_b, reason_b, J_b, trig_b = _ik_block(
+                p[sl], lengths, eta_arr[sl] if per_row else eta_arr, with_jacobian, with_trig
+            )
+            q[sl], reason[sl] = q_b, reason_b
+            if J is not None and J_b is not None:
+                J[sl] = J_b
+            if trig_b is not None:
+                for arr, name in zip(tr, LegTrig.__dataclass_fields__, strict=True):
+                    arr[sl] = getattr(trig_b, name)
+        trig = LegTrig(*tr) if with_trig else None
+    if clearance is not None:
+        hit = (reason == IKReason.OK) & clearance.fails(p, np.cos(q[..., 1]), lengths)
+        if hit.any():
+            reason[hit] = IKReason.BODY_CLEARANCE
+            q[hit] = np.nan
+            if J is not None:
+                J[hit] = np.nan
     return IKSolution(q, reason == IKReason.OK, reason, J, trig)
 
 
@@ -236,10 +253,8 @@ def leg_geometry(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> LegGeome
     D = np.sqrt(D2)
     too_far = D > l2 + l3
     too_close = D < abs(l2 - l3)
-    behind = ex <= 0.0
     reason = np.array(too_far, dtype=np.int8)
     reason[too_close] = IKReason.TOO_CLOSE
-    reason[behind] = IKReason.BEHIND_HIP
     # Points exactly on the boundary are reachable; round-off may put the cosines just past ±1.
     with np.errstate(divide="ignore", invalid="ignore"):
         A = np.clip((l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3)), -1.0, 1.0)

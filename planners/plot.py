@@ -15,6 +15,7 @@ from .workspace import CATEGORIES, WorkspaceMap
 _COLOURS = {
     "feasible": "#2ca02c",
     "reach": "#7f7f7f",
+    "clearance": "#8c564b",
     "coxa": "#1f77b4",
     "femur": "#ff7f0e",
     "tibia": "#9467bd",

@@ -15,7 +15,7 @@ import json
 import math
 from functools import cached_property
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -32,6 +32,9 @@ JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 TRIPODS: tuple[tuple[str, ...], tuple[str, ...]] = (("RF", "RR", "LM"), ("LF", "LR", "RM"))
 JOINT_FULL_NAMES: tuple[str, ...] = tuple(f"{leg}.{j}" for leg in LEG_NAMES for j in JOINT_NAMES)
 GRAVITY = 9.80665  # m/s²
+
+if TYPE_CHECKING:
+    from .clearance import BodyClearance
 
 
 def _finite(v: float) -> float:
@@ -128,6 +131,20 @@ class Robot(_Frozen):
     com_body: Vec3 = Field((0.0, 0.0, 0.0), description="CoM in the body frame, m")
     inertia_body: tuple[Vec3, Vec3, Vec3] = Field(description="body inertia about the CoM, kg·m²")
     standing: Standing
+    body_outline: tuple[tuple[Finite, Finite], ...] | None = Field(
+        None,
+        min_length=3,
+        description="convex outline of the body in its XY plane (m, any order); legs must keep "
+        "clear of it. None: the convex hull of the hip mounts",
+    )
+    link_radius: Annotated[float, Field(ge=0.0, le=0.1), AfterValidator(_finite)] = Field(
+        0.0, description="radius of the leg links for the body clearance check, m"
+    )
+    joint_names: dict[str, str] | None = Field(
+        None,
+        description="vendor joint names by hexapose name (e.g. 'RF.coxa': 'coxa_joint_RF'), for "
+        "ROS output; None: the hexapose names",
+    )
     sources: dict[str, str] = Field(default_factory=dict, description="where each number is from")
 
     @model_validator(mode="after")
@@ -164,14 +181,40 @@ class Robot(_Frozen):
                     f"actuators.{j}.torque_max ({act.torque_max}) exceeds "
                     f"tau_stall ({act.tau_stall})"
                 )
+        self._check_outline()
         self._check_standing()
         return self
+
+    def _check_outline(self) -> None:
+        from .stance import signed_margin
+
+        hull = self.outline_hull
+        if len(hull) < 3:
+            raise ValueError("body_outline: the points are collinear; no outline")
+        if self.body_outline is not None and len(hull) != len(set(self.body_outline)):
+            raise ValueError(
+                f"body_outline must be convex: {len(set(self.body_outline)) - len(hull)} of its "
+                "points lie inside the hull of the others"
+            )
+        inside = signed_margin(self.hip_body[:, :2], hull)
+        for name, d in zip(LEG_NAMES, inside, strict=True):
+            if d > 1e-6:
+                raise ValueError(
+                    f"body_outline: hip of leg {name} lies {d * 1000:.1f} mm inside the outline; "
+                    "the outline must pass through or inside the hip mounts"
+                )
+        if self.joint_names is not None:
+            unknown = sorted(set(self.joint_names) - set(JOINT_FULL_NAMES))
+            if unknown:
+                raise ValueError(
+                    f"joint_names: unknown joints {unknown}; joints are named like 'RF.coxa'"
+                )
 
     def _check_standing(self) -> None:
         from .kinematics import IK_REASON_TEXT, IKReason, ik
 
         feet_hip = self.default_feet_world - self.default_body_position - self.hip_body
-        sol = ik(feet_hip, self.link_lengths, self.eta)
+        sol = ik(feet_hip, self.link_lengths, self.eta, clearance=self.clearance(range(6)))
         for i, name in enumerate(LEG_NAMES):
             if not sol.reachable[i]:
                 why = IK_REASON_TEXT[IKReason(int(sol.reason[i]))]
@@ -273,6 +316,24 @@ class Robot(_Frozen):
     def default_body_position(self) -> np.ndarray:
         """(3,) body origin of the nominal standing configuration in the world frame."""
         return _ro(np.array([0.0, 0.0, self.standing.body_height]))
+
+    @cached_property
+    def outline_hull(self) -> np.ndarray:
+        """(k, 2) the body outline as a counter-clockwise convex polygon, m."""
+        from .stance import convex_hull_ccw
+
+        pts = self.hip_body[:, :2] if self.body_outline is None else np.array(self.body_outline)
+        return _ro(convex_hull_ccw(pts))
+
+    def clearance(self, leg_index: Any) -> BodyClearance:
+        """The body clearance test for the legs ``leg_index`` (canonical indices)."""
+        from .clearance import BodyClearance
+        from .stance import edge_lines
+
+        idx = list(leg_index)
+        return BodyClearance(
+            self.hip_body[idx, :2], edge_lines(self.outline_hull), self.link_radius
+        )
 
     # ---- files ----------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -10,12 +10,20 @@ Checks run densely at every sample; a sample whose value is NaN counts as failin
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
-from .kinematics import fk_from_trig, ik, jacobian_from_trig, leg_trig, normalised_manipulability
+from .kinematics import (
+    IK_REASON_TEXT,
+    IKReason,
+    fk_from_trig,
+    ik,
+    jacobian_from_trig,
+    leg_trig,
+    normalised_manipulability,
+)
 from .limits import Limits
 from .pose import feet_hip_from_pose, rotate
 from .robot import JOINT_NAMES, Robot
@@ -196,14 +204,15 @@ def verify(
     checks: list[CheckResult] = []
 
     # reachability of the pose itself, from IK (not from the back-end's q)
-    sol = ik(feet_hip_from_pose(traj.position, R, stance.feet_world, hip), L, eta)
+    feet_hip = feet_hip_from_pose(traj.position, R, stance.feet_world, hip)
+    sol = ik(feet_hip, L, eta, clearance=robot.clearance(idx))
     unreach = (~sol.reachable).astype(float)
-    checks.append(
+    checks.append(_with_reason(
         ctx.from_ratio(
             "reachability", 2.0 * unreach, unreach, np.zeros(1), -unreach,
-            "every support foot reachable by IK (value 1 = unreachable)",
-        )
-    )  # fmt: skip
+            "every support foot reachable by IK, links clear of the body (value 1 = not)",
+        ), sol.reason, traj.support, t,
+    ))  # fmt: skip
 
     lo, hi = lim.q_min[idx], lim.q_max[idx]
     mid, half = (lo + hi) / 2, (hi - lo) / 2
@@ -334,6 +343,25 @@ def _consistency(
         f"q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {opt.consistency_rtol:g} of "
         "the limit",
     )  # fmt: skip
+
+
+def _with_reason(
+    check: CheckResult, reason: np.ndarray, support: tuple[str, ...], t: np.ndarray
+) -> CheckResult:
+    """Name every leg that fails and why (too far, body clearance, …), in the order they first
+    fail. ``reason (n, m)`` IK codes."""
+    if check.status != "failed":
+        return check
+    found = []  # (first sample, leg, code): a few per leg at most
+    for li in range(reason.shape[1]):
+        for code in np.unique(reason[:, li]):
+            if code:
+                found.append((int(np.argmax(reason[:, li] == code)), li, int(code)))
+    why = [
+        f"{support[li]} {IK_REASON_TEXT[IKReason(code)]} from t = {t[k]:.4f} s"
+        for k, li, code in sorted(found)
+    ]
+    return replace(check, detail=f"{check.detail}; " + "; ".join(why))
 
 
 def _floor_ratio(value: np.ndarray, floor: float) -> np.ndarray:

@@ -11,8 +11,9 @@ intersection never looks at that leg's joint limits and would call poses feasibl
 cannot reach; hexapose therefore uses the direct definition and provides the tripod form only for
 comparison (:func:`tripod_intersection`).
 
-Failures are a bitmask per pose: for canonical leg index i (0..5, order RF RM RR LR LM LF), bit
-``5 i + k`` with k = 0 reach, 1 coxa, 2 femur, 3 tibia limit, 4 singularity; bit 30 stability.
+Failures are a bitmask per pose (uint64): for canonical leg index i (0..5, order RF RM RR LR LM
+LF), bit ``6 i + k`` with k = 0 reach, 1 body clearance, 2 coxa, 3 femur, 4 tibia limit,
+5 singularity; bit 36 stability; bit 63 marks cells left unevaluated.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .kinematics import ik, normalised_manipulability
+from .clearance import clearance_fails, leg_extent
+from .kinematics import IKReason, ik, normalised_manipulability
 from .limits import Limits
 from .paths import PathKind, PosturePath
 from .pose import feet_hip_from_pose
@@ -32,9 +34,11 @@ from .robot import JOINT_NAMES, LEG_NAMES, Robot
 from .rotations import euler_grid_to_matrix, euler_to_matrix
 from .stance import Stance, convex_hull_ccw, edge_lines, inside_distance, signed_margin
 
-LEG_BITS = ("reach", "coxa", "femur", "tibia", "singularity")
-STABILITY_BIT = 30
-UNEVALUATED = np.uint32(1 << 31)  # cells left out when the compute budget ran out
+LEG_BITS = ("reach", "clearance", "coxa", "femur", "tibia", "singularity")
+BITS_PER_LEG = len(LEG_BITS)
+STABILITY_BIT = 36
+UNEVALUATED = np.uint64(1 << 63)  # cells left out when the compute budget ran out
+CODE_DTYPE = np.uint64
 _BLOCK = 8192  # poses per block: temporaries stay in cache
 
 
@@ -43,31 +47,29 @@ def failure_names(code: int) -> list[str]:
     names = []
     for i, leg in enumerate(LEG_NAMES):
         for k, what in enumerate(LEG_BITS):
-            if code >> (5 * i + k) & 1:
+            if code >> (BITS_PER_LEG * i + k) & 1:
                 names.append(f"{leg}.{what}")
     if code >> STABILITY_BIT & 1:
         names.append("stability")
     return names
 
 
-CATEGORIES = (
-    "feasible", "reach", "coxa", "femur", "tibia", "singularity", "stability", "unevaluated",
-)  # fmt: skip
+CATEGORIES = ("feasible", *LEG_BITS, "stability", "unevaluated")
 
 
 def binding_category(codes: np.ndarray) -> np.ndarray:
     """Per pose, the index into :data:`CATEGORIES` of the first failing kind (0 = feasible), in
-    the order reach, joint limits (coxa, femur, tibia), singularity, stability."""
-    codes = np.asarray(codes, dtype=np.uint32)
+    the order reach, body clearance, joint limits (coxa, femur, tibia), singularity, stability."""
+    codes = np.asarray(codes, dtype=CODE_DTYPE)
     out = np.zeros(codes.shape, dtype=np.int8)
-    stab = (codes >> STABILITY_BIT) & 1
-    out[stab.astype(bool)] = 6
-    for k in reversed(range(5)):
+    stab = (codes >> np.uint64(STABILITY_BIT)) & np.uint64(1)
+    out[stab.astype(bool)] = CATEGORIES.index("stability")
+    for k in reversed(range(BITS_PER_LEG)):
         mask = np.zeros(codes.shape, dtype=bool)
         for i in range(6):
-            mask |= ((codes >> (5 * i + k)) & 1).astype(bool)
+            mask |= ((codes >> np.uint64(BITS_PER_LEG * i + k)) & np.uint64(1)).astype(bool)
         out[mask] = k + 1
-    out[(codes & UNEVALUATED) != 0] = 7
+    out[(codes & UNEVALUATED) != 0] = CATEGORIES.index("unevaluated")
     return out
 
 
@@ -77,7 +79,9 @@ class PoseChecker:
     Every test is an algebraic inequality on the hip-frame foot point (x, y, z), with
     r² = x² + y², x' = r − l1, D² = x'² + z², no arctan or arccos:
 
-    - reach: (l2 − l3)² ≤ D² ≤ (l2 + l3)² and η x > 0;
+    - reach: (l2 − l3)² ≤ D² ≤ (l2 + l3)²;
+    - body clearance: :func:`planners.clearance.clearance_fails`, with cos θ2 from the same
+      intermediates (the function IK uses);
     - tibia: θ3 = arccos(A) − π is monotone in D², so its limits are bounds on D²;
     - coxa and femur: ``cos(θ − mid) ≥ cos(half width)``, multiplied through by r (coxa) or
       D² (femur); equal to the interval test for ranges within (−π, π];
@@ -106,7 +110,8 @@ class PoseChecker:
         self.d2_hi = np.minimum(s - 2 * l2 * l3 * a_min, (l2 + l3) ** 2)
         self.sing2 = (lim.manipulability_floor * (l1 + l2 + l3)) ** 2
         self.hull = stance.hull()
-        self.bit_base = (5 * idx).astype(np.uint32)
+        self.bit_base = (BITS_PER_LEG * idx).astype(CODE_DTYPE)
+        self.clear = robot.clearance(idx)
         # (m, 1) columns for the (legs, poses) layout of the kernel
         self.eta_col = self.eta[:, None]
         self.hip_col = [self.hip[:, i, None] for i in range(3)]
@@ -117,9 +122,9 @@ class PoseChecker:
         self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
 
     def codes(self, p: np.ndarray, R: np.ndarray, deadline: float | None = None) -> np.ndarray:
-        """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint32. Past
+        """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint64. Past
         ``deadline`` (a ``time.perf_counter()`` value) the remaining cells are UNEVALUATED."""
-        out = np.full(len(p), UNEVALUATED, dtype=np.uint32)
+        out = np.full(len(p), UNEVALUATED, dtype=CODE_DTYPE)
         for s in range(0, len(p), _BLOCK):
             if deadline is not None and time.perf_counter() > deadline:
                 break
@@ -146,7 +151,7 @@ class PoseChecker:
         r = np.sqrt(r2)
         xp = r - l1
         D2 = xp * xp + z * z
-        bad_reach = (ex <= 0.0) | (D2 > (l2 + l3) ** 2) | (D2 < (l2 - l3) ** 2)
+        bad_reach = (D2 > (l2 + l3) ** 2) | (D2 < (l2 - l3) ** 2)
         cm, sm, ch = self.cos_mid_col, self.sin_mid_col, self.cos_half_col
         bad_coxa = ex * cm[0] + y * sm[0] < ch[0] * r
         BD = (l2 * l2 - l3 * l3 + D2) * (0.5 / l2)  # D cos β
@@ -155,21 +160,32 @@ class PoseChecker:
         cos2 = xp * (BD * cm[1] + sbD * sm[1]) + z * (BD * sm[1] - sbD * cm[1])
         bad_femur = cos2 < ch[1] * D2
         bad_tibia = (D2 < self.d2_lo_col) | (D2 > self.d2_hi_col)
+        cl = self.clear
+        with np.errstate(divide="ignore", invalid="ignore"):  # r = 0 or D = 0: IK flags those
+            inv_r = 1.0 / r
+            c2 = (xp * BD - z * sbD) / D2  # cos θ2 = (x' D cos β − z D sin β) / D²
+            d_near, d_far = leg_extent(r, c2, self.robot.link_lengths)
+            bad_clear = clearance_fails(
+                x * inv_r, y * inv_r, d_near, d_far, self.hip_col[0], self.hip_col[1], cl.edges,
+                cl.radius, l1,
+            )  # fmt: skip
         A = (l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3))
         bad_sing = r2 * (1.0 - A * A) < self.sing2
         leg_code = (
-            bad_coxa.view(np.uint8) << 1
-            | bad_femur.view(np.uint8) << 2
-            | bad_tibia.view(np.uint8) << 3
-            | bad_sing.view(np.uint8) << 4
+            bad_coxa.view(np.uint8) << 2
+            | bad_femur.view(np.uint8) << 3
+            | bad_tibia.view(np.uint8) << 4
+            | bad_sing.view(np.uint8) << 5
         )
-        leg_code = np.where(bad_reach, np.uint8(1), leg_code).astype(np.uint32)
-        code = np.zeros(n, dtype=np.uint32)
+        # as in IK: an unreachable or colliding leg has no angles to check
+        leg_code = np.where(bad_clear, np.uint8(2), leg_code)
+        leg_code = np.where(bad_reach, np.uint8(1), leg_code).astype(CODE_DTYPE)
+        code = np.zeros(n, dtype=CODE_DTYPE)
         for k, base in enumerate(self.bit_base):
             code |= leg_code[k] << base
         com = p + R @ self.robot.com if np.any(self.robot.com) else p
         stable = self._margin(com[:, 0], com[:, 1]) >= self.limits.min_stability_margin
-        return code | (~stable).astype(np.uint32) << STABILITY_BIT
+        return code | (~stable).astype(CODE_DTYPE) << np.uint64(STABILITY_BIT)
 
     def _margin(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.limits.min_stability_margin > 0 and self.edges is not None:
@@ -211,7 +227,7 @@ class WorkspaceMap:
     """Feasibility over a grid shaped ``(n_dx, n_dy, n_dz, n_yaw, n_pitch, n_roll)``."""
 
     grid: GridSpec
-    codes: np.ndarray = field(repr=False)  # uint32 failure bitmasks
+    codes: np.ndarray = field(repr=False)  # uint64 failure bitmasks
 
     @property
     def mask(self) -> np.ndarray:
@@ -240,10 +256,10 @@ class WorkspaceMap:
         flat = flat[(flat & UNEVALUATED) == 0]
         for i, leg in enumerate(LEG_NAMES):
             for k, what in enumerate(LEG_BITS):
-                n = int(((flat >> (5 * i + k)) & 1).sum())
+                n = int(((flat >> np.uint64(BITS_PER_LEG * i + k)) & np.uint64(1)).sum())
                 if n:
                     counts[f"{leg}.{what}"] = n
-        n = int(((flat >> STABILITY_BIT) & 1).sum())
+        n = int(((flat >> np.uint64(STABILITY_BIT)) & np.uint64(1)).sum())
         if n:
             counts["stability"] = n
         return counts
@@ -301,7 +317,11 @@ def tripod_intersection(
     codes = checker.codes(p, R)
     com_xy = (p + R @ robot.com)[:, :2]
     leg_ok = {
-        name: ((codes >> np.uint32(5 * LEG_NAMES.index(name))) & np.uint32(0b11111)) == 0
+        name: (
+            (codes >> np.uint64(BITS_PER_LEG * LEG_NAMES.index(name)))
+            & np.uint64((1 << BITS_PER_LEG) - 1)
+        )
+        == 0
         for name in stance.support
     }
     tripod_ok = np.ones(len(p), dtype=bool)
@@ -348,14 +368,15 @@ def check_pose(
     R = euler_to_matrix(np.asarray(euler, float))
     p = np.asarray(position, float)
     feet_hip = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body[idx])
-    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx])
+    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx))
     q = sol.q
     w = normalised_manipulability(q, robot.link_lengths)
     failures: list[str] = []
     for k, leg in enumerate(stance.support):
         i = LEG_NAMES.index(leg)
         if not sol.reachable[k]:
-            failures.append(f"{leg}.reach")
+            clear = sol.reason[k] == IKReason.BODY_CLEARANCE
+            failures.append(f"{leg}.{'clearance' if clear else 'reach'}")
             continue
         for j, joint in enumerate(JOINT_NAMES):
             if not lim.q_min[i, j] <= q[k, j] <= lim.q_max[i, j]:

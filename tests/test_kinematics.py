@@ -15,6 +15,7 @@ from planners.kinematics import (
     ik_paper_literal,
     jacobian,
     jacobian_det,
+    leg_trig,
     manipulability,
 )
 
@@ -22,9 +23,9 @@ angle = st.floats(min_value=-1.0, max_value=1.0)
 
 
 def random_reachable_q(rng: np.random.Generator, n: int) -> np.ndarray:
-    """Joint angles on the IK's branch: |θ1| < 85°, knee strictly bent down."""
+    """Joint angles on the IK's branch: any θ1 (no half-plane rule), knee strictly bent down."""
     q = np.empty((n, 3))
-    q[:, 0] = rng.uniform(-1.48, 1.48, n)
+    q[:, 0] = rng.uniform(-np.pi + 0.02, np.pi - 0.02, n)
     q[:, 1] = rng.uniform(-1.5, 1.5, n)
     q[:, 2] = rng.uniform(-np.pi + 0.02, -0.02, n)
     return q
@@ -32,7 +33,7 @@ def random_reachable_q(rng: np.random.Generator, n: int) -> np.ndarray:
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
 @given(
-    t1=st.floats(-1.48, 1.48),
+    t1=st.floats(-np.pi + 1e-3, np.pi - 1e-3),
     t2=st.floats(-1.5, 1.5),
     t3=st.floats(-np.pi + 1e-3, -1e-3),
     side=st.sampled_from([1.0, -1.0]),
@@ -41,7 +42,7 @@ def test_fk_ik_round_trip(name: str, t1: float, t2: float, t3: float, side: floa
     robot = get_preset(name)
     q = np.array([t1, t2, t3])
     p = fk(q, robot.link_lengths, side)
-    if side * p[0] <= 0:  # r ≤ 0: the foot crossed behind the hip, not on the IK's branch
+    if leg_trig(q, robot.link_lengths).r <= 1e-9:  # r ≤ 0: foot past the coxa axis, θ1 ± π
         return
     sol = ik(p, robot.link_lengths, side)
     assert sol.reachable
@@ -52,11 +53,12 @@ def test_fk_ik_round_trip(name: str, t1: float, t2: float, t3: float, side: floa
 def test_fk_ik_round_trip_dense_all_legs(robot, rng) -> None:
     q = random_reachable_q(rng, 24000).reshape(-1, 6, 3)
     p = fk(q, robot.link_lengths, robot.eta)
-    ok = robot.eta * p[..., 0] > 0
+    ok = leg_trig(q, robot.link_lengths).r > 1e-9  # every θ1; r ≤ 0 is the θ1 ± π branch
     sol = ik(p, robot.link_lengths, robot.eta)
-    assert np.array_equal(sol.reachable, ok)
+    assert ok.mean() > 0.5 and sol.reachable[ok].all()  # no half-plane rule on θ1
     err = np.linalg.norm(fk(sol.q, robot.link_lengths, robot.eta) - p, axis=-1)[ok]
     assert err.max() < 1e-12
+    np.testing.assert_allclose(sol.q[ok], q[ok], atol=1e-6)
 
 
 def test_paper_literal_theta2_fails_round_trip(phantomx) -> None:
@@ -76,17 +78,18 @@ def test_ik_reasons(phantomx) -> None:
         [
             [0.30, 0.0, -0.05],  # beyond l1 + l2 + l3
             [0.052 + 0.01, 0.0, -0.01],  # D < l3 - l2
-            [-0.05, 0.02, -0.08],  # body side of a right hip
+            [-0.12, 0.03, -0.09],  # body side of a right hip: reachable, θ1 past 90°
             [0.12, 0.0, -0.09],  # fine
         ]
     )
     sol = ik(pts, L, 1.0)
-    assert list(sol.reason) == [IKReason.TOO_FAR, IKReason.TOO_CLOSE, IKReason.BEHIND_HIP, 0]
-    assert list(sol.reachable) == [False, False, False, True]
-    assert np.isnan(sol.q[:3]).all() and np.isfinite(sol.q[3]).all()
-    # seen from a left hip the sides swap
-    assert ik(pts[2], L, -1.0).reachable
-    assert not ik(pts[3], L, -1.0).reachable
+    assert list(sol.reason) == [IKReason.TOO_FAR, IKReason.TOO_CLOSE, 0, 0]
+    assert list(sol.reachable) == [False, False, True, True]
+    assert np.isnan(sol.q[:2]).all() and np.isfinite(sol.q[2:]).all()
+    assert sol.q[2, 0] == pytest.approx(np.arctan2(0.03, -0.12))  # 166°: joint limits decide
+    np.testing.assert_allclose(fk(sol.q[2:], L, 1.0), pts[2:], atol=1e-12)
+    # seen from a left hip the sides swap: the same point is now outward
+    assert ik(pts[2], L, -1.0).q[0] == pytest.approx(np.arctan2(0.03, 0.12))
 
 
 def test_jacobian_matches_central_differences(robot, rng) -> None:
@@ -135,3 +138,24 @@ def test_bias_acceleration_matches_second_difference(robot, rng) -> None:
     h = 1e-4
     fd = (fk(q + h * qd, L, eta) - 2 * fk(q, L, eta) + fk(q - h * qd, L, eta)) / h**2
     np.testing.assert_allclose(fk_bias_acceleration(q, qd, L, eta), fd, atol=1e-6)
+
+
+def test_ik_blocks_slice_a_per_point_eta_and_copy_everything(phantomx, rng) -> None:
+    """Over 2048 rows IK runs in blocks; a per-point η (N,) must be sliced with p, and every
+    output (q, reason, J, trig) copied from each block."""
+    L = phantomx.link_lengths
+    n = 5000
+    q = random_reachable_q(rng, n)
+    eta = rng.choice([-1.0, 1.0], n)
+    p = fk(q, L, eta)
+    p[::7] *= 3.0  # some unreachable rows in every block
+    big = ik(p, L, eta, with_trig=True)
+    parts = [ik(p[s : s + 1000], L, eta[s : s + 1000], with_trig=True) for s in range(0, n, 1000)]
+    np.testing.assert_array_equal(big.q, np.concatenate([s.q for s in parts]))
+    np.testing.assert_array_equal(big.reason, np.concatenate([s.reason for s in parts]))
+    np.testing.assert_array_equal(big.jacobian, np.concatenate([s.jacobian for s in parts]))
+    for name in ("c1", "s1", "c2", "s2", "c23", "s23", "r"):
+        got = getattr(big.trig, name)
+        want = np.concatenate([getattr(s.trig, name) for s in parts])
+        np.testing.assert_array_equal(got, want, err_msg=name)
+    assert (~big.reachable).sum() >= n // 7 - 1 and big.reachable.sum() > n // 2

@@ -13,6 +13,7 @@ from planners.limits import Limits
 from planners.plot import workspace_slice_png
 from planners.rotations import euler_to_matrix
 from planners.workspace import (
+    CATEGORIES,
     GridSpec,
     PoseChecker,
     check_pose,
@@ -206,7 +207,7 @@ def test_deadline_leaves_cells_unevaluated_and_says_so() -> None:
     late = map_workspace(robot, stance, grid, deadline=time.perf_counter() - 1.0)
     assert not late.complete and late.evaluated_fraction == 0.0
     assert late.failure_counts() == {} and late.feasible_fraction == 0.0
-    assert (late.binding() == 7).all()  # "unevaluated" in the PNG legend
+    assert (late.binding() == CATEGORIES.index("unevaluated")).all()  # in the PNG legend
     full = map_workspace(robot, stance, grid, deadline=time.perf_counter() + 60.0)
     assert full.complete and full.evaluated_fraction == 1.0
     assert full.feasible_fraction == map_workspace(robot, stance, grid).feasible_fraction

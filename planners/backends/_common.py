@@ -86,7 +86,7 @@ def describe_failures(res: PathLimit) -> dict[str, Any]:
     leg, _, what = first.partition(".")
     if first == "stability":
         constraint, leg_name, joint = "stability", None, None
-    elif what == "reach":
+    elif what in ("reach", "clearance"):
         constraint, leg_name, joint = "reachability", leg, None
     elif what == "singularity":
         constraint, leg_name, joint = "singularity", leg, None

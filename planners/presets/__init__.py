@@ -1,4 +1,4 @@
-"""Built-in robot presets from public sources (../shared/reference/hardware.md).
+"""Built-in robot presets from public sources (each number's source is in ``sources``).
 
 Joint-limit mapping into the hexapose convention (DESIGN.md §2; θ1 from the lateral axis, positive
 forward on both sides; θ2 = 0 femur horizontal; θ3 = 0 tibia in line with the femur, negative knee
@@ -54,6 +54,22 @@ def _legs(
     return legs
 
 
+def _outline(hips: dict[str, tuple[float, float]]) -> list[tuple[float, float]]:
+    """The body outline through the six hip mounts (body XY, m)."""
+    return [
+        ((1.0 if name[0] == "R" else -1.0) * hips[name[1]][0], hips[name[1]][1])
+        for name in _LEG_ORDER
+    ]
+
+
+def _vendor_names(pattern: str) -> dict[str, str]:
+    return {
+        f"{leg}.{joint}": pattern.format(leg=leg, leg_lower=leg.lower(), joint=joint)
+        for leg in _LEG_ORDER
+        for joint in ("coxa", "femur", "tibia")
+    }
+
+
 def _standing_feet(hips: dict[str, tuple[float, float]], reach: float) -> list[tuple[float, float]]:
     """Feet at horizontal distance ``reach`` from each hip along the coxa's mount direction."""
     feet = []
@@ -89,7 +105,15 @@ def phantomx() -> Robot:
             "com_body": (0.0, 0.0, 0.0),
             "inertia_body": _box_inertia(mass, 0.30, 0.34, 0.08),
             "standing": {"body_height": 0.09, "feet_body_xy": _standing_feet(hips, 0.12)},
+            "body_outline": _outline(hips),
+            "link_radius": 0.016,
+            "joint_names": _vendor_names("{leg}_{joint}"),
             "sources": {
+                "body_outline": "estimate: the convex hull of the hip mounts (the coxa servos sit "
+                "at the plate's edge, KevinOchs/hexapod_ros geometry)",
+                "link_radius": "estimate: half the 32 mm width of an AX-18A case (ROBOTIS "
+                "e-manual dimensions), the widest part of a leg",
+                "joint_names": "hexapod_ros style names, e.g. RF_coxa",
                 "links": "KevinOchs/hexapod_ros phantomX.yaml: coxa 52, femur 65, tibia 133 mm "
                 "(KurtE Hex_Cfg.h gives femur 66, marked guessed)",
                 "hip_body": "KevinOchs/hexapod_ros: front/rear 120 mm fwd/back, 60 mm lateral; "
@@ -137,7 +161,15 @@ def pxmark4() -> Robot:
             "com_body": (0.0, 0.0, 0.0),
             "inertia_body": _box_inertia(mass, 0.32, 0.36, 0.08),
             "standing": {"body_height": 0.09, "feet_body_xy": _standing_feet(hips, 0.12)},
+            "body_outline": _outline(hips),
+            "link_radius": 0.018,
+            "joint_names": _vendor_names("{joint}_{leg_lower}"),
             "sources": {
+                "body_outline": "estimate: the convex hull of the hip mounts of "
+                "pxmark4.urdf.xacro (the coxa servos sit at the plate's edge)",
+                "link_radius": "estimate: half the 36 mm width of a DYNAMIXEL XL430 case "
+                "(ROBOTIS e-manual), the widest part of a leg",
+                "joint_names": "pxmark4.urdf.xacro style names, e.g. coxa_rf",
                 "links": "pxmark4.urdf.xacro: coxa 52.9 mm, femur 61.8 mm (its 14° offset angle "
                 "is absorbed into the femur limits below), tibia to foot 130.9 mm",
                 "hip_body": "pxmark4.urdf.xacro: front/rear (±0.125, ±0.065) m, middle (0, ±0.100)"

@@ -1,0 +1,103 @@
+"""Clearance of each leg's links from the body outline (docs/mathematics.md, "Body clearance").
+
+A 3R leg lies in the vertical plane through its coxa axis, so its projection on the body's XY
+plane is a segment from the hip along the leg's direction u = (x, y) / r (hip-frame foot point;
+hip frames are parallel to the body frame). The coxa covers horizontal distances d ∈ (0, l1]
+from the hip; femur and tibia cover d ∈ [d_near, d_far] = [min, max] of (l1, r_knee, r_foot),
+with r_knee = l1 + l2 cos θ2 and r_foot = r.
+
+The body is taken as the vertical prism over its outline (a convex polygon in the body XY plane,
+through or inside the hip mounts): conservative, since a link passing above or below the plate
+is refused too. A leg **fails** clearance when
+
+- its coxa enters the outline itself (the coxa is mounted on it, so only a coxa pointing inwards
+  does), or
+- a point of femur or tibia comes closer to the outline than ``link_radius`` (the links are
+  segments with that radius; the outline is offset by the radius edge by edge, which is the
+  mitred, slightly larger offset polygon: the safe side).
+
+Along the ray hip + d u, each inward edge line ``n·P + c ≥ −ρ`` is a half-line in d, so the part
+of the ray inside the (offset) polygon is one interval, and the test is an interval overlap:
+no trigonometry, vectorised over any leading shape. The grid kernel and IK call the same
+function, so their verdicts agree.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# overlap shorter than this (m) is contact, not penetration (a hip exactly on the outline)
+_TOUCH = 1e-9
+
+
+def _inside_interval(
+    a: list[np.ndarray], b: list[np.ndarray], rho: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """[d_in, d_out] of the ray inside ``∩_k {a_k + ρ + d b_k ≥ 0}`` (empty when d_in > d_out)."""
+    d_in: np.ndarray | float = -np.inf
+    d_out: np.ndarray | float = np.inf
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for ak, bk in zip(a, b, strict=True):
+            bound = -(ak + rho) / bk
+            d_in = np.maximum(d_in, np.where(bk > 0, bound, -np.inf))
+            d_out = np.minimum(d_out, np.where(bk < 0, bound, np.inf))
+            # parallel to an edge line, on or outside it: never strictly inside
+            d_out = np.where((bk == 0) & (ak + rho <= _TOUCH), -np.inf, d_out)
+    return np.asarray(d_in), np.asarray(d_out)
+
+
+def clearance_fails(
+    ux: np.ndarray,
+    uy: np.ndarray,
+    d_near: np.ndarray,
+    d_far: np.ndarray,
+    hip_x: np.ndarray,
+    hip_y: np.ndarray,
+    edges: list[tuple[float, float, float]],
+    radius: float,
+    l1: float,
+) -> np.ndarray:
+    """True where a leg hits the body. All arrays broadcast together: ``u`` the unit leg
+    direction in the body XY plane, ``d_near, d_far`` the radial extent of femur and tibia (m),
+    ``hip_x, hip_y`` the hip mount (m); ``edges`` the outline's inward edge lines (see
+    :func:`planners.stance.edge_lines`). NaN inputs give False (IK flags them already)."""
+    a = [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]
+    b = [nx * ux + ny * uy for nx, ny, _ in edges]
+    lo0, hi0 = _inside_interval(a, b, 0.0)
+    coxa = np.minimum(hi0, l1) - np.maximum(lo0, 0.0) > _TOUCH
+    lo, hi = _inside_interval(a, b, radius)
+    links = np.minimum(hi, d_far) - np.maximum(lo, d_near) > _TOUCH
+    return (coxa | links) & np.isfinite(ux) & np.isfinite(uy)
+
+
+def leg_extent(
+    r_foot: np.ndarray, c2: np.ndarray, lengths: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(d_near, d_far)``: radial extent of femur and tibia from r_foot = r and cos θ2."""
+    l1, l2 = float(lengths[0]), float(lengths[1])
+    r_knee = l1 + l2 * c2
+    return np.minimum(np.minimum(r_knee, r_foot), l1), np.maximum(np.maximum(r_knee, r_foot), l1)
+
+
+class BodyClearance:
+    """The clearance test for a set of legs: hip mounts ``hip_xy (m, 2)`` (body frame), the body
+    outline's inward edge lines and the link radius. Foot points are shaped ``(..., m, 3)`` in
+    the hip frames (the legs on the last leading axis)."""
+
+    def __init__(
+        self, hip_xy: np.ndarray, edges: list[tuple[float, float, float]], radius: float
+    ) -> None:
+        self.hip_x, self.hip_y = np.asarray(hip_xy[:, 0]), np.asarray(hip_xy[:, 1])
+        self.edges, self.radius = edges, radius
+
+    def fails(self, p: np.ndarray, c2: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """``p (..., m, 3)`` hip-frame feet and cos θ2 ``(..., m)`` → ``(..., m)`` bool."""
+        x, y = p[..., 0], p[..., 1]
+        r = np.sqrt(x * x + y * y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ux, uy = x / r, y / r
+        d_near, d_far = leg_extent(r, c2, lengths)
+        return clearance_fails(
+            ux, uy, d_near, d_far, self.hip_x, self.hip_y, self.edges, self.radius,
+            float(lengths[0]),
+        )  # fmt: skip

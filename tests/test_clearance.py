@@ -1,0 +1,123 @@
+"""Body clearance replaces the old half-plane "foot behind the hip" rule (issue: correct plans
+refused). Poses inside every joint limit are feasible unless a link really hits the body."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from helpers import quintic_trajectory
+
+from planners import Stance, get_preset
+from planners.clearance import clearance_fails
+from planners.kinematics import IKReason, ik
+from planners.planning import PlanningProblem, Status, plan
+from planners.pose import feet_hip_from_pose
+from planners.rotations import euler_to_matrix
+from planners.stance import edge_lines
+from planners.verify import verify
+from planners.workspace import PoseChecker, check_pose, failure_names, path_limit
+
+PHX = get_preset("phantomx")
+SQUARE = edge_lines(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]))  # CCW
+
+
+def wide_coxa_robot(radius: float = 0.016):
+    """phantomx with coxae free over ±175°: only the body can stop a leg swinging inwards."""
+    data = PHX.to_dict()
+    for leg in data["legs"]:
+        leg["coxa"] = {"min": -3.05, "max": 3.05}
+    data["link_radius"] = radius
+    return type(PHX).model_validate(data)
+
+
+def test_the_reported_yaw_plan_is_feasible() -> None:
+    res = plan(PlanningProblem.create(PHX, [0.45, 0, 0]))  # RR coxa −98°, limit −120°
+    assert res.status == Status.OK, res.message
+    rr = res.trajectory.q[-1, res.trajectory.support.index("RR"), 0]
+    assert np.degrees(rr) < -90.0
+
+
+@pytest.mark.parametrize(
+    ("goal", "reach", "binding"),
+    [
+        (((0, 0, 0), (1.5, 0, 0)), 0.6765, {"RR.coxa", "LF.coxa"}),  # was 0.37 rad
+        (((0.3, 0, 0), (0, 0, 0)), 0.1016, {"RM.singularity"}),  # was 0.085 m
+    ],
+)
+def test_workspace_extends_to_the_joint_limits(goal, reach, binding) -> None:
+    p0 = PHX.default_body_position
+    dp, E = (np.array(v, float) for v in goal)
+    res = path_limit(PHX, Stance.default(PHX), (p0, np.zeros(3)), (p0 + dp, E))
+    size = np.linalg.norm(dp) + np.linalg.norm(E)
+    assert res.fraction * size == pytest.approx(reach, abs=5e-4)
+    assert set(res.failures) == binding
+
+
+def test_clearance_function_on_a_square_body() -> None:
+    hip_x, hip_y = np.array(1.0), np.array(0.5)  # middle of the right edge
+    args = dict(hip_x=hip_x, hip_y=hip_y, edges=SQUARE, l1=0.1)
+    out, inward = (1.0, 0.0), (-1.0, 0.0)
+    along = (0.0, 1.0)  # grazing the edge line
+    assert not clearance_fails(*out, 0.1, 0.3, radius=0.02, **args)
+    assert clearance_fails(*inward, 0.1, 0.3, radius=0.0, **args)  # coxa inside the body
+    assert clearance_fails(*along, 0.1, 0.3, radius=0.02, **args)  # links within the radius
+    assert not clearance_fails(*along, 0.1, 0.3, radius=0.0, **args)  # touching is not hitting
+    # 30° outwards from the edge: the femur start at d = 0.1 is 0.05 from the line
+    u = (np.sin(np.radians(30)), np.cos(np.radians(30)))
+    assert not clearance_fails(*u, 0.1, 0.3, radius=0.0499, **args)
+    assert clearance_fails(*u, 0.1, 0.3, radius=0.0501, **args)
+    # vectorised over leading shapes; NaN (r = 0) never fails here, IK flags it
+    ux = np.array([1.0, -1.0, np.nan])
+    got = clearance_fails(ux, np.zeros(3), 0.1, 0.3, radius=0.0, **args)
+    assert got.tolist() == [False, True, False]
+
+
+def test_body_clearance_is_named_by_ik_check_pose_kernel_and_verifier() -> None:
+    robot = wide_coxa_robot()
+    stance = Stance.default(robot, ["RM", "RR", "LM", "LF"])
+    E = np.array([1.2, 0.0, 0.0])  # a yaw that swings the middle legs' links into the body
+    p = robot.default_body_position
+    idx = stance.leg_index
+    feet_hip = feet_hip_from_pose(p, euler_to_matrix(E), stance.feet_world, robot.hip_body[idx])
+    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx))
+    hit = sol.reason == IKReason.BODY_CLEARANCE
+    assert hit.any() and not sol.reachable[hit].any() and np.isnan(sol.q[hit]).all()
+    # without the clearance test the same legs are reachable, with their coxa past ±90°
+    free = ik(feet_hip, robot.link_lengths, robot.eta[idx])
+    assert free.reachable[hit].all() and (np.abs(free.q[hit, 0]) > np.pi / 2).all()
+    names = {f"{stance.support[i]}.clearance" for i in np.nonzero(hit)[0]}
+    pf = check_pose(robot, stance, p, E)
+    assert names == set(pf.failures) == {"RM.clearance", "LM.clearance"}
+    code = PoseChecker(robot, stance).codes(p[None], euler_to_matrix(E)[None])[0]
+    assert set(failure_names(int(code))) == set(pf.failures)
+    traj = quintic_trajectory(robot, stance, E, T=3.0, dt=0.02)
+    rep = verify(robot, stance, traj)
+    c = rep["reachability"]
+    assert (
+        c.status == "failed"
+        and "body clearance" in c.detail
+        and c.worst.leg in {n.split(".")[0] for n in names}
+    )
+
+
+def test_a_larger_link_radius_only_shrinks_the_workspace() -> None:
+    thin, fat = wide_coxa_robot(0.0), wide_coxa_robot(0.03)
+    stance = Stance.default(thin)
+    p0 = thin.default_body_position
+    a = path_limit(thin, stance, (p0, np.zeros(3)), (p0, np.array([2.5, 0, 0])))
+    b = path_limit(fat, stance, (p0, np.zeros(3)), (p0, np.array([2.5, 0, 0])))
+    assert 0 < b.fraction < a.fraction
+    assert any(f.endswith(".clearance") for f in b.failures)
+
+
+def test_outline_validation() -> None:
+    data = PHX.to_dict()
+    data["body_outline"] = [[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]]
+    with pytest.raises(ValueError, match=r"hip of leg RF lies .* inside the outline"):
+        type(PHX).model_validate(data)
+    data["body_outline"] = [[-0.05, -0.1], [0.05, -0.1], [0.0, 0.0], [0.05, 0.1], [-0.05, 0.1]]
+    with pytest.raises(ValueError, match="convex"):
+        type(PHX).model_validate(data)
+    data["body_outline"] = [[0.0, 0.0], [0.01, 0.0], [0.02, 0.0]]
+    with pytest.raises(ValueError, match="collinear"):
+        type(PHX).model_validate(data)
