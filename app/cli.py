@@ -76,7 +76,9 @@ def plan_cmd(
         console.print(f"[red]error:[/red] {errors or e}")
         raise typer.Exit(2) from None
     if as_json:
-        typer.echo(plan_response(res, "columns").model_dump_json(indent=2, exclude_none=True))
+        typer.echo(
+            plan_response(res, "columns", problem).model_dump_json(indent=2, exclude_none=True)
+        )
     else:
         _print_report(res)
     if plot is not None and res.trajectory is not None:

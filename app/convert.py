@@ -13,7 +13,15 @@ from pydantic import ValidationError
 
 from planners import JOINT_NAMES, LEG_NAMES, Robot, Stance, get_preset
 from planners.limits import Limits
-from planners.planning import BodyState, PlanningProblem, PlanOptions, PlanResult
+from planners.metrics import quasi_static_torques
+from planners.planning import (
+    BodyState,
+    PlanningProblem,
+    PlanOptions,
+    PlanResult,
+    SampleCapError,
+    output_sample_count,
+)
 from planners.trajectory import Trajectory
 from planners.verify import FeasibilityReport
 
@@ -29,6 +37,14 @@ class RequestError(Exception):
             {"loc": ["body", *loc], "msg": msg, "type": "value_error", "input": jsonable(value)}
         ]
 
+    @classmethod
+    def many(cls, items: Sequence[tuple[Sequence[str | int], str, Any]]) -> RequestError:
+        """One error per item (every failing field of an inline robot, not only the first)."""
+        first = cls(*items[0])
+        for item in items[1:]:
+            first.errors.extend(cls(*item).errors)
+        return first
+
 
 class CapExceededError(RequestError):
     """A request over one of the server's caps (grid points, samples, backends)."""
@@ -43,10 +59,12 @@ def resolve_robot(ref: str | dict[str, Any]) -> Robot:
     try:
         return Robot.model_validate(ref)
     except ValidationError as e:
-        err = e.errors()[0]
-        loc = ["robot", *[str(x) for x in err["loc"]]]
-        raise RequestError(loc, f"{len(e.errors())} error(s); first: {err['msg']}",
-                           err.get("input")) from None  # fmt: skip
+        raise RequestError.many([
+            (["robot", *[str(x) for x in err["loc"]]], err["msg"], err.get("input"))
+            for err in e.errors()
+        ]) from None  # fmt: skip
+    except RecursionError:  # a description nested past what can be validated
+        raise RequestError(["robot"], "the robot description is nested too deeply", None) from None
 
 
 def build_stance(robot: Robot, spec: m.StanceSpec | None, loc: str = "stance") -> Stance:
@@ -116,18 +134,26 @@ def budget(requested: float | None, settings: Settings) -> float:
     return b
 
 
+def sample_cap_error(e: SampleCapError) -> CapExceededError:
+    """The one answer to "too many output samples", for fixed and minimal durations alike."""
+    return CapExceededError(["options", "dt"], str(e), {"dt": e.dt, "samples": e.n_samples,
+                            "max_samples": e.cap, "T": e.T})  # fmt: skip
+
+
 def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
     robot = resolve_robot(req.robot)
     o = req.options
-    if o.duration is not None and o.duration / o.dt > settings.max_samples:
-        raise CapExceededError(["options", "dt"],
-                          f"duration / dt = {o.duration / o.dt:.0f} samples exceeds the cap "
-                          f"max_samples = {settings.max_samples}", o.dt)  # fmt: skip
+    sample_output = req.output != "none"
+    if o.duration is not None and sample_output:
+        n = output_sample_count(o.duration, o.dt)
+        if n > settings.max_samples:
+            raise sample_cap_error(SampleCapError(n, settings.max_samples, o.duration, o.dt))
     try:
         options = PlanOptions(
             path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
             budget_s=budget(o.budget_s, settings), t_search=o.t_search,
             iterative_step=o.iterative_step, max_samples=settings.max_samples,
+            sample_output=sample_output,
         )  # fmt: skip
     except ValueError as e:
         raise RequestError(["options"], str(e), o.model_dump()) from None
@@ -139,6 +165,18 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
         limits=build_limits(robot, req.limits),
         options=options,
     )
+
+
+def clean_errors(errors: Any) -> list[dict[str, Any]]:
+    """Validation errors without the exception objects pydantic may put in ``ctx``."""
+    out = []
+    for e in errors:
+        e = dict(e)
+        if "ctx" in e:
+            e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
+        e.pop("url", None)
+        out.append(e)
+    return out
 
 
 # ---- core → API ------------------------------------------------------------------------------
@@ -195,21 +233,39 @@ def columns(traj: Trajectory) -> m.TrajectoryColumns:
     )
 
 
-def ros_trajectory(traj: Trajectory) -> m.JointTrajectory:
-    q, qd, qdd = _rows(traj.q), _rows(traj.qd), _rows(traj.qdd)
+def ros_trajectory(
+    traj: Trajectory, effort: np.ndarray, names: dict[str, str] | None
+) -> m.JointTrajectory:
+    """ROS ``trajectory_msgs/JointTrajectory`` shape: a header (frame id, zero stamp: the
+    trajectory starts when it is sent), the robot's own joint names where it has them, and the
+    quasi-static joint torques as ``effort``."""
+    q, qd, qdd, tau = _rows(traj.q), _rows(traj.qd), _rows(traj.qdd), _rows(effort)
     points = []
     for k, t in enumerate(traj.t.tolist()):
         ns_total = round(t * 1e9)
         points.append(m.JointTrajectoryPoint.model_construct(
-            positions=q[k], velocities=qd[k], accelerations=qdd[k],
+            positions=q[k], velocities=qd[k], accelerations=qdd[k], effort=tau[k],
             time_from_start=m.Duration.model_construct(sec=ns_total // 10**9,
                                                        nanosec=ns_total % 10**9),
         ))  # fmt: skip
-    return m.JointTrajectory.model_construct(joint_names=traj.joint_names, points=points)
+    joint_names = [names.get(n, n) for n in traj.joint_names] if names else traj.joint_names
+    return m.JointTrajectory.model_construct(
+        header=m.Header.model_construct(
+            frame_id=ROS_FRAME_ID, stamp=m.Duration.model_construct(sec=0, nanosec=0)
+        ),
+        joint_names=joint_names, points=points,
+    )  # fmt: skip
 
 
-def plan_response(res: PlanResult, output: str) -> m.PlanResponse:
+ROS_FRAME_ID = "base_link"
+
+
+def plan_response(res: PlanResult, output: str, problem: PlanningProblem) -> m.PlanResponse:
     traj = res.trajectory
+    ros = None
+    if traj is not None and output in ("ros", "both"):
+        tau = quasi_static_torques(problem.robot, problem.stance, traj)
+        ros = ros_trajectory(traj, tau, problem.robot.joint_names)
     return m.PlanResponse(
         backend=res.backend,
         status=res.status.value,
@@ -218,7 +274,7 @@ def plan_response(res: PlanResult, output: str) -> m.PlanResponse:
         compute_time_s=res.compute_time,
         report=report_model(res.report) if res.report is not None else None,
         trajectory=columns(traj) if traj is not None and output in ("columns", "both") else None,
-        ros=ros_trajectory(traj) if traj is not None and output in ("ros", "both") else None,
+        ros=ros,
     )
 
 

@@ -14,9 +14,10 @@ from typing import Any
 
 import numpy as np
 from hexapose_client import models as m
+from pydantic import ValidationError
 
 from planners.metrics import trajectory_metrics
-from planners.planning import PlanningProblem, PlanResult, plan
+from planners.planning import PlanningProblem, PlanResult, SampleCapError, plan
 from planners.workspace import GridSpec, map_workspace
 
 from .convert import (
@@ -26,9 +27,11 @@ from .convert import (
     build_limits,
     build_problem,
     build_stance,
+    clean_errors,
     jsonable,
     plan_response,
     resolve_robot,
+    sample_cap_error,
 )
 from .settings import Settings
 
@@ -45,19 +48,24 @@ def _guarded(fn: Any, req_json: str, settings: Settings) -> JobResult:
         result: JobResult = fn(req_json, settings)
     except RequestError as e:
         return JobResult(errors=e.errors)
+    except ValidationError as e:  # the worker's re-parse can hit limits the route's did not
+        return JobResult(errors=jsonable(clean_errors(e.errors())))
     return result
 
 
 def _run(problem: PlanningProblem, backend: str) -> PlanResult:
     try:
         return plan(problem, backend)
+    except SampleCapError as e:
+        raise sample_cap_error(e) from None
     except ValueError as e:  # malformed for this back-end (e.g. a moving start)
         raise RequestError(["backend"], f"{backend}: {e}", backend) from None
 
 
 def _plan(req_json: str, settings: Settings) -> JobResult:
     req = m.PlanRequest.model_validate_json(req_json)
-    out = plan_response(_run(build_problem(req, settings), req.backend), req.output)
+    problem = build_problem(req, settings)
+    out = plan_response(_run(problem, req.backend), req.output, problem)
     return JobResult(out.model_dump_json(exclude_none=True).encode(),
                      labels={"backend": out.backend, "status": out.status})  # fmt: skip
 

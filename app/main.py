@@ -6,7 +6,6 @@ import time
 import uuid
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -14,24 +13,36 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
 from fastapi_offline import FastAPIOffline
-from hexapose_client.models import ErrorResponse
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import planners
 
 from .compute import ComputeGate, SaturatedError
-from .convert import RequestError, jsonable
+from .convert import RequestError, clean_errors, jsonable
 from .metrics import Metrics
 from .routes import health, kinematics, meta, plan, workspace
 from .settings import Settings, get_settings
 
-ERROR_RESPONSES: dict[int | str, dict[str, Any]] = {
-    400: {"model": ErrorResponse, "description": "the body could not be parsed"},
-    401: {"model": ErrorResponse, "description": "missing or wrong API key (when one is set)"},
-    413: {"model": ErrorResponse, "description": "request body over the configured size"},
-    422: {"model": ErrorResponse, "description": "malformed input; names the field and value"},
-    503: {"model": ErrorResponse, "description": "saturated; retry after Retry-After seconds"},
-}
+
+class JsonOnly:
+    """POST bodies must be JSON: any other (or no) content type gets 415 before parsing."""
+
+    def __init__(self, app: ASGIApp, post_paths: frozenset[str]) -> None:
+        self.app, self.post_paths = app, post_paths
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        is_post = scope["type"] == "http" and scope["method"] == "POST"
+        if is_post and scope["path"] in self.post_paths:  # elsewhere the router answers 405
+            ctype = dict(scope["headers"]).get(b"content-type", b"").split(b";")[0].strip()
+            if not (ctype == b"application/json" or ctype.endswith(b"+json")):
+                shown = ctype.decode("latin-1")[:64] or "none"
+                resp = JSONResponse(
+                    {"detail": f"content type {shown!r} is not supported; send application/json"},
+                    415,
+                )
+                await resp(scope, receive, send)
+                return
+        await self.app(scope, receive, send)
 
 
 class BodyLimit:
@@ -128,7 +139,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "joint, limit and instant that fails. SI units and radians."
         ),
         generate_unique_id_function=_unique_id,
-        responses=ERROR_RESPONSES,
         lifespan=lifespan,
     )
     app.state.settings = settings
@@ -139,7 +149,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
-        return JSONResponse({"detail": jsonable(_clean(exc.errors()))}, 422)
+        return JSONResponse({"detail": jsonable(clean_errors(exc.errors()))}, 422)
 
     @app.exception_handler(RequestError)
     async def request_error(request: Request, exc: RequestError) -> JSONResponse:
@@ -160,21 +170,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"],
             allow_headers=["content-type", "x-api-key"],
         )  # fmt: skip
+    post_paths = frozenset(
+        r.path
+        for module in (plan, workspace, kinematics, meta, health)
+        for r in module.router.routes
+        if isinstance(r, APIRoute) and "POST" in (r.methods or ())
+    )
+    app.add_middleware(JsonOnly, post_paths=post_paths)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(Observe, metrics=metrics)
     return app
-
-
-def _clean(errors: Any) -> Any:
-    """Validation errors without the exception objects pydantic may put in ``ctx``."""
-    out = []
-    for e in errors:
-        e = dict(e)
-        if "ctx" in e:
-            e["ctx"] = {k: str(v) for k, v in e["ctx"].items()}
-        e.pop("url", None)
-        out.append(e)
-    return out
 
 
 app = create_app()

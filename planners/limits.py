@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .robot import JOINT_NAMES, Robot
+from .robot import JOINT_NAMES, LEG_NAMES, Robot
 
 
 @dataclass(frozen=True)
@@ -43,15 +43,25 @@ class Limits:
                     if not np.all(np.isfinite(arr)):
                         raise ValueError(f"limits.{f.name} must be finite")
                     continue
+                if arr.shape != (3,):
+                    raise ValueError(
+                        f"limits.{f.name} needs one value per joint type (coxa, femur, tibia), "
+                        f"got shape {arr.shape}"
+                    )
                 for j, name in enumerate(JOINT_NAMES):
                     if not arr[j] > 0 or math.isnan(arr[j]):
-                        raise ValueError(f"limits.{f.name}.{name} must be > 0, got {arr[j]!r}")
+                        raise ValueError(
+                            f"limits.{f.name}.{name} must be > 0, got {float(arr[j])!r}"
+                        )
             elif not math.isfinite(v):
-                raise ValueError(f"limits.{f.name} must be finite, got {v!r}")
+                raise ValueError(f"limits.{f.name} must be finite, got {float(v)!r}")
         bad = np.argwhere(self.q_min >= self.q_max)
         if len(bad):
             i, j = bad[0]
-            raise ValueError(f"limits: q_min >= q_max for leg {i}, joint {JOINT_NAMES[j]}")
+            raise ValueError(
+                f"limits: q_min >= q_max for leg {LEG_NAMES[i]}, joint {JOINT_NAMES[j]} "
+                f"({float(self.q_min[i, j]):.4g} rad >= {float(self.q_max[i, j]):.4g} rad)"
+            )
 
     @classmethod
     def from_robot(cls, robot: Robot, **overrides: Any) -> Limits:

@@ -41,25 +41,43 @@ def peak_to_mean_velocity(traj: Trajectory) -> float:
     return peak / mean if mean > 0 else math.nan
 
 
-def trajectory_metrics(
-    robot: Robot, stance: Stance, traj: Trajectory, limits: Limits
-) -> TrajectoryMetrics:
-    t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
+def quasi_static_torques(robot: Robot, stance: Stance, traj: Trajectory) -> np.ndarray:
+    """Joint torques ``(n, m, 3)`` N·m at the trajectory's q, with the verifier's model
+    (minimum-norm foot forces balancing the weight at the CoM)."""
     idx = stance.leg_index
     R = traj.R
     com = traj.position + R @ robot.com
-    tau = joint_torques(
-        jacobian(q, robot.link_lengths, robot.eta[idx]), R,
+    return joint_torques(
+        jacobian(traj.q, robot.link_lengths, robot.eta[idx]), R,
         foot_forces_min_norm(stance.feet_world, com, robot.mass),
     )  # fmt: skip
+
+
+def trajectory_metrics(
+    robot: Robot, stance: Stance, traj: Trajectory, limits: Limits
+) -> TrajectoryMetrics:
+    t, qd, qdd = traj.t, traj.qd, traj.qdd
+    com = traj.position + traj.R @ robot.com
+    tau = quasi_static_torques(robot, stance, traj)
     power = np.abs(tau * qd).reshape(len(t), -1).sum(axis=1)
     energy = float(np.trapezoid(power, t)) if len(t) > 1 else 0.0
     jerk = np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3 else np.zeros_like(qdd)
     return TrajectoryMetrics(
         duration=traj.duration,
-        peak_velocity_ratio=float(np.nanmax(np.abs(qd) / limits.velocity)),
+        peak_velocity_ratio=_nan_max(np.abs(qd) / limits.velocity),
         peak_to_mean_velocity=peak_to_mean_velocity(traj),
-        rms_jerk=float(np.sqrt(np.nanmean(jerk**2))),
+        rms_jerk=_nan_rms(jerk),
         energy=energy,
         min_stability_margin=float(np.min(stance.stability_margin(com))),
     )
+
+
+def _nan_rms(a: np.ndarray) -> float:
+    """RMS over the finite entries; NaN when there are none (every foot unreachable)."""
+    finite = a[np.isfinite(a)]
+    return float(np.sqrt(np.mean(finite**2))) if finite.size else math.nan
+
+
+def _nan_max(a: np.ndarray) -> float:
+    finite = a[np.isfinite(a)]
+    return float(finite.max()) if finite.size else math.nan

@@ -13,7 +13,12 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .rotations import euler_accels_to_omega_dot, euler_rates_to_omega, euler_to_matrix
+from .rotations import (
+    euler_accels_to_omega_dot,
+    euler_rates_to_omega,
+    euler_to_matrix,
+    matrix_to_euler,
+)
 
 PathKind = Literal["euler", "geodesic"]
 
@@ -39,6 +44,7 @@ class BodyMotion:
     R: np.ndarray
     omega: np.ndarray
     omega_dot: np.ndarray
+    euler: np.ndarray | None = None  # (n, 3) continuous Euler angles of R, when known
 
 
 @dataclass(frozen=True)
@@ -68,9 +74,24 @@ class PosturePath:
             R = R0 @ Rotation.from_rotvec(s * rho).as_matrix()
             axis_world = R0 @ rho  # R(s) ρ = R0 ρ: the axis is fixed in the world
             omega, omega_dot = axis_world * sd, axis_world * sdd
+            E = self.continuous_euler(R, s[:, 0])
         else:
             raise ValueError(f"path kind must be 'euler' or 'geodesic', got {self.kind!r}")
-        return BodyMotion(position, velocity, acceleration, R, omega, omega_dot)
+        return BodyMotion(position, velocity, acceleration, R, omega, omega_dot, E)
+
+    def continuous_euler(self, R: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Euler angles of ``R (n, 3, 3)`` at path parameters ``s (n,)`` without 2π jumps: ψ and
+        φ are shifted by whole turns towards the Euler-linear reference E0 + s (E1 − E0), so a
+        path through ψ = ±π stays continuous, and the ends are exactly E0 and E1."""
+        E = matrix_to_euler(R)
+        ref = self.E0 + (self.E1 - self.E0) * s[:, None]
+        turn = 2.0 * np.pi
+        E[:, [0, 2]] += turn * np.round((ref[:, [0, 2]] - E[:, [0, 2]]) / turn)
+        ends = (s == 0.0) | (s == 1.0)
+        if ends.any():
+            near = np.abs(E[ends] - ref[ends]).max(axis=1) < 1e-9
+            E[np.flatnonzero(ends)[near]] = ref[ends][near]
+        return E
 
     def poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(p (n, 3), R (n, 3, 3))`` at path parameters ``s (n,)``."""

@@ -5,6 +5,14 @@ back-end made it. :func:`plan` times the back-end, then runs the shared verifier
 trajectory; the verifier has the last word (a back-end that says "ok" about a trajectory that
 fails a check gets status ``infeasible``).
 
+Verification resolution: a back-end hands over its trajectory as a function of time
+(:attr:`BackendOutput.motion`) and its duration T. The verifier checks it on a dense uniform
+grid of its own (:func:`verification_grid`: at least 200 intervals and at most 1 ms apart, up
+to 20,000 intervals), so the verdict never depends on the requested output period; the output
+samples are then exact samples of the same function at the requested ``dt``. Their number is
+known from T and dt before anything is sampled: over ``max_samples`` :func:`plan` raises
+:class:`SampleCapError` (the service answers 422 naming ``options.dt``).
+
 Back-ends are small classes behind the :class:`Backend` protocol, registered by name. Built-in
 ones are registered as import paths so that heavy dependencies load only when used.
 """
@@ -89,6 +97,7 @@ class PlanOptions:
     t_search: str = "closed_form"
     iterative_step: float = 0.01
     max_samples: int = 1_000_000
+    sample_output: bool = True  # False: no output samples (the dense verified grid is returned)
 
     def __post_init__(self) -> None:
         if self.path not in ("euler", "geodesic"):
@@ -144,14 +153,58 @@ class PlanningProblem:
         )
 
 
+Motion = Callable[[np.ndarray], Trajectory]  # times (n,) in [0, T] → exact samples there
+
+
 @dataclass(frozen=True)
 class BackendOutput:
-    """What a back-end hands back to :func:`plan` before verification."""
+    """What a back-end hands back to :func:`plan` before verification.
+
+    A planned trajectory comes as ``motion`` (a function of time, sampled exactly wherever it is
+    asked) with its ``duration``; :func:`plan` verifies it densely and samples the output.
+    ``trajectory`` is for back-ends whose output only exists as samples (the baselines' jumps):
+    it is verified as given."""
 
     status: Status
-    trajectory: Trajectory | None
+    trajectory: Trajectory | None = None
     message: str = ""
     details: dict[str, Any] = field(default_factory=dict)
+    motion: Motion | None = None
+    duration: float | None = None
+
+
+class SampleCapError(ValueError):
+    """The requested output needs more samples than allowed (decided before sampling)."""
+
+    def __init__(self, n_samples: int, cap: int, T: float, dt: float) -> None:
+        super().__init__(
+            f"options.dt: a plan of T = {T:.4g} s at dt = {dt:g} s has {n_samples} samples, over "
+            f"the cap of {cap}; use a larger dt, or output 'none' for the report alone"
+        )
+        self.n_samples, self.cap, self.T, self.dt = n_samples, cap, T, dt
+
+
+VERIFY_MIN_INTERVALS = 200
+VERIFY_MAX_PERIOD = 1e-3  # s
+VERIFY_MAX_INTERVALS = 20_000
+
+
+def verification_grid(T: float) -> np.ndarray:
+    """The verifier's uniform grid on [0, T]: ≥ 200 intervals, ≤ 1 ms apart, ≤ 20,000 intervals
+    (past 20 s the period grows; such slow motions are smooth on that scale)."""
+    n = math.ceil(T / VERIFY_MAX_PERIOD - 1e-9)
+    n = min(max(n, VERIFY_MIN_INTERVALS), VERIFY_MAX_INTERVALS)
+    return np.linspace(0.0, T, n + 1)
+
+
+def output_sample_count(T: float, dt: float) -> int:
+    """Samples of :func:`output_grid` (both ends included), computed without allocating."""
+    return max(1, math.ceil(T / dt - 1e-9)) + 1
+
+
+def output_grid(T: float, dt: float) -> np.ndarray:
+    """Uniform samples on [0, T] with period ≤ dt and both ends included."""
+    return np.linspace(0.0, T, output_sample_count(T, dt))
 
 
 @dataclass(frozen=True)
@@ -230,20 +283,40 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
         raise ValueError(f"backend {backend!r} supports paths {list(info.paths)}")
     if not problem.start.at_rest and not info.moving_start:
         raise ValueError(f"backend {backend!r} needs a start at rest (start rates must be zero)")
+    opt = problem.options
     t0 = time.perf_counter()
-    out = impl.solve(problem, t0 + problem.options.budget_s)
+    out = impl.solve(problem, t0 + opt.budget_s)
     report = None
     status = out.status
     message = out.message
-    if out.trajectory is not None:
-        report = verify(problem.robot, problem.stance, out.trajectory, problem.limits)
-        if status == Status.OK and not report.feasible:
-            status = Status.INFEASIBLE
-            message = (message + "; " if message else "") + report.summary()
+    details = dict(out.details)
+    traj = out.trajectory
+    if out.motion is not None:
+        assert out.duration is not None, f"backend {backend!r} gave a motion without its duration"
+        T = out.duration
+        if opt.sample_output:  # decided before anything of that size exists
+            n_out = output_sample_count(T, opt.dt)
+            if n_out > opt.max_samples:
+                raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
+        dense = out.motion(verification_grid(T))
+        report = verify(problem.robot, problem.stance, dense, problem.limits)
+        if opt.sample_output:
+            t_out = output_grid(T, opt.dt)
+            traj = out.motion(t_out)
+            details["dt"] = float(t_out[1] - t_out[0]) if len(t_out) > 1 else 0.0
+        else:
+            traj = dense
+        details["verified_on"] = {"samples": dense.n, "period_s": dense.duration / (dense.n - 1)}
+    elif traj is not None:
+        report = verify(problem.robot, problem.stance, traj, problem.limits)
+        details["verified_on"] = {"samples": traj.n, "period_s": "output samples"}
+    if report is not None and status == Status.OK and not report.feasible:
+        status = Status.INFEASIBLE
+        message = (message + "; " if message else "") + report.summary()
     elapsed = time.perf_counter() - t0
-    if status == Status.OK and elapsed > problem.options.budget_s:
+    if status == Status.OK and elapsed > opt.budget_s:
         status, message = (
             Status.BUDGET_EXCEEDED,
-            f"took {elapsed:.3f} s of a {problem.options.budget_s} s budget",
+            f"took {elapsed:.3f} s of a {opt.budget_s:g} s budget",
         )
-    return PlanResult(info.name, status, message, out.trajectory, report, out.details, elapsed)
+    return PlanResult(info.name, status, message, traj, report, details, elapsed)

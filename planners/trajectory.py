@@ -101,17 +101,20 @@ def map_body_motion(
     R: np.ndarray,
     omega: np.ndarray,
     omega_dot: np.ndarray,
+    euler: np.ndarray | None = None,
 ) -> MappedMotion:
     """Joint motion of the support legs that keeps the feet planted for the given body motion.
 
-    Body motion arrays are shaped ``(n, 3)`` (world frame), ``R (n, 3, 3)``. q comes from IK,
-    q̇ from the differential mapping, q̈ from its analytic derivative (DESIGN.md §3); NaN where
-    a foot is unreachable.
+    Body motion arrays are shaped ``(n, 3)`` (world frame), ``R (n, 3, 3)``; ``euler`` gives the
+    trajectory's Euler angles where the caller knows them continuously (default: read off R,
+    with ψ, φ in (−π, π]). q comes from IK, q̇ from the differential mapping, q̈ from its
+    analytic derivative (docs/mathematics.md); NaN where a foot is unreachable or a link would
+    hit the body.
     """
     idx = stance.leg_index
     hip, eta = robot.hip_body[idx], robot.eta[idx]
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
-    sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True)
+    sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True, clearance=robot.clearance(idx))
     assert sol.jacobian is not None and sol.trig is not None
     ok = sol.reachable
     if ok.all():
@@ -132,7 +135,7 @@ def map_body_motion(
         position=position,
         velocity=velocity,
         acceleration=acceleration,
-        euler=matrix_to_euler(R),
+        euler=matrix_to_euler(R) if euler is None else euler,
         omega=omega,
         omega_dot=omega_dot,
         q=sol.q,
@@ -156,5 +159,5 @@ def map_euler_motion(
     """:func:`map_body_motion` for a posture given as Euler angles and their rates ``(n, 3)``."""
     return map_body_motion(
         robot, stance, t, position, velocity, acceleration,
-        euler_to_matrix(E), euler_rates_to_omega(E, Ed), euler_accels_to_omega_dot(E, Ed, Edd),
+        euler_to_matrix(E), euler_rates_to_omega(E, Ed), euler_accels_to_omega_dot(E, Ed, Edd), E,
     )  # fmt: skip

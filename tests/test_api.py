@@ -44,7 +44,12 @@ def test_plan_ok_with_columns_and_ros(api) -> None:
     )
     assert np.array(tr["positions"]).shape == (n, 18)
     ros = body["ros"]
-    assert len(ros["points"]) == n and ros["joint_names"] == tr["joint_names"]
+    vendor = get_preset("phantomx").joint_names
+    assert len(ros["points"]) == n and ros["joint_names"] == [vendor[j] for j in tr["joint_names"]]
+    assert ros["header"] == {"frame_id": "base_link", "stamp": {"sec": 0, "nanosec": 0}}
+    # effort: the quasi-static torques the verifier checks, within the torque limit
+    effort = np.array([p["effort"] for p in ros["points"]])
+    assert effort.shape == (n, 18) and 0 < np.abs(effort).max() <= 1.8
     last = ros["points"][-1]["time_from_start"]
     assert last["sec"] + last["nanosec"] * 1e-9 == pytest.approx(tr["times"][-1], abs=1e-9)
     assert ros["points"][5]["positions"] == tr["positions"][5]
@@ -250,3 +255,37 @@ def test_openapi_file_matches_the_code() -> None:
     plan_responses = spec["paths"]["/v1/plan"]["post"]["responses"]
     assert {"200", "413", "422", "503"} <= set(plan_responses)
     assert spec["paths"]["/v1/plan"]["post"]["operationId"] == "plan-plan_posture"
+
+
+def test_first_use_contract_fixes(api) -> None:
+    # a goal needs its pose: {} is not read as "no move"
+    r = api.post("/v1/plan", json={"goal": {}})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "euler"
+    # a wrong content type is 415, not 422
+    r = api.post("/v1/plan", content=b"goal=1", headers={"content-type": "text/plain"})
+    assert r.status_code == 415 and "application/json" in r.json()["detail"]
+    # every failing field of an inline robot is listed, not only the first
+    robot = get_preset("phantomx").to_dict()
+    robot["links"] = {"coxa": -1.0, "femur": -2.0, "tibia": -3.0}
+    r = api.post("/v1/plan", json={"goal": GOAL, "robot": robot})
+    locs = [e["loc"] for e in r.json()["detail"]]
+    assert r.status_code == 422 and len(locs) == 3, locs
+    assert {loc[-1] for loc in locs} == {"coxa", "femur", "tibia"}
+
+
+def test_sample_cap_is_one_answer_for_fixed_and_minimal_durations() -> None:
+    c = client(max_samples=1000)
+    slow = {"acceleration": {"coxa": 1e-4, "femur": 1e-4, "tibia": 1e-4}}
+    for body in (
+        {"goal": GOAL, "options": {"duration": 20, "dt": 0.001}},  # fixed T
+        {"goal": GOAL, "options": {"dt": 0.001}, "limits": slow},  # minimal T, found long
+    ):
+        r = c.post("/v1/plan", json=body)
+        assert r.status_code == 422, r.text
+        d = r.json()["detail"][0]
+        assert d["loc"] == ["body", "options", "dt"] and "over the cap of 1000" in d["msg"]
+        assert "larger dt" in d["msg"] and "'none'" in d["msg"]
+        assert d["input"]["samples"] > 1000 and d["input"]["max_samples"] == 1000
+        # the report alone is not capped
+        r = c.post("/v1/plan", json={**body, "output": "none"})
+        assert r.status_code == 200 and r.json()["status"] == "ok", r.text

@@ -171,7 +171,9 @@ def test_peak_to_mean_velocity_ratio_is_1_875_when_one_joint_dominates() -> None
     lift = PHX.default_body_position + [0, 0, 0.002]
     res = plan(problem(np.zeros(3), goal_position=lift, dt=1e-4))  # sample the τ = 0.5 peak
     assert res.status == Status.OK
-    assert res.details["peak_to_mean_velocity"] == pytest.approx(1.875, rel=2e-3)
+    from planners.metrics import peak_to_mean_velocity
+
+    assert peak_to_mean_velocity(res.trajectory) == pytest.approx(1.875, rel=2e-3)
 
 
 def test_retargeting_is_continuous_at_the_start() -> None:

@@ -15,8 +15,13 @@ from planners.rotations import euler_to_matrix, matrix_to_euler
 
 from ..convert import RequestError, body_state, build_stance, joint_values, resolve_robot
 from ..deps import require_api_key
+from ..responses import POST_DIRECT
 
-router = APIRouter(tags=["kinematics"], dependencies=[Depends(require_api_key)])
+router = APIRouter(
+    tags=["kinematics"],
+    dependencies=[Depends(require_api_key)],
+    responses=POST_DIRECT,
+)
 
 
 def _q(values: Mapping[m.LegName, m.JointValues]) -> tuple[list[str], np.ndarray]:

@@ -11,8 +11,14 @@ from planners import PRESETS, get_preset
 from planners.planning import list_backends
 
 from ..deps import require_api_key
+from ..responses import AUTH
 
-router = APIRouter(prefix="/v1", tags=["meta"], dependencies=[Depends(require_api_key)])
+router = APIRouter(
+    prefix="/v1",
+    tags=["meta"],
+    dependencies=[Depends(require_api_key)],
+    responses=AUTH,
+)
 
 
 @router.get("/robots", response_model=list[m.RobotSummary])

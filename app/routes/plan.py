@@ -11,8 +11,14 @@ from planners.planning import backend_names
 from ..convert import CapExceededError, RequestError
 from ..deps import GateDep, MetricsDep, SettingsDep, require_api_key
 from ..jobs import JobResult, compare_job, plan_job
+from ..responses import POST_COMPUTE
 
-router = APIRouter(prefix="/v1/plan", tags=["plan"], dependencies=[Depends(require_api_key)])
+router = APIRouter(
+    prefix="/v1/plan",
+    tags=["plan"],
+    dependencies=[Depends(require_api_key)],
+    responses=POST_COMPUTE,
+)
 
 
 def _check_backend(name: str, loc: list[str | int]) -> None:

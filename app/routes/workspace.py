@@ -7,9 +7,15 @@ from hexapose_client import models as m
 
 from ..deps import GateDep, SettingsDep, require_api_key
 from ..jobs import workspace_job
+from ..responses import POST_COMPUTE
 from .plan import job_response
 
-router = APIRouter(prefix="/v1", tags=["workspace"], dependencies=[Depends(require_api_key)])
+router = APIRouter(
+    prefix="/v1",
+    tags=["workspace"],
+    dependencies=[Depends(require_api_key)],
+    responses=POST_COMPUTE,
+)
 
 
 @router.post("/workspace", response_model=m.WorkspaceResponse, response_model_exclude_none=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,21 +9,16 @@ import numpy as np
 
 from ..paths import PosturePath
 from ..planning import PlanningProblem
-from ..robot import JOINT_NAMES
+from ..robot import JOINT_NAMES, LEG_NAMES
+from ..rotations import matrix_to_euler
 from ..statics import foot_forces_min_norm, joint_torques
 from ..trajectory import MappedMotion, map_body_motion
-from ..workspace import PathLimit, path_limit
+from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
 
 
 def straight_path(problem: PlanningProblem) -> PosturePath:
     s, g = problem.start, problem.goal
     return PosturePath(s.position, s.euler, g.position, g.euler, problem.options.path)
-
-
-def time_grid(T: float, dt: float) -> np.ndarray:
-    """Uniform samples on [0, T] with period ≤ dt and both ends included."""
-    n = max(1, math.ceil(T / dt - 1e-9))
-    return np.linspace(0.0, T, n + 1)
 
 
 def map_path(
@@ -39,7 +33,7 @@ def map_path(
     m = path.motion(s, sd, sdd)
     return map_body_motion(
         problem.robot, problem.stance, t, m.position, m.velocity, m.acceleration, m.R,
-        m.omega, m.omega_dot,
+        m.omega, m.omega_dot, m.euler,
     )  # fmt: skip
 
 
@@ -104,21 +98,59 @@ def describe_failures(res: PathLimit) -> dict[str, Any]:
 
 
 def check_straight_path(problem: PlanningProblem) -> dict[str, Any] | None:
-    """None if the straight posture path stays in Q_N; else the first violation."""
+    """None if the straight posture path stays in Q_N; else the first violation, with the values
+    that fail just past it (``values``: one plain-text line per failure, SI units)."""
     s, g = problem.start, problem.goal
     # sampled like the quintic's dense pass (401 in s); a violation found is then bisected
     res = path_limit(
         problem.robot, problem.stance, (s.position, s.euler), (g.position, g.euler),
         kind=problem.options.path, limits=problem.limits, samples=401,
     )  # fmt: skip
-    return None if res.fraction >= 1.0 else describe_failures(res)
+    if res.fraction >= 1.0:
+        return None
+    out = describe_failures(res)
+    sigma = min(1.0, res.fraction + 1e-8) if res.start_feasible else 0.0
+    p, R = straight_path(problem).poses(np.array([sigma]))
+    pf = check_pose(problem.robot, problem.stance, p[0], matrix_to_euler(R[0]), problem.limits)
+    out["values"] = failure_values(problem, pf)
+    return out
+
+
+def failure_values(problem: PlanningProblem, pf: PoseFeasibility) -> list[str]:
+    """What fails at one pose, with numbers: angles against limits, margins against minima."""
+    lim, support = problem.limits, problem.stance.support
+    lines = []
+    for name in pf.failures:
+        leg, _, what = name.partition(".")
+        if name == "stability":
+            lines.append(
+                f"static stability margin {pf.margin * 1e3:.1f} mm is below the minimum "
+                f"{lim.min_stability_margin * 1e3:.1f} mm (distance of the CoM projection inside "
+                "the support polygon)"
+            )
+            continue
+        k, i = support.index(leg), LEG_NAMES.index(leg)
+        if what == "reach":
+            lines.append(f"{leg}: foot out of reach of the leg")
+        elif what == "clearance":
+            lines.append(f"{leg}: a link would hit the body outline")
+        elif what == "singularity":
+            lines.append(
+                f"{leg}: normalised manipulability {pf.manipulability[k]:.4f} is below the floor "
+                f"{lim.manipulability_floor:.4f}"
+            )
+        elif what in JOINT_NAMES:
+            j = JOINT_NAMES.index(what)
+            q, lo, hi = float(pf.q[k, j]), float(lim.q_min[i, j]), float(lim.q_max[i, j])
+            side, bound = ("upper", hi) if q > hi else ("lower", lo)
+            if abs(q - bound) < 1e-6:  # the crossing itself, found by bisection
+                lines.append(f"{name} reaches its {side} limit {bound:.4f} rad")
+            else:
+                lines.append(f"{name} = {q:.4f} rad, beyond its {side} limit {bound:.4f} rad")
+    return lines
 
 
 def violation_message(v: dict[str, Any]) -> str:
-    where = v["joint"] or v["leg"] or ""
-    at = "the start" if v["fraction"] == 0.0 else f"{v['fraction']:.1%} of the path"
-    return (
-        f"the posture path leaves the workspace at {at}: {v['constraint']}"
-        + (f" of {where}" if where else "")
-        + f" ({', '.join(v['failures'])})"
-    )
+    at = "the start" if v["fraction"] == 0.0 else f"σ = {v['fraction']:.4f} of the path"
+    values = v.get("values") or v["failures"]
+    return f"the posture path leaves the workspace at {at}: " + "; ".join(values)

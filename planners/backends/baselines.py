@@ -13,13 +13,16 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
+from ..planning import output_grid as time_grid
 from ..trajectory import Trajectory
-from ._common import check_straight_path, map_path, path_derivatives, straight_path, time_grid
+from ._common import check_straight_path, map_path, path_derivatives, straight_path
 
 
 def _jumps(traj: Trajectory) -> dict[str, Any]:
     """Largest change of q̇ between consecutive samples, and where."""
     dqd = np.abs(np.diff(traj.qd, axis=0)).reshape(traj.n - 1, -1)
+    if not np.isfinite(dqd).any():  # every sample unreachable: nothing to measure
+        return {"max_velocity_jump": None, "at_time": None, "joint": None}
     k, c = np.unravel_index(int(np.nanargmax(dqd)), dqd.shape)
     return {
         "max_velocity_jump": float(dqd[k, c]),

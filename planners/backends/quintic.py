@@ -21,13 +21,13 @@ from __future__ import annotations
 
 import math
 import time
+from functools import partial
 from typing import Any, ClassVar
 
 import numpy as np
 
-from ..metrics import peak_to_mean_velocity
 from ..paths import PosturePath, quintic_s
-from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
+from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
 from ..robot import JOINT_NAMES
 from ..rotations import euler_accels_to_omega_dot, euler_rate_matrix
 from ..trajectory import Trajectory, map_euler_motion
@@ -37,7 +37,6 @@ from ._common import (
     map_path,
     path_derivatives,
     straight_path,
-    time_grid,
     violation_message,
 )
 
@@ -71,11 +70,13 @@ class QuinticBackend:
         details: dict[str, Any] = {"bounds": bounds}
         T_min = bounds["T_min"]
         if not math.isfinite(T_min):
+            r = bounds["torque_at_rest"]
             return BackendOutput(
                 Status.LIMITS_TOO_TIGHT,
                 None,
-                f"no duration meets the limits: {bounds['binding']['limit']} at "
-                f"{bounds['binding']['joint']} (quasi-static torque exceeds what the servo gives)",
+                f"no duration meets the limits: the quasi-static torque of {r['joint']} at path "
+                f"fraction σ = {r['tau']:.3f} is {abs(r['value_nm']):.3f} N·m, over its "
+                f"{r['limit_nm']:.3f} N·m limit even at rest",
                 details,
             )
         opt = problem.options
@@ -94,23 +95,29 @@ class QuinticBackend:
         else:
             T = T_min
             details["t_search"] = "closed_form"
-        t = time_grid(T, opt.dt)
-        if len(t) > opt.max_samples:
+        details["T"] = T
+        motion = partial(_quintic_motion, problem, path, T)
+        if opt.duration is not None and not bounds["null_move"] and T < T_min * (1 - 1e-9):
+            b = bounds["binding"]
             return BackendOutput(
-                Status.INFEASIBLE, None,
-                f"T = {T:.3f} s at dt = {opt.dt} s needs {len(t)} samples, over the cap "
-                f"of {opt.max_samples}", details,
+                Status.INFEASIBLE,
+                message=f"T = {T:.4f} s is shorter than the minimum feasible {T_min:.4f} s "
+                f"(set by {_binding_text(b)})",
+                details=details, motion=motion, duration=T,
             )  # fmt: skip
-        traj = map_path(problem, path, t, *_time_law(t / T, T)).trajectory
-        details.update(T=T, dt=float(t[1] - t[0]) if len(t) > 1 else 0.0)
-        details["peak_to_mean_velocity"] = peak_to_mean_velocity(traj)
-        if opt.duration is not None and T < T_min * (1 - 1e-9):
-            return BackendOutput(
-                Status.INFEASIBLE, traj,
-                f"T = {T:.4f} s is shorter than the minimum feasible {T_min:.4f} s "
-                f"({bounds['binding']['limit']} of {bounds['binding']['joint']})", details,
-            )  # fmt: skip
-        return BackendOutput(Status.OK, traj, "", details)
+        return BackendOutput(Status.OK, details=details, motion=motion, duration=T)
+
+
+def _binding_text(b: dict[str, Any]) -> str:
+    if b["joint"] is None:
+        return str(b["limit"])
+    return f"the {b['limit'].replace('_', '-')} limit of {b['joint']} at τ = {b['tau']:.3f}"
+
+
+def _quintic_motion(
+    problem: PlanningProblem, path: PosturePath, T: float, t: np.ndarray
+) -> Trajectory:
+    return map_path(problem, path, t, *_time_law(t / T, T)).trajectory
 
 
 def _refined_peak(val: np.ndarray) -> tuple[float, tuple[int, ...]]:
@@ -154,7 +161,13 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
             "torque": math.inf,
             "T_min": math.inf,
             "binding": {"limit": "torque", "joint": joint(leg, j), "tau": float(tau[k])},
-        }
+            "torque_at_rest": {
+                "joint": joint(leg, j), "tau": float(tau[k]),
+                "value_nm": float(pd.tau[k, leg, j]),
+                "limit_nm": float(min(lim.torque[j], lim.tau_stall[j])),
+            },
+            "null_move": False,
+        }  # fmt: skip
 
     V = pd.d1 * s1  # q̇ · T
     series: dict[str, np.ndarray] = {
@@ -179,9 +192,10 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
             T_best = T_name
             binding = {"limit": name, "joint": joint(leg, j), "tau": float(tau[k])}
     bounds["min_duration"] = problem.options.min_duration
-    if T_best <= 0:  # start equals goal: nothing moves
-        T_best = max(problem.options.dt, problem.options.min_duration)
-    return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding}
+    if T_best <= 0:  # start equals goal: nothing moves, any duration is feasible
+        hold = max(problem.options.dt, problem.options.min_duration)
+        return {**bounds, "T_min": hold, "binding": binding, "null_move": True}
+    return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding, "null_move": False}
 
 
 def rate_checks_pass(problem: PlanningProblem, traj: Trajectory) -> bool:
@@ -257,8 +271,7 @@ def _retarget(problem: PlanningProblem, deadline: float) -> BackendOutput:
     details: dict[str, Any] = {"retarget": True}
 
     def feasible(T: float) -> bool:
-        t = np.linspace(0.0, T, 201)
-        traj = _retarget_trajectory(problem, T, t)
+        traj = _retarget_trajectory(problem, T, verification_grid(T))  # as plan() will
         return verify(problem.robot, problem.stance, traj, problem.limits).feasible
 
     if opt.duration is not None:
@@ -294,7 +307,6 @@ def _retarget(problem: PlanningProblem, deadline: float) -> BackendOutput:
                 lo = mid
         T = T_hi
         details.update(t_search="scan+bisection", evaluations=n)
-    t = time_grid(T, opt.dt)
-    traj = _retarget_trajectory(problem, T, t)
-    details.update(T=T, dt=float(t[1] - t[0]) if len(t) > 1 else 0.0)
-    return BackendOutput(Status.OK, traj, "", details)
+    details["T"] = T
+    motion = partial(_retarget_trajectory, problem, T)
+    return BackendOutput(Status.OK, details=details, motion=motion, duration=T)

@@ -36,11 +36,14 @@ class Pose(_Model):
     Euler angles E = (ψ, θ, φ), R = Rz(ψ) Ry(θ) Rx(φ) (rad). θ tilts sideways (Y is forward)."""
 
     position: Vec3 | None = None
-    euler: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    euler: Vec3 = Field(description="(ψ, θ, φ) in rad; required: a goal of {} is refused")
 
 
 class StartState(Pose):
-    """Start pose and its rates, world frame (m/s, m/s², rad/s, rad/s²); zeros = at rest."""
+    """Start pose and its rates, world frame (m/s, m/s², rad/s, rad/s²); zeros = at rest.
+    Default: standing level at rest."""
+
+    euler: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     velocity: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
     acceleration: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -143,12 +146,22 @@ class JointTrajectoryPoint(_Model):
     positions: Row
     velocities: Row
     accelerations: Row
+    effort: Row = Field(description="joint torques, N·m (quasi-static, the verifier's model)")
     time_from_start: Duration
 
 
-class JointTrajectory(_Model):
-    """Shaped like ROS ``trajectory_msgs/JointTrajectory`` (header omitted)."""
+class Header(_Model):
+    """``std_msgs/Header``: the stamp is zero (the trajectory starts when it is sent)."""
 
+    frame_id: str
+    stamp: Duration
+
+
+class JointTrajectory(_Model):
+    """Shaped like ROS ``trajectory_msgs/JointTrajectory``; joint names are the robot's own
+    (its ``joint_names``) where it gives them."""
+
+    header: Header
     joint_names: list[str]
     points: list[JointTrajectoryPoint]
 
