@@ -130,6 +130,9 @@ def _workspace(req_json: str, settings: Settings) -> JobResult:
         failure_counts=ws.failure_counts(),
         compute_time_s=time.perf_counter() - t0,
         png_base64=png,
+        mask_bits_base64=(
+            base64.b64encode(np.packbits(ws.mask.ravel()).tobytes()).decode() if req.mask else None
+        ),
     )
     return JobResult(out.model_dump_json(exclude_none=True).encode())
 

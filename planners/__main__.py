@@ -15,11 +15,24 @@ from .pose import feet_hip_from_pose
 from .rotations import euler_to_matrix
 from .stance import Stance
 
+USAGE = """usage: python -m planners [ROBOT] [YAW_DEG PITCH_DEG ROLL_DEG]
+
+Joint angles of every support leg of ROBOT (a preset; default phantomx) standing with its body
+turned to the given posture (degrees; default 0 5 -6), and the static stability margin."""
+
 
 def main(argv: list[str]) -> int:
+    if any(a in ("-h", "--help") for a in argv):
+        print(USAGE)
+        return 0
     name = argv[0] if argv and not _is_number(argv[0]) else "phantomx"
+    from . import PRESETS
+
+    if name not in PRESETS:
+        print(f"unknown robot {name!r}; presets are {', '.join(sorted(PRESETS))}", file=sys.stderr)
+        return 2
     nums = [float(a) for a in argv if _is_number(a)] or [0.0, 5.0, -6.0]
-    if len(nums) != 3:
+    if len(nums) != 3 or not all(np.isfinite(nums)):
         print("give three angles in degrees: yaw pitch roll", file=sys.stderr)
         return 2
     robot = get_preset(name)
@@ -27,7 +40,7 @@ def main(argv: list[str]) -> int:
     E = np.radians(nums)
     R = euler_to_matrix(E)
     feet_hip = feet_hip_from_pose(robot.default_body_position, R, stance.feet_world, robot.hip_body)
-    sol = ik(feet_hip, robot.link_lengths, robot.eta)
+    sol = ik(feet_hip, robot.link_lengths, robot.eta, clearance=robot.clearance(range(6)))
     com = robot.default_body_position + R @ robot.com
     margin = float(stance.stability_margin(com))
     print(f"robot {robot.name}: body pose ψ={nums[0]:g}° θ={nums[1]:g}° φ={nums[2]:g}°")

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import io
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .limits import Limits
 from .robot import JOINT_NAMES, LEG_NAMES
-from .trajectory import Trajectory
 from .workspace import CATEGORIES, WorkspaceMap
 
 _COLOURS = {
@@ -40,11 +40,14 @@ def workspace_slice_png(
     yaw_index: int | None = None,
     translation_index: tuple[int, int, int] = (0, 0, 0),
     title: str | None = None,
+    goal: tuple[float, float] | None = None,
 ) -> bytes:
-    """PNG of the θ–φ plane of ``ws`` at one yaw (default: the middle one), each cell shaded by
-    its binding constraint (first failing kind: reach, coxa, femur, tibia, singularity,
-    stability)."""
+    """PNG of the θ–φ plane of ``ws`` at one yaw (default: the middle one): each cell shaded by
+    its binding constraint (first failing kind: reach, clearance, coxa, femur, tibia,
+    singularity, stability), the boundary of the feasible set drawn as a contour, the nominal
+    (level) pose marked with a cross and ``goal = (pitch, roll)`` (rad) with a star."""
     from matplotlib.colors import ListedColormap
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     plt = _pyplot()
@@ -54,7 +57,7 @@ def workspace_slice_png(
         raise ValueError(f"yaw_index {k} outside 0..{len(yaw) - 1}")
     cat = ws.binding()[translation_index][k]  # (n_pitch, n_roll)
     cmap = ListedColormap([_COLOURS[c] for c in CATEGORIES])
-    fig, ax = plt.subplots(figsize=(6.4, 5.2), dpi=100)
+    fig, ax = plt.subplots(figsize=(6.8, 5.4), dpi=100)
 
     def span(a: np.ndarray) -> tuple[float, float]:  # a single value still gets a visible cell
         lo, hi = float(np.degrees(a[0])), float(np.degrees(a[-1]))
@@ -63,47 +66,122 @@ def workspace_slice_png(
     extent = (*span(roll), *span(pitch))
     ax.imshow(
         cat, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=len(CATEGORIES) - 0.5,
-        aspect="auto", interpolation="nearest",
+        aspect="auto", interpolation="nearest", alpha=0.85,
     )  # fmt: skip
-    ax.set_xlabel("roll φ (about X), deg")
+    handles: list[Any] = []
+    feasible = (cat == 0).astype(float)
+    if len(pitch) > 1 and len(roll) > 1 and 0 < feasible.mean() < 1:
+        ax.contour(np.degrees(roll), np.degrees(pitch), feasible, levels=[0.5], colors="k",
+                   linewidths=1.6)  # fmt: skip
+        handles.append(Line2D([], [], color="k", lw=1.6, label="boundary of Q_N"))
+    ax.plot(0.0, 0.0, "x", color="white", mew=2.5, ms=11)
+    ax.plot(0.0, 0.0, "x", color="k", mew=1.2, ms=10)
+    handles.append(Line2D([], [], marker="x", color="k", ls="", label="level (nominal) pose"))
+    if goal is not None:
+        ax.plot(np.degrees(goal[1]), np.degrees(goal[0]), "*", color="yellow", mec="k", ms=16)
+        handles.append(Line2D([], [], marker="*", color="yellow", mec="k", ls="", ms=12,
+                              label="goal"))  # fmt: skip
+    ax.set_xlabel("roll φ (about X, nose up/down), deg")
     ax.set_ylabel("pitch θ (about Y, sideways), deg")
     frac = float((cat == 0).mean())
     ax.set_title(
-        title or f"posture workspace at ψ = {np.degrees(yaw[k]):.1f}° ({frac:.0%} feasible)"
+        title or f"posture workspace at ψ = {np.degrees(yaw[k]):.1f}° ({frac:.0%} feasible)",
+        fontsize=10,
     )
     present = sorted(set(np.unique(cat).tolist()))
-    ax.legend(
-        handles=[Patch(color=_COLOURS[CATEGORIES[i]], label=CATEGORIES[i]) for i in present],
-        loc="upper right", fontsize=8, framealpha=0.8,
-    )  # fmt: skip
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
-    plt.close(fig)
-    return buf.getvalue()
+    handles += [Patch(color=_COLOURS[CATEGORIES[i]], label=CATEGORIES[i]) for i in present]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    return _png(fig)
 
 
-def plan_png(traj: Trajectory, limits: Limits, *, title: str | None = None) -> bytes:
-    """PNG of joint angles and velocities against their limits, one column per joint type."""
+@dataclass(frozen=True)
+class PlanFigure:
+    """What a plan figure shows. Arrays ``(n, m, 3)`` over samples, support legs and joints
+    (rad, rad/s, rad/s², N·m); ``t (n,)`` s. ``mark`` = (time, label) of the binding instant."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    support: tuple[str, ...]
+    limits: Limits
+    title: str
+    mark: tuple[float, str] | None = None
+
+
+def plan_png(fig_data: PlanFigure) -> bytes:
+    """PNG of a plan: rows position, velocity, acceleration, torque; one column per joint type
+    (every support leg a line), each against its limit (dashed); samples over a limit in red;
+    the binding instant as a vertical line."""
     plt = _pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), dpi=100, sharex=True)
-    idx = [LEG_NAMES.index(leg) for leg in traj.support]
-    for j, joint in enumerate(JOINT_NAMES):
-        ax_q, ax_v = axes[0, j], axes[1, j]
-        for k, leg in enumerate(traj.support):
-            (line,) = ax_q.plot(traj.t, np.degrees(traj.q[:, k, j]), label=leg)
-            ax_v.plot(traj.t, np.degrees(traj.qd[:, k, j]), color=line.get_color())
-            for bound in (limits.q_min[idx[k], j], limits.q_max[idx[k], j]):
-                ax_q.axhline(np.degrees(bound), color=line.get_color(), ls=":", lw=0.8)
-        if np.isfinite(limits.velocity[j]):
-            for sign in (-1, 1):
-                ax_v.axhline(sign * np.degrees(limits.velocity[j]), color="k", ls="--", lw=1)
-        ax_q.set_title(joint)
-        ax_q.set_ylabel("angle, deg")
-        ax_v.set_ylabel("velocity, deg/s")
-        ax_v.set_xlabel("t, s")
-    axes[0, 0].legend(fontsize=7, ncol=2)
-    fig.suptitle(title or "joint angles and velocities (dotted/dashed: limits)")
+    d = fig_data
+    lim = d.limits
+    idx = [LEG_NAMES.index(leg) for leg in d.support]
+    rows = (
+        ("angle, deg", np.degrees(d.q), None),
+        ("velocity, deg/s", np.degrees(d.qd), np.degrees(lim.velocity)),
+        ("acceleration, deg/s²", np.degrees(d.qdd), np.degrees(lim.acceleration)),
+        ("torque, N·m", d.tau, lim.torque),
+    )
+    fig, axes = plt.subplots(4, 3, figsize=(13, 10), dpi=90, sharex=True)
+    lo_q, hi_q = np.degrees(lim.q_min[idx]), np.degrees(lim.q_max[idx])  # (m, 3)
+    for r, (label, val, bound) in enumerate(rows):
+        for j, joint in enumerate(JOINT_NAMES):
+            ax = axes[r, j]
+            for k, leg in enumerate(d.support):
+                ax.plot(d.t, val[:, k, j], lw=1.0, label=leg)
+            if bound is None:  # position limits are per leg: dotted in the leg's colour
+                over = (val[..., j] > hi_q[:, j]) | (val[..., j] < lo_q[:, j])
+                for k, line in enumerate(ax.get_lines()[: len(d.support)]):
+                    for bq in {float(lo_q[k, j]), float(hi_q[k, j])}:
+                        ax.axhline(bq, color=line.get_color(), ls=":", lw=0.9)
+            else:
+                over = np.abs(val[..., j]) > bound[j]
+                if np.isfinite(bound[j]):
+                    for sign in (-1, 1):
+                        ax.axhline(sign * bound[j], color="k", ls="--", lw=0.9)
+            kk, ll = np.nonzero(over)
+            if len(kk):
+                ax.plot(d.t[kk], val[kk, ll, j], "o", color="red", ms=3, label="over the limit")
+            if d.mark is not None:
+                ax.axvline(d.mark[0], color="tab:red", ls="-.", lw=1.2)
+            if r == 0:
+                ax.set_title(joint)
+            if j == 0:
+                ax.set_ylabel(label)
+            if r == 3:
+                ax.set_xlabel("t, s")
+    axes[0, 0].legend(fontsize=7, ncol=3, loc="best")
+    sub = (
+        "dashed: rate and torque limits; dotted: each leg's position limits; red dots: over a limit"
+    )
+    if d.mark is not None:
+        sub += f"\ndash-dotted line: {d.mark[1]}"
+    fig.suptitle(f"{d.title}\n{sub}", fontsize=11)
     fig.tight_layout()
+    return _png(fig)
+
+
+def phase_plane_png(
+    sigma: np.ndarray, sd_limit: np.ndarray, sd: np.ndarray, *, title: str = ""
+) -> bytes:
+    """PNG of a path-parameter phase plane: the chosen ṡ(σ) under the maximum velocity curve."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    ax.plot(sigma, sd_limit, "k--", lw=1.2, label="maximum velocity curve")
+    ax.plot(sigma, sd, lw=1.6, label="chosen ṡ(σ)")
+    ax.set_xlabel("path parameter σ")
+    ax.set_ylabel("ṡ, 1/s")
+    ax.set_ylim(0, float(np.nanmax(np.where(np.isfinite(sd_limit), sd_limit, np.nan), initial=0)
+                         or np.max(sd)) * 1.1 or 1.0)  # fmt: skip
+    ax.legend(fontsize=8)
+    ax.set_title(title or "phase plane", fontsize=10)
+    return _png(fig)
+
+
+def _png(fig: Any) -> bytes:
+    plt = _pyplot()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", bbox_inches="tight")
     plt.close(fig)

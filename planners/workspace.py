@@ -12,7 +12,7 @@ cannot reach; hexapose therefore uses the direct definition and provides the tri
 comparison (:func:`tripod_intersection`).
 
 Failures are a bitmask per pose (uint64): for canonical leg index i (0..5, order RF RM RR LR LM
-LF), bit ``6 i + k`` with k = 0 reach, 1 body clearance, 2 coxa, 3 femur, 4 tibia limit,
+LF), bit ``6 i + k`` with k = 0 reach, 1 coxa, 2 femur, 3 tibia limit, 4 body clearance,
 5 singularity; bit 36 stability; bit 63 marks cells left unevaluated.
 """
 
@@ -34,7 +34,7 @@ from .robot import JOINT_NAMES, LEG_NAMES, Robot
 from .rotations import euler_grid_to_matrix, euler_to_matrix
 from .stance import Stance, convex_hull_ccw, edge_lines, inside_distance, signed_margin
 
-LEG_BITS = ("reach", "clearance", "coxa", "femur", "tibia", "singularity")
+LEG_BITS = ("reach", "coxa", "femur", "tibia", "clearance", "singularity")
 BITS_PER_LEG = len(LEG_BITS)
 STABILITY_BIT = 36
 UNEVALUATED = np.uint64(1 << 63)  # cells left out when the compute budget ran out
@@ -59,7 +59,7 @@ CATEGORIES = ("feasible", *LEG_BITS, "stability", "unevaluated")
 
 def binding_category(codes: np.ndarray) -> np.ndarray:
     """Per pose, the index into :data:`CATEGORIES` of the first failing kind (0 = feasible), in
-    the order reach, body clearance, joint limits (coxa, femur, tibia), singularity, stability."""
+    the order reach, joint limits (coxa, femur, tibia), body clearance, singularity, stability."""
     codes = np.asarray(codes, dtype=CODE_DTYPE)
     out = np.zeros(codes.shape, dtype=np.int8)
     stab = (codes >> np.uint64(STABILITY_BIT)) & np.uint64(1)
@@ -172,13 +172,13 @@ class PoseChecker:
         A = (l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3))
         bad_sing = r2 * (1.0 - A * A) < self.sing2
         leg_code = (
-            bad_coxa.view(np.uint8) << 2
-            | bad_femur.view(np.uint8) << 3
-            | bad_tibia.view(np.uint8) << 4
+            bad_coxa.view(np.uint8) << 1
+            | bad_femur.view(np.uint8) << 2
+            | bad_tibia.view(np.uint8) << 3
+            | bad_clear.view(np.uint8) << 4
             | bad_sing.view(np.uint8) << 5
         )
-        # as in IK: an unreachable or colliding leg has no angles to check
-        leg_code = np.where(bad_clear, np.uint8(2), leg_code)
+        # as in IK: an unreachable leg has no angles to check
         leg_code = np.where(bad_reach, np.uint8(1), leg_code).astype(CODE_DTYPE)
         code = np.zeros(n, dtype=CODE_DTYPE)
         for k, base in enumerate(self.bit_base):
@@ -368,19 +368,21 @@ def check_pose(
     R = euler_to_matrix(np.asarray(euler, float))
     p = np.asarray(position, float)
     feet_hip = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body[idx])
-    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx))
+    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx])  # angles even where links collide
+    hit = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx)).reason
     q = sol.q
     w = normalised_manipulability(q, robot.link_lengths)
     failures: list[str] = []
     for k, leg in enumerate(stance.support):
         i = LEG_NAMES.index(leg)
         if not sol.reachable[k]:
-            clear = sol.reason[k] == IKReason.BODY_CLEARANCE
-            failures.append(f"{leg}.{'clearance' if clear else 'reach'}")
+            failures.append(f"{leg}.reach")
             continue
         for j, joint in enumerate(JOINT_NAMES):
             if not lim.q_min[i, j] <= q[k, j] <= lim.q_max[i, j]:
                 failures.append(f"{leg}.{joint}")
+        if hit[k] == IKReason.BODY_CLEARANCE:
+            failures.append(f"{leg}.clearance")
         if w[k] < lim.manipulability_floor:
             failures.append(f"{leg}.singularity")
     margin = float(stance.stability_margin(p + R @ robot.com))

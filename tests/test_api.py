@@ -210,6 +210,18 @@ def test_workspace_with_png(api) -> None:
     assert r.status_code == 200 and body["status"] == "ok" and body["shape"] == [1, 1, 1, 1, 41, 41]
     assert 0 < body["feasible_fraction"] < 1 and body["failure_counts"]
     assert base64.b64decode(body["png_base64"])[:4] == b"\x89PNG"
+    assert "mask_bits_base64" not in body
+    r = api.post("/v1/workspace", json={"grid": grid, "mask": True}).json()
+    bits = np.frombuffer(base64.b64decode(r["mask_bits_base64"]), dtype=np.uint8)
+    mask = np.unpackbits(bits)[: 41 * 41].astype(bool).reshape(r["shape"])
+    assert mask.mean() == pytest.approx(r["feasible_fraction"])
+    assert mask[0, 0, 0, 0, 20, 20] and not mask[0, 0, 0, 0, 0, 0]  # level in, corner out
+    from planners.workspace import GridSpec, map_workspace
+
+    a = np.linspace(-0.4, 0.4, 41)
+    phx = get_preset("phantomx")
+    direct = map_workspace(phx, Stance.default(phx), GridSpec(np.zeros(1), a, a)).mask
+    assert np.array_equal(mask, direct)
 
 
 def test_ik_fk_and_pose_estimate_round_trip(api) -> None:

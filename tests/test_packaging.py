@@ -44,7 +44,7 @@ def test_cli_reports_infeasible_with_exit_code_1() -> None:
 
 def test_cli_bad_input_names_the_field() -> None:
     out = _cli("plan", "--robot", "hexbot")
-    assert out.returncode == 2 and "hexbot" in out.stdout
+    assert out.returncode == 2 and "hexbot" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_cli_workspace_and_robots(tmp_path) -> None:

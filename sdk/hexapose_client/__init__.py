@@ -21,6 +21,7 @@ from ._errors import (
     RateLimitError,
     ServiceUnavailableError,
     UnprocessableEntityError,
+    UnsupportedMediaTypeError,
 )
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "RateLimitError",
     "ServiceUnavailableError",
     "UnprocessableEntityError",
+    "UnsupportedMediaTypeError",
     "models",
 ]
 __version__ = "0.1.0"

@@ -48,10 +48,29 @@ class PayloadTooLargeError(APIStatusError):
     status_code = 413
 
 
+class UnsupportedMediaTypeError(APIStatusError):
+    """415: the body was not sent as application/json."""
+
+    status_code = 415
+
+
 class UnprocessableEntityError(APIStatusError):
-    """422: the request was malformed; ``body["detail"]`` names the field and value."""
+    """422: the request was malformed. ``errors`` lists every problem (``loc``, ``msg``,
+    ``input``); ``field`` is the first one's location as a dotted path without the leading
+    ``body`` (e.g. ``"options.dt"``) and ``value`` the input it refused."""
 
     status_code = 422
+
+    def __init__(self, message: str, *, response: httpx.Response, body: Any) -> None:
+        super().__init__(message, response=response, body=body)
+        detail = body.get("detail") if isinstance(body, dict) else None
+        self.errors: list[dict[str, Any]] = [e for e in detail if isinstance(e, dict)] if (
+            isinstance(detail, list)
+        ) else []  # fmt: skip
+        first = self.errors[0] if self.errors else {}
+        loc = [str(x) for x in first.get("loc", [])]
+        self.field: str | None = ".".join(loc[1:] if loc[:1] == ["body"] else loc) or None
+        self.value: Any = first.get("input")
 
 
 class RateLimitError(APIStatusError):
@@ -75,6 +94,7 @@ _BY_STATUS: dict[int, type[APIStatusError]] = {
         AuthenticationError,
         NotFoundError,
         PayloadTooLargeError,
+        UnsupportedMediaTypeError,
         UnprocessableEntityError,
         RateLimitError,
         ServiceUnavailableError,

@@ -253,6 +253,7 @@ class WorkspaceRequest(_Model):
     base_position: Vec3 | None = None
     png: bool = False
     png_yaw_index: int | None = Field(None, ge=0)
+    mask: bool = Field(False, description="also return the feasible cells as packed bits")
     budget_s: float | None = Field(None, gt=0)
 
 
@@ -264,6 +265,11 @@ class WorkspaceResponse(_Model):
     failure_counts: dict[str, int]
     compute_time_s: float
     png_base64: str | None = None
+    mask_bits_base64: str | None = Field(
+        None,
+        description="feasible cells (1 = feasible) in C order over `shape` (dx, dy, dz, yaw, "
+        "pitch, roll), 8 cells a byte, most significant bit first (numpy.packbits), base64",
+    )
 
 
 class FKRequest(_Model):
