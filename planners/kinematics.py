@@ -1,10 +1,10 @@
-"""Leg kinematics of the 3R hexapod leg (DESIGN.md §2), vectorised over any leading shape.
+"""Leg kinematics of the 3R hexapod leg (docs/mathematics.md), vectorised over any leading shape.
 
 All functions take joint angles ``q`` shaped ``(..., 3)`` (θ1 coxa, θ2 femur, θ3 tibia, rad) and
 foot points shaped ``(..., 3)`` in the hip frame Gi (m). ``eta`` broadcasts against the leading
 shape: a scalar for one leg, or shape ``(6,)`` for arrays shaped ``(..., 6, 3)``.
 
-Inverse kinematics uses the corrected θ2 of DESIGN.md §2 (the paper's sign mirrors z) and the
+Inverse kinematics uses the corrected θ2 of docs/mathematics.md (the paper's sign mirrors z) and the
 knee-down branch θ3 ∈ [−π, 0].
 """
 

@@ -16,6 +16,11 @@ class Limits:
     """All limits in SI units. Per-joint-type arrays are shaped ``(3,)`` (coxa, femur, tibia);
     position limits are per leg, ``(6, 3)``. ``inf`` disables a rate limit.
 
+    ``min_stability_margin`` (default 15 mm): how far inside the support polygon the CoM
+    projection must stay. A public PhantomX gait planner uses the same threshold; it covers the
+    uncertainty of the model's CoM (estimated mass, legs lumped into the body, servo deflection
+    under load), so that a small error does not tip the robot (docs/verifier.md).
+
     ``manipulability_floor`` bounds the normalised manipulability
     ``|det J| / (l2 l3 (l1 + l2 + l3)) = (r / (l1 + l2 + l3)) |sin θ3|`` ∈ [0, 1] from below.
     """

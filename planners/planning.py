@@ -1,4 +1,4 @@
-"""The planning interface shared by every back-end (DESIGN.md §5).
+"""The planning interface shared by every back-end (docs/planning.md).
 
 A :class:`PlanningProblem` goes in; a :class:`PlanResult` comes out of :func:`plan`, whichever
 back-end made it. :func:`plan` times the back-end, then runs the shared verifier on its

@@ -1,4 +1,4 @@
-"""Body pose ↔ support-leg mapping (DESIGN.md §3).
+"""Body pose ↔ support-leg mapping (docs/mathematics.md).
 
 A body pose is (p, R): ``p (..., 3)`` the body origin in the world frame O, ``R (..., 3, 3)`` the
 rotation ``O_R_C``. Feet of support legs are fixed in O: ``feet_world (n, 3)``; ``hip_body (n, 3)``

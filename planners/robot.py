@@ -1,7 +1,7 @@
 """Robot description: legs, link lengths, joint limits, actuators, mass properties, standing pose.
 
-Frames and names follow DESIGN.md §1: body frame C with X right, Y forward, Z up; leg order
-``RF, RM, RR, LR, LM, LF``; joints ``coxa, femur, tibia``; joint angles as in DESIGN.md §2
+Frames and names follow docs/conventions.md: body frame C with X right, Y forward, Z up; leg order
+``RF, RM, RR, LR, LM, LF``; joints ``coxa, femur, tibia``; joint angles as in docs/mathematics.md
 (θ1 measured from the hip's lateral axis, positive forward on both sides; θ2 = 0 femur
 horizontal, positive up; θ3 = 0 tibia in line with the femur, negative knee down).
 

@@ -1,4 +1,4 @@
-"""Posture conventions (DESIGN.md §1, §3): E = (ψ, θ, φ), ``O_R_C = Rz(ψ) Ry(θ) Rx(φ)``.
+"""Posture conventions (docs/conventions.md): E = (ψ, θ, φ), ``O_R_C = Rz(ψ) Ry(θ) Rx(φ)``.
 
 Y is forward in hexapose, so the paper's "pitch" θ (about Y) tilts the body sideways and its "roll"
 φ (about X) tilts it nose up/down; the names are kept as in the paper.

@@ -1,4 +1,4 @@
-"""Stance (which legs support, where their feet are) and static stability (DESIGN.md §4).
+"""Stance (which legs support, where their feet are) and static stability (docs/verifier.md).
 
 The static stability margin is the signed horizontal distance from the CoM projection to the
 boundary of the support polygon (the convex hull of the support feet projected on the ground

@@ -1,4 +1,4 @@
-"""Quasi-static foot forces and joint torques (DESIGN.md §4).
+"""Quasi-static foot forces and joint torques (docs/verifier.md).
 
 Foot-force distribution: the **minimum-norm** set of ground reaction forces ``f_i`` (world frame)
 that balances the weight of the robot at its CoM, ``Σ f_i = m g ẑ`` and

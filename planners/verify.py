@@ -1,4 +1,4 @@
-"""The one feasibility verifier shared by every back-end (DESIGN.md §4, §5).
+"""The one feasibility verifier shared by every back-end (docs/verifier.md).
 
 It trusts nothing a back-end claims beyond the sampled pose (p, E) and joint motion (q, q̇, q̈):
 reachability comes from IK of the pose, foot drift from replaying q through FK and the pose,

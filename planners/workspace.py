@@ -1,4 +1,4 @@
-"""The posture workspace Q_N: the set of body poses feasible for every support leg (DESIGN.md §4).
+"""The posture workspace Q_N: the poses feasible for every support leg (docs/planning.md).
 
 Q_N is computed **directly**: a pose is feasible when every support foot is reachable, inside its
 joint limits and away from singularity, and the CoM projection lies inside the support polygon

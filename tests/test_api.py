@@ -301,3 +301,19 @@ def test_sample_cap_is_one_answer_for_fixed_and_minimal_durations() -> None:
         # the report alone is not capped
         r = c.post("/v1/plan", json={**body, "output": "none"})
         assert r.status_code == 200 and r.json()["status"] == "ok", r.text
+
+
+def test_every_openapi_example_answers_200(api) -> None:
+    spec = api.get("/openapi.json").json()
+    seen = 0
+    for path, ops in spec["paths"].items():
+        post = ops.get("post")
+        if post is None:
+            continue
+        examples = post["requestBody"]["content"]["application/json"].get("examples")
+        assert examples, f"POST {path} has no request examples"
+        for name, ex in examples.items():
+            r = api.post(path, json=ex["value"])
+            assert r.status_code == 200, (path, name, r.text[:300])
+            seen += 1
+    assert seen >= 9

@@ -161,6 +161,70 @@ def test_docs_page_renders_in_headless_chromium(url) -> None:
     assert "opblock" in dom  # Swagger UI rendered the operations, not just the shell
 
 
+CHROMEDRIVER = shutil.which("chromedriver")
+
+
+@pytest.mark.skipif(CHROMEDRIVER is None and not os.environ.get("CI"), reason="no chromedriver")
+def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
+    """Click "Try it out" then "Execute" on every POST operation of /docs in headless Chromium
+    (Debian's chromium and chromedriver, driven by selenium); each example must answer 200."""
+    assert CHROMIUM is not None and CHROMEDRIVER is not None, "CI installs chromium-driver"
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support import expected_conditions as ec
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--window-size=1400,1000",
+    ):
+        opts.add_argument(flag)  # fmt: skip
+    with tempfile.TemporaryDirectory() as profile:
+        opts.add_argument(f"--user-data-dir={profile}")
+        driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
+        try:
+            driver.set_page_load_timeout(60)
+            driver.get(f"{url}/docs")
+            wait = WebDriverWait(driver, 30)
+            wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, ".opblock-post")))
+            n_ops = len(driver.find_elements(By.CSS_SELECTOR, ".opblock-post"))
+            assert n_ops == 6, n_ops
+            statuses = {}
+            for i in range(n_ops):
+                op = driver.find_elements(By.CSS_SELECTOR, ".opblock-post")[i]
+                path = op.find_element(By.CSS_SELECTOR, ".opblock-summary-path").text
+                driver.execute_script("arguments[0].scrollIntoView(true);", op)
+                op.find_element(By.CSS_SELECTOR, ".opblock-summary").click()
+                btn = WebDriverWait(op, 10).until(
+                    lambda o: o.find_element(By.CSS_SELECTOR, "button.try-out__btn")
+                )
+                driver.execute_script("arguments[0].click();", btn)
+                exe = WebDriverWait(op, 10).until(
+                    lambda o: o.find_element(By.CSS_SELECTOR, "button.execute")
+                )
+                driver.execute_script("arguments[0].click();", exe)
+                cell = WebDriverWait(op, 60).until(
+                    lambda o: o.find_element(
+                        By.CSS_SELECTOR, ".live-responses-table tbody .response-col_status"
+                    )
+                )
+                statuses[path] = cell.text.strip().split()[0]
+            driver.save_screenshot(str(Path(profile) / "docs.png"))
+        finally:
+            driver.quit()
+    assert len(statuses) == 6 and all(v == "200" for v in statuses.values()), statuses
+
+
 def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:
     code = (
         "import sys\n"
@@ -177,3 +241,23 @@ def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_cli_through_a_live_service(url, tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from app.cli import cli
+
+    runner = CliRunner()
+    r = runner.invoke(cli, ["plan", "--yaw", "3", "--url", url, "--plot", str(tmp_path / "p.png"),
+                            "--csv", str(tmp_path / "q.csv")], catch_exceptions=False)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "q.csv").exists()
+    r = runner.invoke(cli, ["plan", "--pitch", "40"], env={"HEXAPOSE_URL": url})
+    assert r.exit_code == 1 and "infeasible" in r.output
+    r = runner.invoke(cli, ["fk", "--leg", "RF", "--q", "45,0,-90", "--url", url])
+    assert r.exit_code == 0 and "0.08273" in r.output
+    r = runner.invoke(cli, ["compare", "--yaw", "3", "--url", url])
+    assert r.exit_code == 0 and "quintic" in r.output
+    r = runner.invoke(cli, ["plan", "--backend", "nope", "--url", url])  # the service's 422
+    assert r.exit_code == 2 and "backend" in r.stderr and "nope" in r.stderr

@@ -137,3 +137,10 @@ def test_verify_accepts_the_dense_grid_of_a_coarse_plan() -> None:
     # verifying the 4 coarse samples alone would fail consistency: the reason for the rule
     coarse = verify(PHX, PlanningProblem.create(PHX, E).stance, res.trajectory)
     assert not coarse["consistency"].passed
+
+
+def test_a_tiny_motion_takes_at_least_a_millisecond() -> None:
+    res = plan(PlanningProblem.create(PHX, [1e-150, 0, 0]))
+    assert res.status == Status.OK and res.details["T"] == pytest.approx(1e-3)
+    res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]))
+    assert res.status == Status.OK, res.message

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, Depends
@@ -13,6 +14,7 @@ from planners.kinematics import IK_REASON_TEXT, IKReason, fk, ik
 from planners.pose import estimate_pose, feet_hip_from_pose
 from planners.rotations import euler_to_matrix, matrix_to_euler
 
+from .. import examples
 from ..convert import RequestError, body_state, build_stance, joint_values, resolve_robot
 from ..deps import require_api_key
 from ..responses import POST_DIRECT
@@ -30,7 +32,7 @@ def _q(values: Mapping[m.LegName, m.JointValues]) -> tuple[list[str], np.ndarray
 
 
 @router.post("/v1/kinematics/fk", response_model=m.FKResponse, response_model_exclude_none=True)
-def forward_kinematics(req: m.FKRequest) -> m.FKResponse:
+def forward_kinematics(req: Annotated[m.FKRequest, examples.body(examples.FK)]) -> m.FKResponse:
     """Feet of the given legs in the hip frame, the body frame and (with a pose) the world."""
     robot = resolve_robot(req.robot)
     legs, q = _q(req.q)
@@ -49,7 +51,7 @@ def forward_kinematics(req: m.FKRequest) -> m.FKResponse:
 
 
 @router.post("/v1/kinematics/ik", response_model=m.IKResponse)
-def inverse_kinematics(req: m.IKRequest) -> m.IKResponse:
+def inverse_kinematics(req: Annotated[m.IKRequest, examples.body(examples.IK)]) -> m.IKResponse:
     """Joint angles for hip-frame foot points, or for every support leg at a body pose."""
     robot = resolve_robot(req.robot)
     if (req.feet_hip is None) == (req.pose is None):
@@ -81,7 +83,9 @@ def inverse_kinematics(req: m.IKRequest) -> m.IKResponse:
 
 
 @router.post("/v1/pose/estimate", response_model=m.PoseEstimateResponse)
-def pose_estimate(req: m.PoseEstimateRequest) -> m.PoseEstimateResponse:
+def pose_estimate(
+    req: Annotated[m.PoseEstimateRequest, examples.body(examples.POSE_ESTIMATE)],
+) -> m.PoseEstimateResponse:
     """Body pose from measured joint angles and world feet (Kabsch over ≥ 3 legs)."""
     robot = resolve_robot(req.robot)
     legs = [leg for leg in LEG_NAMES if leg in req.q and leg in req.feet_world]

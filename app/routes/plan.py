@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from fastapi import APIRouter, Depends, Response
 from fastapi.responses import JSONResponse
 from hexapose_client import models as m
 
 from planners.planning import backend_names
 
+from .. import examples
 from ..convert import CapExceededError, RequestError
 from ..deps import GateDep, MetricsDep, SettingsDep, require_api_key
 from ..jobs import JobResult, compare_job, plan_job
@@ -37,7 +40,10 @@ def job_response(result: JobResult) -> Response:
 
 @router.post("", response_model=m.PlanResponse, response_model_exclude_none=True)
 async def plan_posture(
-    req: m.PlanRequest, settings: SettingsDep, gate: GateDep, metrics: MetricsDep
+    req: Annotated[m.PlanRequest, examples.body(examples.PLAN)],
+    settings: SettingsDep,
+    gate: GateDep,
+    metrics: MetricsDep,
 ) -> Response:
     """Plan a posture transition. 200 with a status for every well-formed request, feasible or
     not; the report names the leg, joint, limit and instant of every failure."""
@@ -49,7 +55,11 @@ async def plan_posture(
 
 
 @router.post("/compare", response_model=m.CompareResponse)
-async def compare(req: m.CompareRequest, settings: SettingsDep, gate: GateDep) -> Response:
+async def compare(
+    req: Annotated[m.CompareRequest, examples.body(examples.COMPARE)],
+    settings: SettingsDep,
+    gate: GateDep,
+) -> Response:
     """One request on several back-ends, with side-by-side metrics."""
     if len(req.backends) > settings.max_compare_backends:
         raise CapExceededError(["backends"], f"at most {settings.max_compare_backends} backends "

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 from fastapi import APIRouter, Depends, Response
 from hexapose_client import models as m
 
+from .. import examples
 from ..deps import GateDep, SettingsDep, require_api_key
 from ..jobs import workspace_job
 from ..responses import POST_COMPUTE
@@ -19,7 +22,11 @@ router = APIRouter(
 
 
 @router.post("/workspace", response_model=m.WorkspaceResponse, response_model_exclude_none=True)
-async def workspace(req: m.WorkspaceRequest, settings: SettingsDep, gate: GateDep) -> Response:
+async def workspace(
+    req: Annotated[m.WorkspaceRequest, examples.body(examples.WORKSPACE)],
+    settings: SettingsDep,
+    gate: GateDep,
+) -> Response:
     """Map the feasible posture workspace Q_N over a grid of (ψ, θ, φ) and translations, with the
     binding constraints and (when asked) a PNG slice."""
     return job_response(await gate.run(workspace_job, req.model_dump_json(), settings))

@@ -40,6 +40,7 @@ from ._common import (
     violation_message,
 )
 
+MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
 DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
 SAFETY = 1e-7  # relative: T* (1 + SAFETY) covers the O(h³) peak refinement; ratio 1 − 1e-7
 RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "joint_torque", "torque_speed")
@@ -192,6 +193,8 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
             T_best = T_name
             binding = {"limit": name, "joint": joint(leg, j), "tau": float(tau[k])}
     bounds["min_duration"] = problem.options.min_duration
+    if T_best > 0:  # a tiny motion still takes the shortest duration a servo can follow
+        T_best = max(T_best, MIN_T)
     if T_best <= 0:  # start equals goal: nothing moves, any duration is feasible
         hold = max(problem.options.dt, problem.options.min_duration)
         return {**bounds, "T_min": hold, "binding": binding, "null_move": True}

@@ -1,10 +1,10 @@
 """Built-in robot presets from public sources (each number's source is in ``sources``).
 
-Joint-limit mapping into the hexapose convention (DESIGN.md §2; θ1 from the lateral axis, positive
-forward on both sides; θ2 = 0 femur horizontal; θ3 = 0 tibia in line with the femur, negative knee
-down). Where a source's zero or sign convention is not certain, the preset takes the *intersection*
-of every plausible reading, so that it is safe whichever reading holds. Each preset's ``sources``
-field records this per number.
+Joint-limit mapping into the hexapose convention (docs/conventions.md; θ1 from the lateral
+axis, positive forward on both sides; θ2 = 0 femur horizontal; θ3 = 0 tibia in line with the
+femur, negative knee down). Where a source's zero or sign convention is not certain, the preset
+takes the *intersection* of every plausible reading, so that it is safe whichever reading holds.
+Each preset's ``sources`` field records this per number.
 """
 
 from __future__ import annotations

@@ -167,12 +167,15 @@ class JointTrajectory(_Model):
 
 
 class WorstCase(_Model):
+    """Where a check is closest to (or furthest past) its limit; ``None`` (or absent) for a
+    value that is not finite (NaN from an unreachable foot, or an infinite rate)."""
+
     time: float
     sample: int
-    value: float | None
-    limit: float | None
-    margin: float | None
-    ratio: float | None
+    value: float | None = None
+    limit: float | None = None
+    margin: float | None = None
+    ratio: float | None = None
     leg: str | None = None
     joint: str | None = None
 
