@@ -144,3 +144,18 @@ def test_a_tiny_motion_takes_at_least_a_millisecond() -> None:
     assert res.status == Status.OK and res.details["T"] == pytest.approx(1e-3)
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]))
     assert res.status == Status.OK, res.message
+
+
+def test_an_unstable_path_names_the_margin_and_the_threshold() -> None:
+    from planners import Stance
+
+    stance = Stance.default(PHX, ["RF", "RR", "LM"])
+    lim = Limits.from_robot(PHX, min_stability_margin=0.08)
+    goal = PHX.default_body_position + [0.0, 0.05, 0.0]
+    res = plan(PlanningProblem.create(PHX, [0, 0, 0], goal_position=goal, stance=stance,
+                                      limits=lim))  # fmt: skip
+    assert res.status == Status.INFEASIBLE
+    assert "stability (stability)" not in res.message
+    assert "static stability margin 80.0 mm is below the minimum 80.0 mm" in res.message
+    v = res.details["violation"]
+    assert v["constraint"] == "stability" and 0 < v["fraction"] < 1
