@@ -559,7 +559,8 @@ def _figure_from_result(res: Any, problem: Any, what: str) -> Any:
     tau = quasi_static_torques(problem.robot, problem.stance, traj)
     resp = plan_response(res, "none", problem)
     return PlanFigure(traj.t, traj.q, traj.qd, traj.qdd, tau, traj.support, problem.limits,
-                      _title(resp, what), _binding_mark(resp))  # fmt: skip
+                      _title(resp, what), _binding_mark(resp),
+                      resp.details.get("phase_plane"))  # fmt: skip
 
 
 def _figure_from_response(resp: m.PlanResponse, robot: Robot, what: str) -> Any:
@@ -580,7 +581,8 @@ def _figure_from_response(resp: m.PlanResponse, robot: Robot, what: str) -> Any:
     tau = arr([p.effort for p in resp.ros.points])
     return PlanFigure(np.array(tr.times), arr(tr.positions), arr(tr.velocities),
                       arr(tr.accelerations), tau, support, Limits.from_robot(robot),
-                      _title(resp, what), _binding_mark(resp))  # fmt: skip
+                      _title(resp, what), _binding_mark(resp),
+                      resp.details.get("phase_plane"))  # fmt: skip
 
 
 def _write_outputs(

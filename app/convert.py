@@ -153,7 +153,7 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
             path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
             budget_s=budget(o.budget_s, settings), t_search=o.t_search,
             iterative_step=o.iterative_step, max_samples=settings.max_samples,
-            sample_output=sample_output,
+            sample_output=sample_output, gridpoints=o.gridpoints,
         )  # fmt: skip
     except ValueError as e:
         raise RequestError(["options"], str(e), o.model_dump()) from None

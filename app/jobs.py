@@ -17,7 +17,7 @@ from hexapose_client import models as m
 from pydantic import ValidationError
 
 from planners.metrics import trajectory_metrics
-from planners.planning import PlanningProblem, PlanResult, SampleCapError, plan
+from planners.planning import FieldError, PlanningProblem, PlanResult, SampleCapError, plan
 from planners.workspace import GridSpec, map_workspace
 
 from .convert import (
@@ -58,6 +58,8 @@ def _run(problem: PlanningProblem, backend: str) -> PlanResult:
         return plan(problem, backend)
     except SampleCapError as e:
         raise sample_cap_error(e) from None
+    except FieldError as e:  # malformed for this back-end, and the core knows the field
+        raise RequestError(list(e.loc), f"{backend}: {e.msg}", backend) from None
     except ValueError as e:  # malformed for this back-end (e.g. a moving start)
         raise RequestError(["backend"], f"{backend}: {e}", backend) from None
 
@@ -151,6 +153,9 @@ def workspace_job(req_json: str, settings: Settings) -> JobResult:
 
 def warm_up() -> bool:
     """Run once in each new worker process: imports are done, the first plan is fast."""
-    from planners.backends import quintic  # noqa: F401
+    from planners.backends import quintic, toppra
+
+    toppra._toppra()  # toppra imports matplotlib at import: pay it here, not in a request
+    del quintic
 
     return True

@@ -30,20 +30,16 @@ import numpy as np
 _TOUCH = 1e-9
 
 
-def _inside_interval(
-    a: list[np.ndarray], b: list[np.ndarray], rho: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """[d_in, d_out] of the ray inside ``∩_k {a_k + ρ + d b_k ≥ 0}`` (empty when d_in > d_out)."""
-    d_in: np.ndarray | float = -np.inf
-    d_out: np.ndarray | float = np.inf
+def _inside_interval(a: np.ndarray, b: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """[d_in, d_out] of the ray inside ``∩_k {a_k + ρ + d b_k ≥ 0}`` (empty when d_in > d_out);
+    ``a, b`` stacked over the edges on the first axis."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for ak, bk in zip(a, b, strict=True):
-            bound = -(ak + rho) / bk
-            d_in = np.maximum(d_in, np.where(bk > 0, bound, -np.inf))
-            d_out = np.minimum(d_out, np.where(bk < 0, bound, np.inf))
-            # parallel to an edge line, on or outside it: never strictly inside
-            d_out = np.where((bk == 0) & (ak + rho <= _TOUCH), -np.inf, d_out)
-    return np.asarray(d_in), np.asarray(d_out)
+        bound = -(a + rho) / b
+    d_in = np.max(np.where(b > 0, bound, -np.inf), axis=0)
+    d_out = np.min(np.where(b < 0, bound, np.inf), axis=0)
+    # parallel to an edge line, on or outside it: never strictly inside
+    parallel_out = np.any((b == 0) & (a + rho <= _TOUCH), axis=0)
+    return d_in, np.where(parallel_out, -np.inf, d_out)
 
 
 def clearance_fails(
@@ -61,8 +57,9 @@ def clearance_fails(
     direction in the body XY plane, ``d_near, d_far`` the radial extent of femur and tibia (m),
     ``hip_x, hip_y`` the hip mount (m); ``edges`` the outline's inward edge lines (see
     :func:`planners.stance.edge_lines`). NaN inputs give False (IK flags them already)."""
-    a = [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]
-    b = [nx * ux + ny * uy for nx, ny, _ in edges]
+    shape = np.broadcast_shapes(np.shape(ux), np.shape(hip_x))
+    a = np.stack([np.broadcast_to(nx * hip_x + ny * hip_y + c, shape) for nx, ny, c in edges])
+    b = np.stack([np.broadcast_to(nx * ux + ny * uy, shape) for nx, ny, _ in edges])
     lo0, hi0 = _inside_interval(a, b, 0.0)
     coxa = np.minimum(hi0, l1) - np.maximum(lo0, 0.0) > _TOUCH
     lo, hi = _inside_interval(a, b, radius)

@@ -98,6 +98,7 @@ class PlanOptions:
     iterative_step: float = 0.01
     max_samples: int = 1_000_000
     sample_output: bool = True  # False: no output samples (the dense verified grid is returned)
+    gridpoints: int | None = None  # toppra: stages of the path discretisation (None: its rule)
 
     def __post_init__(self) -> None:
         if self.path not in ("euler", "geodesic"):
@@ -114,6 +115,8 @@ class PlanOptions:
             raise ValueError(f"options.duration must be > 0 s, got {self.duration!r}")
         if not (math.isfinite(self.min_duration) and self.min_duration >= 0):
             raise ValueError(f"options.min_duration must be >= 0 s, got {self.min_duration!r}")
+        if self.gridpoints is not None and not 10 <= self.gridpoints <= 5000:
+            raise ValueError(f"options.gridpoints must be in 10..5000, got {self.gridpoints!r}")
 
 
 @dataclass(frozen=True)
@@ -171,6 +174,15 @@ class BackendOutput:
     details: dict[str, Any] = field(default_factory=dict)
     motion: Motion | None = None
     duration: float | None = None
+    n_breaks: int = 0  # acceleration steps of a piecewise-smooth motion (sets the grid)
+
+
+class FieldError(ValueError):
+    """Malformed for this request: ``loc`` names the field (e.g. ``("limits", "jerk")``)."""
+
+    def __init__(self, loc: tuple[str, ...], msg: str) -> None:
+        super().__init__(f"{'.'.join(loc)}: {msg}")
+        self.loc, self.msg = loc, msg
 
 
 class SampleCapError(ValueError):
@@ -189,12 +201,16 @@ VERIFY_MAX_PERIOD = 1e-3  # s
 VERIFY_MAX_INTERVALS = 20_000
 
 
-def verification_grid(T: float) -> np.ndarray:
-    """The verifier's uniform grid on [0, T]: ≥ 200 intervals, ≤ 1 ms apart, ≤ 20,000 intervals
-    (past 20 s the period grows; such slow motions are smooth on that scale)."""
+VERIFY_PER_SEGMENT = 4  # samples per smooth piece of a piecewise-smooth motion
+
+
+def verification_grid(T: float, n_breaks: int = 0) -> np.ndarray:
+    """The verifier's uniform grid on [0, T]: ≥ 200 intervals, ≤ 1 ms apart, ≥ 4 per smooth
+    piece when the motion has ``n_breaks`` acceleration steps, and ≤ 20,000 intervals (past
+    20 s the period grows; such slow motions are smooth on that scale)."""
     n = math.ceil(T / VERIFY_MAX_PERIOD - 1e-9)
-    n = min(max(n, VERIFY_MIN_INTERVALS), VERIFY_MAX_INTERVALS)
-    return np.linspace(0.0, T, n + 1)
+    n = max(n, VERIFY_MIN_INTERVALS, VERIFY_PER_SEGMENT * (n_breaks + 1))
+    return np.linspace(0.0, T, min(n, VERIFY_MAX_INTERVALS) + 1)
 
 
 def output_sample_count(T: float, dt: float) -> int:
@@ -231,6 +247,7 @@ class BackendInfo:
     minimal_duration: bool = True
     moving_start: bool = False
     paths: tuple[str, ...] = ("euler", "geodesic")
+    jerk_limits: bool = True  # honours a joint jerk limit (else a request with one is refused)
 
 
 class Backend(Protocol):
@@ -243,6 +260,7 @@ class Backend(Protocol):
 
 _REGISTRY: dict[str, str | Callable[[], Backend]] = {
     "quintic": "planners.backends.quintic:QuinticBackend",
+    "toppra": "planners.backends.toppra:ToppraBackend",
     "step": "planners.backends.baselines:StepBackend",
     "linear": "planners.backends.baselines:LinearBackend",
 }
@@ -298,7 +316,7 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             n_out = output_sample_count(T, opt.dt)
             if n_out > opt.max_samples:
                 raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
-        dense = out.motion(verification_grid(T))
+        dense = out.motion(verification_grid(T, out.n_breaks))
         report = verify(problem.robot, problem.stance, dense, problem.limits)
         if opt.sample_output:
             t_out = output_grid(T, opt.dt)

@@ -108,6 +108,7 @@ class PlanFigure:
     limits: Limits
     title: str
     mark: tuple[float, str] | None = None
+    phase: dict[str, Any] | None = None  # toppra's phase plane: sigma, sd, sd_max, sd_controllable
 
 
 def plan_png(fig_data: PlanFigure) -> bytes:
@@ -124,7 +125,13 @@ def plan_png(fig_data: PlanFigure) -> bytes:
         ("acceleration, deg/s²", np.degrees(d.qdd), np.degrees(lim.acceleration)),
         ("torque, N·m", d.tau, lim.torque),
     )
-    fig, axes = plt.subplots(4, 3, figsize=(13, 10), dpi=90, sharex=True)
+    n_rows = 5 if d.phase else 4
+    fig = plt.figure(figsize=(13, 2.5 * n_rows), dpi=90)
+    gs = fig.add_gridspec(n_rows, 3)
+    axes = np.empty((4, 3), dtype=object)
+    for r in range(4):
+        for j in range(3):
+            axes[r, j] = fig.add_subplot(gs[r, j], sharex=axes[0, 0] if r or j else None)
     lo_q, hi_q = np.degrees(lim.q_min[idx]), np.degrees(lim.q_max[idx])  # (m, 3)
     for r, (label, val, bound) in enumerate(rows):
         for j, joint in enumerate(JOINT_NAMES):
@@ -153,6 +160,8 @@ def plan_png(fig_data: PlanFigure) -> bytes:
             if r == 3:
                 ax.set_xlabel("t, s")
     axes[0, 0].legend(fontsize=7, ncol=3, loc="best")
+    if d.phase:
+        _phase_axes(fig.add_subplot(gs[4, :]), d.phase)
     sub = (
         "dashed: rate and torque limits; dotted: each leg's position limits; red dots: over a limit"
     )
@@ -163,21 +172,28 @@ def plan_png(fig_data: PlanFigure) -> bytes:
     return _png(fig)
 
 
-def phase_plane_png(
-    sigma: np.ndarray, sd_limit: np.ndarray, sd: np.ndarray, *, title: str = ""
-) -> bytes:
-    """PNG of a path-parameter phase plane: the chosen ṡ(σ) under the maximum velocity curve."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=100)
-    ax.plot(sigma, sd_limit, "k--", lw=1.2, label="maximum velocity curve")
-    ax.plot(sigma, sd, lw=1.6, label="chosen ṡ(σ)")
+def _phase_axes(ax: Any, phase: dict[str, Any]) -> None:
+    """ṡ against σ with the limit curves (toppra's phase plane)."""
+    sigma = np.asarray(phase["sigma"], dtype=float)
+
+    def arr(key: str) -> np.ndarray:
+        return np.array([np.nan if v is None else v for v in phase.get(key) or []], dtype=float)
+
+    sd = arr("sd")
+    for key, style, label in (
+        ("sd_max", "k--", "maximum velocity curve (velocity, torque-speed limits)"),
+        ("sd_controllable", "k:", "controllable bound (acceleration limits, stop at the end)"),
+    ):
+        curve = arr(key)
+        if len(curve) == len(sigma):
+            ax.plot(sigma, curve, style, lw=1.1, label=label)
+    ax.plot(sigma, sd, lw=1.8, color="tab:blue", label="chosen ṡ(σ)")
+    top = float(np.nanmax(sd)) if len(sd) else 1.0
+    ax.set_ylim(0.0, 1.6 * top if top > 0 else 1.0)
     ax.set_xlabel("path parameter σ")
     ax.set_ylabel("ṡ, 1/s")
-    ax.set_ylim(0, float(np.nanmax(np.where(np.isfinite(sd_limit), sd_limit, np.nan), initial=0)
-                         or np.max(sd)) * 1.1 or 1.0)  # fmt: skip
-    ax.legend(fontsize=8)
-    ax.set_title(title or "phase plane", fontsize=10)
-    return _png(fig)
+    ax.set_title("phase plane", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
 
 
 def _png(fig: Any) -> bytes:

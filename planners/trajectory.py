@@ -29,6 +29,9 @@ class Trajectory:
         omega, omega_dot: ``(n, 3)`` world angular velocity and acceleration.
         q, qd, qdd: ``(n, m, 3)`` joint angles, rates and accelerations of the support legs.
         support: names of the m support legs.
+        breaks: times (s) where the motion's acceleration may step (a piecewise-smooth time law,
+            e.g. TOPP-RA's constant path acceleration per segment); q and q̇ stay continuous
+            there. None: smooth throughout. The verifier's consistency check uses them.
     """
 
     support: tuple[str, ...]
@@ -42,6 +45,7 @@ class Trajectory:
     q: np.ndarray = field(repr=False)
     qd: np.ndarray = field(repr=False)
     qdd: np.ndarray = field(repr=False)
+    breaks: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         n, m = len(self.t), len(self.support)

@@ -189,7 +189,7 @@ def test_compare_side_by_side(api) -> None:
     r = api.post("/v1/plan/compare", json={"goal": GOAL})
     assert r.status_code == 200
     rows = {row["backend"]: row for row in r.json()["rows"]}
-    assert set(rows) == {"quintic", "linear", "step"}
+    assert set(rows) == {"quintic", "toppra", "linear", "step"}
     q, lin = rows["quintic"], rows["linear"]
     assert q["status"] == "ok" and lin["status"] == "infeasible"
     assert 0 < q["peak_velocity_ratio"] < 1  # the quintic here is acceleration-bound
@@ -317,3 +317,21 @@ def test_every_openapi_example_answers_200(api) -> None:
             assert r.status_code == 200, (path, name, r.text[:300])
             seen += 1
     assert seen >= 9
+
+
+def test_toppra_through_the_api(api) -> None:
+    r = api.post("/v1/plan", json={"goal": GOAL, "backend": "toppra", "output": "none"})
+    body = r.json()
+    assert r.status_code == 200 and body["status"] == "ok", body
+    assert body["details"]["gridpoints"]["stages"] == 200 and "phase_plane" in body["details"]
+    jerk = {"coxa": 100.0, "femur": 100.0, "tibia": 100.0}
+    r = api.post("/v1/plan", json={"goal": GOAL, "backend": "toppra", "limits": {"jerk": jerk}})
+    assert r.status_code == 422
+    d = r.json()["detail"][0]
+    assert d["loc"] == ["body", "limits", "jerk"] and "quintic" in d["msg"]
+    info = {b["name"]: b for b in api.get("/v1/backends").json()}
+    assert info["toppra"]["jerk_limits"] is False and info["quintic"]["jerk_limits"] is True
+    rows = api.post("/v1/plan/compare", json={"goal": GOAL}).json()["rows"]
+    by = {row["backend"]: row for row in rows}
+    assert set(by) == {"quintic", "toppra", "linear", "step"}
+    assert by["toppra"]["duration_s"] < by["quintic"]["duration_s"]

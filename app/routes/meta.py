@@ -50,6 +50,7 @@ async def backends() -> list[m.BackendInfo]:
             minimal_duration=i.minimal_duration,
             moving_start=i.moving_start,
             paths=list(i.paths),
+            jerk_limits=i.jerk_limits,
         )
         for i in list_backends()
     ]

@@ -8,9 +8,9 @@ from typing import Any
 import numpy as np
 
 from ..paths import PosturePath
-from ..planning import PlanningProblem
+from ..planning import FieldError, PlanningProblem
 from ..robot import JOINT_NAMES, LEG_NAMES
-from ..rotations import matrix_to_euler
+from ..rotations import euler_rate_matrix, euler_to_matrix, matrix_to_euler
 from ..statics import foot_forces_min_norm, joint_torques
 from ..trajectory import MappedMotion, map_body_motion
 from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
@@ -47,6 +47,7 @@ class PathDerivatives:
     d2: np.ndarray
     tau: np.ndarray
     d3: np.ndarray | None = None
+    q: np.ndarray | None = None  # (k, m, 3) the joint path itself
 
 
 def path_derivatives(
@@ -71,7 +72,7 @@ def path_derivatives(
         hi = map_path(problem, path, s, s + h, one, zero).trajectory.qdd
         lo = map_path(problem, path, s, s - h, one, zero).trajectory.qdd
         d3 = (hi - lo) / (2 * h)
-    return PathDerivatives(s, traj.qd, traj.qdd, tau, d3)
+    return PathDerivatives(s, traj.qd, traj.qdd, tau, d3, traj.q)
 
 
 def describe_failures(res: PathLimit) -> dict[str, Any]:
@@ -154,3 +155,33 @@ def violation_message(v: dict[str, Any]) -> str:
     at = "the start" if v["fraction"] == 0.0 else f"σ = {v['fraction']:.4f} of the path"
     values = v.get("values") or v["failures"]
     return f"the posture path leaves the workspace at {at}: " + "; ".join(values)
+
+
+def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
+    """ṡ0 ≥ 0 when the start moves along the straight path (rates parallel to its tangent, no
+    acceleration); 0 at rest. Raises :class:`FieldError` on ``start`` otherwise."""
+    st = problem.start
+    if st.at_rest:
+        return 0.0
+    if np.any(st.acceleration) or np.any(st.omega_dot):
+        raise FieldError(("start",), "this back-end starts on the path with zero path "
+                         "acceleration: start.acceleration and start.omega_dot must be 0; "
+                         "use backend 'ruckig' for any moving start")  # fmt: skip
+    R0 = euler_to_matrix(path.E0)
+    if path.kind == "euler":
+        W = euler_rate_matrix(path.E0)
+        ang, tangent = np.linalg.solve(W, st.omega), path.E1 - path.E0
+    else:
+        from scipy.spatial.transform import Rotation
+
+        rho = Rotation.from_matrix(R0.T @ euler_to_matrix(path.E1)).as_rotvec()
+        ang, tangent = st.omega, R0 @ rho
+    v = np.concatenate([st.velocity, ang])
+    d = np.concatenate([path.p1 - path.p0, tangent])
+    dd = float(d @ d)
+    sd0 = float(v @ d) / dd if dd > 0 else 0.0
+    if dd == 0 or sd0 < 0 or np.linalg.norm(v - sd0 * d) > 1e-9 * (1.0 + np.linalg.norm(v)):
+        raise FieldError(("start",), "the start rates are not along the straight path to the "
+                         "goal (this back-end can only continue along it); use backend "
+                         "'ruckig' for any moving start")  # fmt: skip
+    return sd0

@@ -90,6 +90,9 @@ class PlanOptions(_Model):
     budget_s: float | None = Field(None, gt=0, description="compute budget; default from server")
     t_search: Literal["closed_form", "iterative"] = "closed_form"
     iterative_step: float = Field(0.01, ge=1e-4, le=10)
+    gridpoints: int | None = Field(
+        None, ge=10, le=5000, description="toppra: path stages (default 200, uniform in σ)"
+    )
 
 
 RobotRef = Annotated[
@@ -112,7 +115,9 @@ class PlanRequest(_Model):
 
 class CompareRequest(PlanRequest):
     backends: list[str] = Field(
-        default_factory=lambda: ["quintic", "linear", "step"], min_length=1, max_length=8
+        default_factory=lambda: ["quintic", "toppra", "linear", "step"],
+        min_length=1,
+        max_length=8,
     )
 
 
@@ -340,6 +345,7 @@ class BackendInfo(_Model):
     minimal_duration: bool
     moving_start: bool
     paths: list[str]
+    jerk_limits: bool = Field(description="honours a joint jerk limit (else such a request is 422)")
 
 
 class ErrorResponse(_Model):

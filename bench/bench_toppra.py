@@ -1,0 +1,73 @@
+"""The ``toppra`` back-end against bare toppra on the same path, constraints and gridpoints.
+
+Run: ``python bench/bench_toppra.py``. Case: phantomx bench path, E = (11°, 7°, −7°), 18 joints.
+"Bare toppra" is what a user of the library writes with the project's exact joint path: build the
+path object (its q, q', q'' from the analytic mapping), the velocity (with torque-speed) and
+acceleration constraints, the TOPPRA instance, and compute the parameterisation. The back-end
+adds the straight-path workspace check, the torque-at-rest check, the overshoot check on the
+verifier's grid and the profile. Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import _common  # first: sets one-thread env before numpy loads
+import numpy as np
+
+from planners import get_preset
+from planners.backends import toppra as tb
+from planners.backends._common import straight_path
+from planners.planning import PlanningProblem, get_backend, plan
+
+
+def timed(fn, repeats: int) -> tuple[float, float]:
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), statistics.median(ts)
+
+
+def bare(pr: PlanningProblem, n: int) -> float:
+    toppra = tb._toppra()
+    grid = np.linspace(0.0, 1.0, n + 1)
+    jp = tb.joint_path(pr, straight_path(pr))
+    _, _, _, tau = jp.evaluate(grid)
+    scale = dict.fromkeys(("velocity", "acceleration", "torque_speed"), 1.0)
+    inst = toppra.algorithm.TOPPRA(tb._constraints(toppra, jp, pr.limits, grid, tau, scale), jp,
+                                   gridpoints=grid, solver_wrapper="seidel")  # fmt: skip
+    _, sd, _ = inst.compute_parameterization(0.0, 0.0)
+    return float(tb.Profile.of(grid, sd).duration)
+
+
+def main() -> None:
+    _common.pin_one_core()
+    robot = get_preset("phantomx")
+    goal = np.radians([11.0, 7.0, -7.0])
+    rows = []
+    backend = get_backend("toppra")
+    T_quintic = plan(PlanningProblem.create(robot, goal)).details["T"]
+    for n in (100, 200, 400):
+        pr = PlanningProblem.create(robot, goal, gridpoints=n, dt=0.001)
+        b_best, _ = timed(lambda pr=pr, n=n: bare(pr, n), 20)
+        s_best, s_med = timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 20)
+        p_best, _ = timed(lambda pr=pr: plan(pr, "toppra"), 10)
+        res = plan(pr, "toppra")
+        assert res.ok, res.message
+        rows.append({
+            "gridpoints": n, "bare toppra ms": b_best * 1e3, "backend ms": s_best * 1e3,
+            "backend/bare": s_best / b_best, "plan+verify ms": p_best * 1e3,
+            "plan/bare": p_best / b_best, "median backend ms": s_med * 1e3,
+            "rounds": res.details["rounds"], "T toppra s": res.details["T"],
+            "T bare s": bare(pr, n), "quintic/toppra": T_quintic / res.details["T"],
+        })  # fmt: skip
+    _common.report("toppra", rows)
+    print(f"quintic T = {T_quintic:.6f} s; target: backend <= 1.3x bare toppra")
+
+
+if __name__ == "__main__":
+    main()
