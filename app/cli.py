@@ -239,25 +239,92 @@ def plan_cmd(
     csv: Annotated[Path | None, typer.Option(help="write the joint trajectory as CSV")] = None,
     npz: Annotated[Path | None, typer.Option(help="write the joint trajectory as .npz")] = None,
     url: UrlOpt = None,
+    retarget_at: Annotated[
+        float | None, typer.Option(help="switch to a new goal at this time (s) of the plan")
+    ] = None,
+    then_yaw: Annotated[float | None, typer.Option(help="new goal yaw, degrees")] = None,
+    then_pitch: Annotated[float | None, typer.Option(help="new goal pitch, degrees")] = None,
+    then_roll: Annotated[float | None, typer.Option(help="new goal roll, degrees")] = None,
+    then_backend: Annotated[
+        str, typer.Option(help="back-end of the second piece (needs a moving start)")
+    ] = "ruckig",
 ) -> None:
-    """Plan a posture transition from the standing pose and print the feasibility report."""
+    """Plan a posture transition from the standing pose and print the feasibility report.
+
+    With --retarget-at T and --then-yaw/--then-pitch/--then-roll the plan is interrupted at T by
+    a new goal: a second plan starts from the first one's state at T (pose, rates and
+    accelerations), and --plot draws both pieces joined."""
     pose = _Pose(yaw, pitch, roll, dx, dy, lift)
     wants_traj = plot is not None or csv is not None or npz is not None
-    output = "both" if (wants_traj and url) else ("columns" if (as_json or wants_traj) else "none")
+    retarget = retarget_at is not None
+    output = "both" if ((wants_traj or retarget) and url) else (
+        "columns" if (as_json or wants_traj or retarget) else "none")  # fmt: skip
     req = _plan_request(pose, robot, backend, path, duration, dt, support, output)
+    what = f"{robot}, goal {_goal_text(pose)}"
     if url:
         with _remote(url) as c:
             resp = _call_remote(c.plan, req)
-        data = _figure_from_response(resp, _load_robot(robot), f"{robot}, goal {_goal_text(pose)}")
+        data = _figure_from_response(resp, _load_robot(robot), what)
     else:
         resp, res, problem = _local_plan(req)
-        data = _figure_from_result(res, problem, f"{robot}, goal {_goal_text(pose)}")
+        data = _figure_from_result(res, problem, what)
     if as_json:
         typer.echo(resp.model_dump_json(indent=2, exclude_none=True))
     else:
         _print_report(resp)
+    if retarget:
+        assert retarget_at is not None
+        _finite("--retarget-at", retarget_at, positive=True)
+        new = _Pose(pose.yaw if then_yaw is None else then_yaw,
+                    pose.pitch if then_pitch is None else then_pitch,
+                    pose.roll if then_roll is None else then_roll, dx, dy, lift)  # fmt: skip
+        if resp.status != "ok":
+            fail("--retarget-at: the first plan is not ok; nothing to retarget from")
+        try:
+            start = res.state_at(retarget_at) if not url else resp.state_at(retarget_at)
+        except ValueError as e:
+            fail(f"--retarget-at: {e}")
+        start_model = start if isinstance(start, m.StartState) else _start_model(start)
+        req2 = _plan_request(new, robot, then_backend, path, None, dt, support, output)
+        req2 = req2.model_copy(update={"start": start_model})
+        if url:
+            with _remote(url) as c:
+                resp2 = _call_remote(c.plan, req2)
+            data2 = _figure_from_response(resp2, _load_robot(robot), "")
+        else:
+            resp2, res2, problem2 = _local_plan(req2)
+            data2 = _figure_from_result(res2, problem2, "")
+        console.print(f"[bold]retarget at t = {retarget_at:g} s[/bold] to {_goal_text(new)}")
+        _print_report(resp2)
+        data = _joined(data, data2, retarget_at, resp2, what, _goal_text(new))
+        resp = resp2 if resp2.status != "ok" else resp
     _write_outputs(resp, data, plot, csv, npz)
     raise typer.Exit(0 if resp.status == "ok" else 1)
+
+
+def _start_model(st: Any) -> m.StartState:
+    return m.StartState(
+        position=[float(v) for v in st.position], euler=[float(v) for v in st.euler],
+        velocity=[float(v) for v in st.velocity], acceleration=[float(v) for v in st.acceleration],
+        omega=[float(v) for v in st.omega], omega_dot=[float(v) for v in st.omega_dot],
+    )  # fmt: skip
+
+
+def _joined(a: Any, b: Any, t_r: float, resp2: m.PlanResponse, what: str, then: str) -> Any:
+    """The first piece up to t_r followed by the second, shifted to start at t_r."""
+    if a is None or b is None:
+        return b or a
+    import numpy as np
+
+    from planners.plot import PlanFigure
+
+    keep = a.t < t_r - 1e-12
+    cat = {k: np.concatenate([getattr(a, k)[keep], getattr(b, k)]) for k in
+           ("q", "qd", "qdd", "tau")}  # fmt: skip
+    t = np.concatenate([a.t[keep], b.t + t_r])
+    title = f"{a.title}; retargeted at {t_r:g} s to {then} ({resp2.backend}: {resp2.status})"
+    return PlanFigure(t, cat["q"], cat["qd"], cat["qdd"], cat["tau"], a.support, a.limits, title,
+                      (t_r, f"retarget at {t_r:g} s"))  # fmt: skip
 
 
 @cli.command()

@@ -228,7 +228,12 @@ def columns(traj: Trajectory) -> m.TrajectoryColumns:
         velocities=_rows(traj.qd),
         accelerations=_rows(traj.qdd),
         body=m.BodyTrajectory.model_construct(
-            position=_rows(traj.position), euler=_rows(traj.euler), omega=_rows(traj.omega)
+            position=_rows(traj.position),
+            euler=_rows(traj.euler),
+            omega=_rows(traj.omega),
+            velocity=_rows(traj.velocity),
+            acceleration=_rows(traj.acceleration),
+            omega_dot=_rows(traj.omega_dot),
         ),
     )
 

@@ -232,10 +232,29 @@ class PlanResult:
     report: FeasibilityReport | None
     details: dict[str, Any]
     compute_time: float  # s, back-end plus verification
+    motion: Motion | None = field(default=None, repr=False, compare=False)
+    duration: float | None = None
 
     @property
     def ok(self) -> bool:
         return self.status == Status.OK
+
+    def state_at(self, t: float) -> BodyState:
+        """The body's full state at time ``t`` of the plan (exact: the planned motion itself, not
+        an interpolation of samples), in the form a new problem's ``start`` takes: pose, ṗ, p̈,
+        world ω and ω̇. Past the end the goal is held at rest."""
+        if self.motion is None or self.duration is None:
+            raise ValueError(f"{self.backend}: this result has no planned motion to sample "
+                             f"(status {self.status.value})")  # fmt: skip
+        if not math.isfinite(t) or t < 0:
+            raise ValueError(f"t must be a time >= 0 s, got {t!r}")
+        s = self.motion(np.array([min(float(t), self.duration)]))
+        if t >= self.duration:
+            return BodyState(position=s.position[0], euler=s.euler[0])
+        return BodyState(
+            position=s.position[0], euler=s.euler[0], velocity=s.velocity[0],
+            acceleration=s.acceleration[0], omega=s.omega[0], omega_dot=s.omega_dot[0],
+        )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -261,6 +280,7 @@ class Backend(Protocol):
 _REGISTRY: dict[str, str | Callable[[], Backend]] = {
     "quintic": "planners.backends.quintic:QuinticBackend",
     "toppra": "planners.backends.toppra:ToppraBackend",
+    "ruckig": "planners.backends.ruckig:RuckigBackend",
     "step": "planners.backends.baselines:StepBackend",
     "linear": "planners.backends.baselines:LinearBackend",
 }
@@ -337,4 +357,6 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             Status.BUDGET_EXCEEDED,
             f"took {elapsed:.3f} s of a {opt.budget_s:g} s budget",
         )
-    return PlanResult(info.name, status, message, traj, report, details, elapsed)
+    return PlanResult(
+        info.name, status, message, traj, report, details, elapsed, out.motion, out.duration
+    )

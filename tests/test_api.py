@@ -189,7 +189,7 @@ def test_compare_side_by_side(api) -> None:
     r = api.post("/v1/plan/compare", json={"goal": GOAL})
     assert r.status_code == 200
     rows = {row["backend"]: row for row in r.json()["rows"]}
-    assert set(rows) == {"quintic", "toppra", "linear", "step"}
+    assert set(rows) == {"quintic", "toppra", "ruckig", "linear", "step"}
     q, lin = rows["quintic"], rows["linear"]
     assert q["status"] == "ok" and lin["status"] == "infeasible"
     assert 0 < q["peak_velocity_ratio"] < 1  # the quintic here is acceleration-bound
@@ -333,5 +333,5 @@ def test_toppra_through_the_api(api) -> None:
     assert info["toppra"]["jerk_limits"] is False and info["quintic"]["jerk_limits"] is True
     rows = api.post("/v1/plan/compare", json={"goal": GOAL}).json()["rows"]
     by = {row["backend"]: row for row in rows}
-    assert set(by) == {"quintic", "toppra", "linear", "step"}
+    assert set(by) == {"quintic", "toppra", "ruckig", "linear", "step"}
     assert by["toppra"]["duration_s"] < by["quintic"]["duration_s"]

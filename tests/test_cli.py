@@ -113,3 +113,19 @@ def test_python_m_planners_help() -> None:
     out = subprocess.run([sys.executable, "-m", "planners", "1", "2"], capture_output=True,
                          text=True, cwd=ROOT, timeout=60)  # fmt: skip
     assert out.returncode == 2 and "three angles" in out.stderr
+
+
+def test_retarget_draws_both_pieces_joined(tmp_path) -> None:
+    r = run("plan", "--yaw", "11", "--pitch", "7", "--roll", "-7", "--dt", "0.005",
+            "--retarget-at", "0.2", "--then-yaw", "-4", "--then-roll", "5",
+            "--npz", str(tmp_path / "j.npz"), "--plot", str(tmp_path / "j.png"))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "retarget at t = 0.2 s" in r.output and "ruckig: ok" in r.output
+    data = np.load(tmp_path / "j.npz")
+    t, q = data["t"], data["q"]
+    assert np.all(np.diff(t) > 0) and t[-1] > 0.3
+    k = int(np.searchsorted(t, 0.2))
+    assert np.abs(q[k] - q[k - 1]).max() < 0.01  # no jump at the junction (one 5 ms step)
+    assert (tmp_path / "j.png").read_bytes()[:4] == b"\x89PNG"
+    r = run("plan", "--pitch", "40", "--retarget-at", "0.1")
+    assert r.exit_code == 2 and "not ok" in r.stderr

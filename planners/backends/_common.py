@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,7 +11,12 @@ import numpy as np
 from ..paths import PosturePath
 from ..planning import FieldError, PlanningProblem
 from ..robot import JOINT_NAMES, LEG_NAMES
-from ..rotations import euler_rate_matrix, euler_to_matrix, matrix_to_euler
+from ..rotations import (
+    euler_accels_to_omega_dot,
+    euler_rate_matrix,
+    euler_to_matrix,
+    matrix_to_euler,
+)
 from ..statics import foot_forces_min_norm, joint_torques
 from ..trajectory import MappedMotion, map_body_motion
 from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
@@ -185,3 +191,16 @@ def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
                          "goal (this back-end can only continue along it); use backend "
                          "'ruckig' for any moving start")  # fmt: skip
     return sd0
+
+
+def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Ė0 = W⁻¹ ω0 and Ë0 = W⁻¹ (ω̇0 − Ẇ Ė0) at the start pose."""
+    st = problem.start
+    if abs(math.cos(st.euler[1])) < 1e-6:
+        raise FieldError(("start", "euler"), "pitch at ±90° is an Euler singularity; rates "
+                         "are undefined there")  # fmt: skip
+    W = euler_rate_matrix(st.euler)
+    Ed = np.linalg.solve(W, st.omega)
+    Wd_Ed = euler_accels_to_omega_dot(st.euler, Ed, np.zeros(3))
+    Edd = np.linalg.solve(W, st.omega_dot - Wd_Ed)
+    return Ed, Edd

@@ -29,13 +29,13 @@ import numpy as np
 from ..paths import PosturePath, quintic_s
 from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
 from ..robot import JOINT_NAMES
-from ..rotations import euler_accels_to_omega_dot, euler_rate_matrix
 from ..trajectory import Trajectory, map_euler_motion
 from ..verify import verify
 from ._common import (
     check_straight_path,
     map_path,
     path_derivatives,
+    start_euler_rates,
     straight_path,
     violation_message,
 )
@@ -245,18 +245,6 @@ def general_quintic(
     xd = (c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))) / T
     xdd = (2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))) / T**2
     return x, xd, xdd
-
-
-def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Ė0 = W⁻¹ ω0 and Ë0 = W⁻¹ (ω̇0 − Ẇ Ė0) at the start pose."""
-    st = problem.start
-    W = euler_rate_matrix(st.euler)
-    if abs(math.cos(st.euler[1])) < 1e-6:
-        raise ValueError("start.euler: pitch at ±90° is an Euler singularity; rates undefined")
-    Ed = np.linalg.solve(W, st.omega)
-    Wd_Ed = euler_accels_to_omega_dot(st.euler, Ed, np.zeros(3))
-    Edd = np.linalg.solve(W, st.omega_dot - Wd_Ed)
-    return Ed, Edd
 
 
 def _retarget_trajectory(problem: PlanningProblem, T: float, t: np.ndarray) -> Trajectory:

@@ -115,7 +115,7 @@ class PlanRequest(_Model):
 
 class CompareRequest(PlanRequest):
     backends: list[str] = Field(
-        default_factory=lambda: ["quintic", "toppra", "linear", "step"],
+        default_factory=lambda: ["quintic", "toppra", "ruckig", "linear", "step"],
         min_length=1,
         max_length=8,
     )
@@ -125,9 +125,15 @@ Row = list[float | None]  # None: undefined at that sample (an unreachable foot)
 
 
 class BodyTrajectory(_Model):
+    """Body state per sample, world frame: p (m), E (rad), ω (rad/s) and, for retargeting,
+    ṗ, p̈ and ω̇."""
+
     position: list[Row]
     euler: list[Row]
     omega: list[Row]
+    velocity: list[Row] | None = None
+    acceleration: list[Row] | None = None
+    omega_dot: list[Row] | None = None
 
 
 class TrajectoryColumns(_Model):
@@ -214,6 +220,40 @@ class PlanResponse(_Model):
     report: Report | None = None
     trajectory: TrajectoryColumns | None = None
     ros: JointTrajectory | None = None
+
+    def state_at(self, t: float) -> StartState:
+        """The body's state at time ``t`` as a new request's ``start`` (retargeting): exact at
+        the sample times of ``trajectory`` (ask with ``output`` "columns" or "both"), linear
+        between them (error O(dt²)); past the end, the last sample at rest."""
+        tr = self.trajectory
+        if tr is None or tr.body.velocity is None:
+            raise ValueError("state_at needs the trajectory columns: plan with output "
+                             "'columns' or 'both'")  # fmt: skip
+        times = tr.times
+        if not times or not t >= 0:
+            raise ValueError(f"t must be a time >= 0 s within the plan, got {t!r}")
+        body = tr.body
+        if t >= times[-1]:
+            return StartState(position=_lerp_rows(body.position, len(times) - 1, 0.0),
+                              euler=_lerp_rows(body.euler, len(times) - 1, 0.0))  # fmt: skip
+        k = max(i for i, ti in enumerate(times) if ti <= t + 1e-9)
+        span = times[k + 1] - times[k] if k + 1 < len(times) else 1.0
+        w = 0.0 if abs(t - times[k]) <= 1e-9 else (t - times[k]) / span
+        assert body.velocity is not None and body.acceleration is not None
+        assert body.omega_dot is not None
+        return StartState(
+            position=_lerp_rows(body.position, k, w), euler=_lerp_rows(body.euler, k, w),
+            velocity=_lerp_rows(body.velocity, k, w),
+            acceleration=_lerp_rows(body.acceleration, k, w),
+            omega=_lerp_rows(body.omega, k, w), omega_dot=_lerp_rows(body.omega_dot, k, w),
+        )  # fmt: skip
+
+
+def _lerp_rows(rows: list[Row], k: int, w: float) -> list[float]:
+    a, b = rows[k], rows[min(k + 1, len(rows) - 1)]
+    if any(v is None for v in (*a, *b)):
+        raise ValueError(f"the body state at sample {k} is undefined (unreachable feet)")
+    return [float(x) + w * (float(y) - float(x)) for x, y in zip(a, b, strict=True)]  # type: ignore[arg-type]
 
 
 class CompareRow(_Model):

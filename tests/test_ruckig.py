@@ -1,0 +1,150 @@
+"""Back-end ``ruckig`` with the real ruckig library, and retargeting from a running plan."""
+
+from __future__ import annotations
+
+import socket
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planners import get_preset
+from planners.limits import Limits
+from planners.planning import BodyState, PlanningProblem, Status, plan
+
+PHX = get_preset("phantomx")
+E_BENCH = np.radians([11.0, 7.0, -7.0])
+
+
+def check(res) -> None:
+    assert res.status == Status.OK, res.message
+    assert res.report.feasible, res.report.summary()
+
+
+@pytest.mark.parametrize(
+    ("name", "E", "dp"),
+    [("phantomx", [11, 7, -7], [0, 0, 0]), ("pxmark4", [5, -4, 3], [0.0, 0.01, -0.005]),
+     ("phantomx", [-6, 4, 5], [0.01, 0.0, 0.0])],
+)  # fmt: skip
+def test_rest_to_rest_is_verified_and_no_faster_than_the_jerk_free_optimum(name, E, dp) -> None:
+    robot = get_preset(name)
+    pr = PlanningProblem.create(
+        robot, np.radians(E), goal_position=robot.default_body_position + dp
+    )
+    res = plan(pr, "ruckig")
+    check(res)
+    toppra = plan(pr, "toppra")
+    assert res.details["T"] >= toppra.details["T"] * (1 - 1e-6)  # jerk limits only add time
+    assert res.details["synchronization"] == "phase"
+    # phase synchronisation: the same straight Euler path as the other back-ends
+    E_t = res.trajectory.euler
+    frac = (E_t - E_t[0]) / (E_t[-1] - E_t[0] + 1e-300)
+    np.testing.assert_allclose(frac, frac[:, :1].repeat(3, axis=1), atol=1e-9)
+    quintic = plan(pr, "quintic")
+    res.details["vs_quintic"] = res.details["T"] / quintic.details["T"]  # reported in bench
+    # the binding joint limit is used nearly to the full (the scaling rounds)
+    used = max(res.report[c].worst.ratio for c in ("joint_velocity", "joint_acceleration"))
+    assert 0.9 < used <= 1.0
+
+
+def test_default_jerk_limit_is_said_and_a_given_one_applies() -> None:
+    res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
+    check(res)
+    assert "default" in res.details["jerk_limit"]["source"]
+    assert res.details["jerk_limit"]["rad_s3"] == [400.0, 400.0, 400.0]
+    lim = Limits.from_robot(PHX, jerk=np.full(3, 150.0))
+    tight = plan(PlanningProblem.create(PHX, E_BENCH, limits=lim), "ruckig")
+    check(tight)
+    assert tight.report["joint_jerk"].status == "passed"
+    assert tight.report["joint_jerk"].worst.ratio > 0.8
+    assert tight.details["T"] > res.details["T"]
+
+
+def seeded_moving_starts(n: int):
+    rng = np.random.default_rng(7)
+    for _ in range(n):
+        yield BodyState(
+            position=PHX.default_body_position + rng.uniform(-0.003, 0.003, 3),
+            euler=rng.uniform(-0.05, 0.05, 3),
+            velocity=rng.uniform(-0.02, 0.02, 3),
+            acceleration=rng.uniform(-0.1, 0.1, 3),
+            omega=rng.uniform(-0.3, 0.3, 3),
+            omega_dot=rng.uniform(-1.0, 1.0, 3),
+        )
+
+
+@pytest.mark.parametrize("backend", ["ruckig", "quintic"])
+def test_retarget_from_a_running_plan_is_continuous(backend) -> None:
+    first = plan(PlanningProblem.create(PHX, E_BENCH, dt=0.005), "quintic")
+    check(first)
+    t_r = 0.2
+    state = first.state_at(t_r)
+    assert np.linalg.norm(state.omega) > 0.1  # really moving
+    at = first.motion(np.array([t_r]))
+    new_goal = np.radians([-4.0, 3.0, 5.0])
+    second = plan(PlanningProblem.create(PHX, new_goal, start=state, dt=0.005), backend)
+    check(second)
+    tr = second.trajectory
+    assert np.abs(tr.q[0] - at.q[0]).max() <= 1e-9
+    assert np.abs(tr.qd[0] - at.qd[0]).max() <= 1e-8
+    assert np.abs(tr.qdd[0] - at.qdd[0]).max() <= 1e-6
+    assert second.details["synchronization"] == "time" if backend == "ruckig" else True
+
+
+@pytest.mark.parametrize("start", list(seeded_moving_starts(6)))
+def test_random_moving_starts_pass_or_say_why(start) -> None:
+    res = plan(PlanningProblem.create(PHX, np.radians([4.0, -3.0, 5.0]), start=start), "ruckig")
+    assert res.status in (Status.OK, Status.INFEASIBLE), res.message
+    if res.status == Status.OK:
+        tr = res.trajectory
+        np.testing.assert_allclose(tr.omega[0], start.omega, atol=1e-9)
+        np.testing.assert_allclose(tr.velocity[0], start.velocity, atol=1e-12)
+        np.testing.assert_allclose(tr.omega_dot[0], start.omega_dot, atol=1e-9)
+    else:
+        assert res.report.failed and res.report.first_failure.worst.leg is not None
+
+
+def test_statuses_for_zero_tiny_outside_and_contradicting() -> None:
+    res = plan(PlanningProblem.create(PHX, [0, 0, 0]), "ruckig")
+    assert res.status == Status.OK and res.details["null_move"]
+    res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "ruckig")
+    assert res.status == Status.OK, res.message
+    outside = BodyState(position=PHX.default_body_position + [0, 0, 0.2], euler=np.zeros(3),
+                        velocity=np.array([0.0, 0.0, -0.01]))  # fmt: skip
+    res = plan(PlanningProblem.create(PHX, [0, 0, 0], start=outside), "ruckig")
+    assert res.status == Status.INFEASIBLE and res.report["reachability"].status == "failed"
+    assert res.report["reachability"].first_failure_time == 0.0
+    # a fixed duration shorter than the jerk-limited minimum
+    res = plan(PlanningProblem.create(PHX, E_BENCH, duration=0.05), "ruckig")
+    assert res.status == Status.INFEASIBLE and res.details["min_feasible_T"] > 0.05
+    ok = plan(PlanningProblem.create(PHX, E_BENCH, duration=1.0), "ruckig")
+    check(ok)
+    assert ok.details["T"] == pytest.approx(1.0)
+
+
+def test_ruckig_makes_no_network_call(monkeypatch) -> None:
+    calls = []
+
+    def refuse(self, address):  # any socket connection at all
+        calls.append(address)
+        raise OSError("network use is not allowed in this test")
+
+    monkeypatch.setattr(socket.socket, "connect", refuse)
+    monkeypatch.setattr(socket.socket, "connect_ex", refuse)
+    monkeypatch.setattr(socket, "create_connection", lambda *a, **k: refuse(None, a))
+    start = next(seeded_moving_starts(1))
+    res = plan(PlanningProblem.create(PHX, E_BENCH, start=start), "ruckig")
+    assert res.status in (Status.OK, Status.INFEASIBLE) and calls == []
+
+
+def test_state_at_past_the_end_and_bad_times() -> None:
+    res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
+    end = res.state_at(10.0)
+    assert end.at_rest and np.allclose(end.euler, E_BENCH)
+    with pytest.raises(ValueError, match="t must be"):
+        res.state_at(-1.0)
+    base = plan(PlanningProblem.create(PHX, [0, 0.7, 0]), "ruckig")  # no motion to sample
+    if base.motion is None:
+        with pytest.raises(ValueError, match="no planned motion"):
+            base.state_at(0.1)
+    assert replace(res.state_at(0.0), omega=np.zeros(3)).at_rest
