@@ -318,9 +318,14 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
     impl = get_backend(backend)
     info = impl.info
     if problem.options.path not in info.paths:
-        raise ValueError(f"backend {backend!r} supports paths {list(info.paths)}")
+        raise FieldError(("options", "path"), f"backend {backend!r} supports paths "
+                         f"{list(info.paths)}, not {problem.options.path!r}")  # fmt: skip
     if not problem.start.at_rest and not info.moving_start:
-        raise ValueError(f"backend {backend!r} needs a start at rest (start rates must be zero)")
+        movers = [b.name for b in list_backends() if b.moving_start]
+        raise FieldError(
+            ("start",), f"backend {backend!r} needs a start at rest (start rates must be "
+            f"zero); back-ends that start moving: {', '.join(movers)}",
+        )  # fmt: skip
     opt = problem.options
     t0 = time.perf_counter()
     out = impl.solve(problem, t0 + opt.budget_s)

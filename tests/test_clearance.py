@@ -121,3 +121,29 @@ def test_outline_validation() -> None:
     data["body_outline"] = [[0.0, 0.0], [0.01, 0.0], [0.02, 0.0]]
     with pytest.raises(ValueError, match="collinear"):
         type(PHX).model_validate(data)
+
+
+@pytest.mark.parametrize(
+    ("name", "height"), [("phantomx", 0.0), ("phantomx", 0.02), ("pxmark4", 0.0)]
+)
+def test_map_keeps_all_the_volume_the_joint_limits_allow(name, height) -> None:
+    """The review's measure: over a 21³ grid of ±25° postures the map kept only 57–66 % of the
+    volume the joint limits allow. Now it keeps exactly the poses whose IK angles are inside every
+    limit, away from singularity and stable (the presets' coxae never reach their body)."""
+    from planners.kinematics import normalised_manipulability
+    from planners.workspace import GridSpec, grid_poses, map_workspace
+
+    robot = get_preset(name)
+    stance = Stance.default(robot)
+    a = np.radians(np.linspace(-25, 25, 21))
+    grid = GridSpec(a, a, a, dz=np.array([height]))
+    ws = map_workspace(robot, stance, grid)
+    p, R = grid_poses(robot, grid)
+    feet = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body)
+    sol = ik(feet, robot.link_lengths, robot.eta)  # no clearance: the joint limits alone
+    inside = np.all((sol.q >= robot.q_min) & (sol.q <= robot.q_max), axis=(1, 2))
+    sing = np.all(normalised_manipulability(sol.q, robot.link_lengths) >= 0.05, axis=1)
+    stable = stance.stability_margin(p) >= 0.015
+    allowed = sol.reachable.all(axis=1) & inside & sing & stable
+    assert allowed.sum() > 100
+    np.testing.assert_array_equal(ws.mask.ravel(), allowed)

@@ -52,6 +52,7 @@ def test_sdk_sync_against_live_server(url) -> None:
         with pytest.raises(UnprocessableEntityError) as e:
             c.plan({"goal": {"euler": [0, 0, 0]}, "robot": "hexbot"})
         assert e.value.status_code == 422 and e.value.body["detail"][0]["loc"] == ["body", "robot"]
+        assert e.value.field == "robot" and e.value.value == "hexbot" and e.value.errors
         assert e.value.request_id
         with pytest.raises(NotFoundError):
             c.robot("hexbot")
