@@ -25,6 +25,18 @@ class SaturatedError(Exception):
         self.retry_after = retry_after
 
 
+class Ticket:
+    """One admitted request's place in the capacity; released once (idempotent)."""
+
+    def __init__(self, gate: ComputeGate) -> None:
+        self._gate: ComputeGate | None = gate
+
+    def release(self) -> None:
+        if self._gate is not None:
+            self._gate._admitted -= 1
+            self._gate = None
+
+
 class ComputeGate:
     def __init__(
         self,
@@ -63,22 +75,52 @@ class ComputeGate:
         pool = self._executor()
         await asyncio.gather(*(loop.run_in_executor(pool, warm_up) for _ in range(self._workers)))
 
+    @property
+    def full(self) -> bool:
+        """No room for one more request (readiness answers 503 then)."""
+        return self._admitted >= self._capacity
+
     async def run(self, fn: Callable[..., T], *args: Any) -> T:
+        """Run ``fn(*args)`` in the pool; the admission is released when it returns."""
+        result, ticket = await self.run_held(fn, *args)
+        ticket.release()
+        return result
+
+    async def run_held(self, fn: Callable[..., T], *args: Any) -> tuple[T, Ticket]:
+        """Run ``fn(*args)`` in the pool and keep the admission (a :class:`Ticket`) until the
+        caller releases it — after the response is sent, so that clients that do not read hold
+        their place in the capacity rather than memory beyond it. If the caller is cancelled
+        (its client left), a queued job is dropped at once; a running one keeps its worker slot
+        until it ends (at the latest at its budget), so no more jobs run than there are
+        workers."""
         if self._admitted >= self._capacity:
             raise SaturatedError(self._retry_after)
         self._admitted += 1
+        ticket = Ticket(self)
         try:
-            async with self._sem:
-                loop = asyncio.get_running_loop()
-                try:
-                    return await loop.run_in_executor(self._executor(), fn, *args)
-                except BrokenProcessPool:
-                    self._pool = None  # a worker died: start afresh, let the client retry
-                    raise SaturatedError(
-                        self._retry_after, "a compute worker failed; retry"
-                    ) from None
-        finally:
-            self._admitted -= 1
+            await self._sem.acquire()
+        except BaseException:
+            ticket.release()
+            raise
+        loop = asyncio.get_running_loop()
+        try:
+            cf = self._executor().submit(fn, *args)
+        except BaseException:
+            self._sem.release()
+            ticket.release()
+            raise
+        cf.add_done_callback(lambda _f: loop.call_soon_threadsafe(self._sem.release))
+        try:
+            result = await asyncio.wrap_future(cf)
+        except BrokenProcessPool:
+            self._pool = None  # a worker died: start afresh, let the client retry
+            ticket.release()
+            raise SaturatedError(self._retry_after, "a compute worker failed; retry") from None
+        except BaseException:
+            cf.cancel()  # dropped if still queued; a running job ends at its budget
+            ticket.release()
+            raise
+        return result, ticket
 
     def shutdown(self) -> None:
         """Cancel queued jobs, wait for running ones (bounded by their budgets) and join the

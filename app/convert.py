@@ -134,9 +134,33 @@ def budget(requested: float | None, settings: Settings) -> float:
     return b
 
 
-def sample_cap_error(e: SampleCapError) -> CapExceededError:
-    """The one answer to "too many output samples", for fixed and minimal durations alike."""
-    return CapExceededError(["options", "dt"], str(e), {"dt": e.dt, "samples": e.n_samples,
+BYTES_PER_VALUE = 24  # a float in the JSON body, with its separator (at most ~22 characters)
+
+
+def bytes_per_sample(output: str, n_joints: int) -> int:
+    """Response bytes per output sample, an upper estimate: columns carry the time, q, q̇, q̈
+    and 6 body vectors; a ROS point carries q, q̇, q̈, effort and its time and keys."""
+    columns = (1 + 3 * n_joints + 18) * BYTES_PER_VALUE
+    ros = 4 * n_joints * BYTES_PER_VALUE + 150
+    return {"columns": columns, "ros": ros, "both": columns + ros}.get(output, 0)
+
+
+def sample_cap(settings: Settings, output: str, n_joints: int) -> int:
+    """Output samples allowed: ``max_samples``, and no more than ``max_response_bytes`` of
+    response for the chosen output."""
+    per = bytes_per_sample(output, n_joints)
+    by_bytes = settings.max_response_bytes // per if per else settings.max_samples
+    return max(2, min(settings.max_samples, by_bytes))
+
+
+def sample_cap_error(e: SampleCapError, settings: Settings | None = None) -> CapExceededError:
+    """The one answer to "too many output samples", for fixed and minimal durations alike,
+    decided before any sample exists."""
+    msg = str(e)
+    if settings is not None and e.cap < settings.max_samples:
+        msg += (f" (max_response_bytes = {settings.max_response_bytes} allows {e.cap} samples of "
+                "this output)")  # fmt: skip
+    return CapExceededError(["options", "dt"], msg, {"dt": e.dt, "samples": e.n_samples,
                             "max_samples": e.cap, "T": e.T})  # fmt: skip
 
 
@@ -144,22 +168,24 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
     robot = resolve_robot(req.robot)
     o = req.options
     sample_output = req.output != "none"
+    stance = build_stance(robot, req.stance)
+    cap = sample_cap(settings, req.output, 3 * stance.n)
     if o.duration is not None and sample_output:
         n = output_sample_count(o.duration, o.dt)
-        if n > settings.max_samples:
-            raise sample_cap_error(SampleCapError(n, settings.max_samples, o.duration, o.dt))
+        if n > cap:
+            raise sample_cap_error(SampleCapError(n, cap, o.duration, o.dt), settings)
     try:
         options = PlanOptions(
             path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
             budget_s=budget(o.budget_s, settings), t_search=o.t_search,
-            iterative_step=o.iterative_step, max_samples=settings.max_samples,
+            iterative_step=o.iterative_step, max_samples=cap,
             sample_output=sample_output, gridpoints=o.gridpoints,
         )  # fmt: skip
     except ValueError as e:
         raise RequestError(["options"], str(e), o.model_dump()) from None
     return PlanningProblem(
         robot=robot,
-        stance=build_stance(robot, req.stance),
+        stance=stance,
         start=body_state(robot, req.start, "start"),
         goal=body_state(robot, req.goal, "goal"),
         limits=build_limits(robot, req.limits),

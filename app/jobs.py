@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import base64
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -53,11 +53,11 @@ def _guarded(fn: Any, req_json: str, settings: Settings) -> JobResult:
     return result
 
 
-def _run(problem: PlanningProblem, backend: str) -> PlanResult:
+def _run(problem: PlanningProblem, backend: str, settings: Settings) -> PlanResult:
     try:
         return plan(problem, backend)
     except SampleCapError as e:
-        raise sample_cap_error(e) from None
+        raise sample_cap_error(e, settings) from None
     except FieldError as e:  # malformed for this back-end, and the core knows the field
         raise RequestError(list(e.loc), f"{backend}: {e.msg}", backend) from None
     except ValueError as e:  # malformed for this back-end (e.g. a moving start)
@@ -65,19 +65,44 @@ def _run(problem: PlanningProblem, backend: str) -> PlanResult:
 
 
 def _plan(req_json: str, settings: Settings) -> JobResult:
+    t0 = time.perf_counter()
     req = m.PlanRequest.model_validate_json(req_json)
     problem = build_problem(req, settings)
-    out = plan_response(_run(problem, req.backend), req.output, problem)
-    return JobResult(out.model_dump_json(exclude_none=True).encode(),
-                     labels={"backend": out.backend, "status": out.status})  # fmt: skip
+    res = _run(problem, req.backend, settings)
+    out = plan_response(res, req.output, problem)
+    body = out.model_dump_json(exclude_none=True).encode()
+    spent = time.perf_counter() - t0
+    if spent > problem.options.budget_s and out.status != "budget_exceeded":
+        # the budget covers the whole request, serialisation included; no trajectory then
+        out = m.PlanResponse(
+            backend=out.backend, status="budget_exceeded", details=out.details,
+            message=f"took {spent:.3f} s of a {problem.options.budget_s:g} s budget "
+            f"(planning {res.compute_time:.3f} s, the rest serialising the output)",
+            compute_time_s=spent,
+        )  # fmt: skip
+        body = out.model_dump_json(exclude_none=True).encode()
+    return JobResult(body, labels={"backend": out.backend, "status": out.status})
 
 
 def _compare(req_json: str, settings: Settings) -> JobResult:
+    t0 = time.perf_counter()
     req = m.CompareRequest.model_validate_json(req_json)
     problem = build_problem(req, settings)
+    deadline = t0 + problem.options.budget_s
     rows = []
-    for name in req.backends:
-        res = _run(problem, name)
+    for i, name in enumerate(req.backends):
+        # the budget covers the whole compare: each back-end gets an equal share of what is left
+        share = (deadline - time.perf_counter()) / (len(req.backends) - i)
+        if share <= 0:
+            rows.append(m.CompareRow(
+                backend=name, status="budget_exceeded", duration_s=None,
+                peak_velocity_ratio=None, rms_jerk=None, energy_j=None,
+                min_stability_margin_m=None, compute_time_s=0.0,
+                message="the compare's budget was spent before this back-end",
+            ))  # fmt: skip
+            continue
+        opts = replace(problem.options, budget_s=share)
+        res = _run(replace(problem, options=opts), name, settings)
         row: dict[str, Any] = {
             "backend": name, "status": res.status.value, "compute_time_s": res.compute_time,
             "message": res.message, "duration_s": None, "peak_velocity_ratio": None,

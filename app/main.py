@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hmac
+import re
 import time
 import uuid
 from collections.abc import AsyncIterator
@@ -10,7 +12,6 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
 from fastapi.routing import APIRoute
 from fastapi_offline import FastAPIOffline
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -20,6 +21,7 @@ import planners
 from .compute import ComputeGate, SaturatedError
 from .convert import RequestError, clean_errors, jsonable
 from .metrics import Metrics
+from .responses import SafeJSONResponse
 from .routes import health, kinematics, meta, plan, workspace
 from .settings import Settings, get_settings
 
@@ -36,7 +38,7 @@ class JsonOnly:
             ctype = dict(scope["headers"]).get(b"content-type", b"").split(b";")[0].strip()
             if not (ctype == b"application/json" or ctype.endswith(b"+json")):
                 shown = ctype.decode("latin-1")[:64] or "none"
-                resp = JSONResponse(
+                resp = SafeJSONResponse(
                     {"detail": f"content type {shown!r} is not supported; send application/json"},
                     415,
                 )
@@ -46,7 +48,9 @@ class JsonOnly:
 
 
 class BodyLimit:
-    """Refuse bodies over ``max_bytes`` with 413: by Content-Length, or while streaming."""
+    """Refuse bodies over ``max_bytes`` with 413, by Content-Length or by counting a chunked
+    body: the body is read here (at most ``max_bytes`` + one chunk) and replayed to the app, so
+    an oversized stream is a 413 before anything parses it."""
 
     def __init__(self, app: ASGIApp, max_bytes: int) -> None:
         self.app, self.max_bytes = app, max_bytes
@@ -59,21 +63,75 @@ class BodyLimit:
         if length is not None and length.isdigit() and int(length) > self.max_bytes:
             await _too_large(self.max_bytes, scope, receive, send)
             return
+        chunks: list[bytes] = []
         seen = 0
-
-        async def limited() -> Message:
-            nonlocal seen
+        while True:
             msg = await receive()
-            if msg["type"] == "http.request":
-                seen += len(msg.get("body", b""))
-                if seen > self.max_bytes:
-                    raise _TooLargeError
-            return msg
+            if msg["type"] != "http.request":  # the client left: let the app see it
+                replay: list[Message] = [msg]
+                break
+            body = msg.get("body", b"")
+            seen += len(body)
+            if seen > self.max_bytes:
+                await _too_large(self.max_bytes, scope, receive, send)
+                return
+            chunks.append(body)
+            if not msg.get("more_body", False):
+                replay = [{"type": "http.request", "body": b"".join(chunks), "more_body": False}]
+                break
 
-        try:
-            await self.app(scope, limited, send)
-        except _TooLargeError:
-            await _too_large(self.max_bytes, scope, receive, send)
+        async def replayed() -> Message:
+            return replay.pop(0) if replay else await receive()
+
+        await self.app(scope, replayed, send)
+
+
+class Guard:
+    """Before any parsing: the API key on ``/v1`` (constant-time compare; probes stay open),
+    then security headers on every answer — ``nosniff``, ``X-Frame-Options: DENY``, a CSP for
+    the docs pages that allows only the service itself, ``Cache-Control: no-store`` on ``/v1``."""
+
+    DOCS_CSP = (
+        b"default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; "
+        b"script-src 'self' 'unsafe-inline'; frame-ancestors 'none'"
+    )
+
+    def __init__(self, app: ASGIApp, api_key: bytes | None) -> None:
+        self.app, self.api_key = app, api_key
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path: str = scope["path"]
+        api = path.startswith("/v1/") or path == "/v1"
+        if api and self.api_key is not None:
+            given = dict(scope["headers"]).get(b"x-api-key", b"")
+            if not hmac.compare_digest(given, self.api_key):
+                resp = SafeJSONResponse({"detail": "missing or wrong X-API-Key"}, 401,
+                                        headers={"WWW-Authenticate": "ApiKey"})  # fmt: skip
+                await resp(scope, receive, self._headers(send, api, path))
+                return
+        await self.app(scope, receive, self._headers(send, api, path))
+
+    def _headers(self, send: Send, api: bool, path: str) -> Send:
+        docs = path in ("/docs", "/redoc") or path.startswith("/static-offline-docs")
+
+        async def with_headers(msg: Message) -> None:
+            if msg["type"] == "http.response.start":
+                h = [(k, v) for k, v in msg.get("headers", []) if k.lower() != b"server"]
+                h += [(b"x-content-type-options", b"nosniff"), (b"x-frame-options", b"DENY")]
+                if api:
+                    h.append((b"cache-control", b"no-store"))
+                if docs:
+                    h.append((b"content-security-policy", self.DOCS_CSP))
+                msg["headers"] = h
+            await send(msg)
+
+        return with_headers
+
+
+_REQUEST_ID = re.compile(rb"^[A-Za-z0-9._:-]{1,64}$")
 
 
 class Observe:
@@ -89,14 +147,15 @@ class Observe:
             await self.app(scope, receive, send)
             return
         t0 = time.perf_counter()
-        rid = dict(scope["headers"]).get(b"x-request-id") or uuid.uuid4().hex.encode()
+        given = dict(scope["headers"]).get(b"x-request-id", b"")
+        rid = given if _REQUEST_ID.match(given) else uuid.uuid4().hex.encode()  # short and plain
         status = 500
 
         async def send_with_id(msg: Message) -> None:
             nonlocal status
             if msg["type"] == "http.response.start":
                 status = msg["status"]
-                msg["headers"] = [*msg.get("headers", []), (b"x-request-id", rid[:128])]
+                msg["headers"] = [*msg.get("headers", []), (b"x-request-id", rid)]
             await send(msg)
 
         try:
@@ -112,7 +171,7 @@ class _TooLargeError(Exception):
 
 
 async def _too_large(limit: int, scope: Scope, receive: Receive, send: Send) -> None:
-    resp = JSONResponse({"detail": f"request body over the limit of {limit} bytes"}, 413)
+    resp = SafeJSONResponse({"detail": f"request body over the limit of {limit} bytes"}, 413)
     await resp(scope, receive, send)
 
 
@@ -139,6 +198,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             "joint, limit and instant that fails. SI units and radians."
         ),
         generate_unique_id_function=_unique_id,
+        default_response_class=SafeJSONResponse,
         lifespan=lifespan,
     )
     app.state.settings = settings
@@ -148,17 +208,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.metrics = metrics = Metrics()
 
     @app.exception_handler(RequestValidationError)
-    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
-        return JSONResponse({"detail": jsonable(clean_errors(exc.errors()))}, 422)
+    async def validation_error(request: Request, exc: RequestValidationError) -> SafeJSONResponse:
+        return SafeJSONResponse({"detail": jsonable(clean_errors(exc.errors()))}, 422)
 
     @app.exception_handler(RequestError)
-    async def request_error(request: Request, exc: RequestError) -> JSONResponse:
-        return JSONResponse({"detail": exc.errors}, 422)
+    async def request_error(request: Request, exc: RequestError) -> SafeJSONResponse:
+        return SafeJSONResponse({"detail": exc.errors}, 422)
 
     @app.exception_handler(SaturatedError)
-    async def saturated(request: Request, exc: SaturatedError) -> JSONResponse:
+    async def saturated(request: Request, exc: SaturatedError) -> SafeJSONResponse:
         metrics.rejected.labels("saturated").inc()
-        return JSONResponse(
+        return SafeJSONResponse(
             {"detail": str(exc)}, 503,
             headers={"Retry-After": str(exc.retry_after)},
         )  # fmt: skip
@@ -178,6 +238,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.add_middleware(JsonOnly, post_paths=post_paths)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    key = settings.api_key.get_secret_value().encode() if settings.api_key is not None else None
+    app.add_middleware(Guard, api_key=key)
     app.add_middleware(Observe, metrics=metrics)
     return app
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
+from fastapi.responses import JSONResponse
 from hexapose_client.models import ErrorResponse
 
 Responses = dict[int | str, dict[str, Any]]
@@ -22,3 +24,13 @@ COMPUTE: Responses = {
 }
 POST_COMPUTE: Responses = {**AUTH, **BODY, **COMPUTE}  # plan, compare, workspace
 POST_DIRECT: Responses = {**AUTH, **BODY}  # kinematics: answered on the event loop
+
+
+class SafeJSONResponse(JSONResponse):
+    """JSON with non-ASCII escaped: a lone surrogate echoed from the input (``"\\ud800"``)
+    stays valid JSON instead of failing to encode (a 500)."""
+
+    def render(self, content: Any) -> bytes:
+        return json.dumps(
+            content, ensure_ascii=True, allow_nan=False, separators=(",", ":")
+        ).encode()

@@ -6,7 +6,7 @@ import os
 from functools import lru_cache
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -22,6 +22,9 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(1_000_000, ge=1024)
     max_grid_points: int = Field(2_000_000, ge=1)
     max_samples: int = Field(200_000, ge=10, description="cap on output samples of one plan")
+    max_response_bytes: int = Field(
+        64_000_000, ge=100_000, description="cap on one plan's response body (estimated first)"
+    )
     max_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     max_queue: int = Field(8, ge=0, description="waiting requests beyond this get 503")
     retry_after_s: int = Field(1, ge=0)
@@ -31,6 +34,13 @@ class Settings(BaseSettings):
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"
     )
+
+    @field_validator("api_key")
+    @classmethod
+    def _non_empty_key(cls, v: SecretStr | None) -> SecretStr | None:
+        if v is not None and not v.get_secret_value().strip():
+            raise ValueError("HEXAPOSE_API_KEY is set but empty: unset it to run without a key")
+        return v
 
 
 @lru_cache

@@ -362,6 +362,8 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             Status.BUDGET_EXCEEDED,
             f"took {elapsed:.3f} s of a {opt.budget_s:g} s budget",
         )
+    if status == Status.BUDGET_EXCEEDED:  # no half-checked trajectory leaves a spent budget
+        traj = None
     return PlanResult(
         info.name, status, message, traj, report, details, elapsed, out.motion, out.duration
     )

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Response
-from fastapi.responses import JSONResponse
 from hexapose_client import models as m
 from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
@@ -11,6 +10,7 @@ import planners
 from planners.planning import backend_names, get_backend
 
 from ..deps import GateDep, MetricsDep
+from ..responses import SafeJSONResponse
 
 router = APIRouter(tags=["health"])
 
@@ -29,8 +29,13 @@ async def readyz(gate: GateDep) -> Response:
         for name in backend_names():
             get_backend(name)
     except Exception as e:  # any failure here means "not ready"
-        return JSONResponse({"status": f"not ready: {e}", "version": planners.__version__}, 503)
-    return JSONResponse({"status": "ok", "version": planners.__version__})
+        return SafeJSONResponse({"status": f"not ready: {e}", "version": planners.__version__}, 503)
+    if gate.full:  # a load balancer should send elsewhere until there is room
+        return SafeJSONResponse(
+            {"status": "not ready: every compute slot and queue place is taken",
+             "version": planners.__version__}, 503, headers={"Retry-After": "1"},
+        )  # fmt: skip
+    return SafeJSONResponse({"status": "ok", "version": planners.__version__})
 
 
 @router.get(

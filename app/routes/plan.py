@@ -2,19 +2,22 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import asyncio
+import contextlib
+from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Response
-from fastapi.responses import JSONResponse
+from fastapi import APIRouter, Depends, Request, Response
 from hexapose_client import models as m
+from starlette.types import Receive, Scope, Send
 
 from planners.planning import backend_names
 
 from .. import examples
+from ..compute import ComputeGate, SaturatedError, Ticket
 from ..convert import CapExceededError, RequestError
 from ..deps import GateDep, MetricsDep, SettingsDep, require_api_key
 from ..jobs import JobResult, compare_job, plan_job
-from ..responses import POST_COMPUTE
+from ..responses import POST_COMPUTE, SafeJSONResponse
 
 router = APIRouter(
     prefix="/v1/plan",
@@ -29,17 +32,49 @@ def _check_backend(name: str, loc: list[str | int]) -> None:
         raise RequestError(loc, f"unknown backend {name!r}; backends are {backend_names()}", name)
 
 
-def job_response(result: JobResult) -> Response:
-    """The job's body as is (serialised by pydantic in the worker; FastAPI's generic encoder
-    costs ~20x more on the trajectory's float lists), or its 422. The routes'
-    ``response_model`` still documents the schema."""
-    if result.errors is not None:
-        return JSONResponse({"detail": result.errors}, 422)
-    return Response(result.body, media_type="application/json")
+class HeldResponse(Response):
+    """A job's response that keeps the job's admission until its last byte is sent."""
+
+    def __init__(self, result: JobResult, ticket: Ticket) -> None:
+        self.ticket, self.labels = ticket, result.labels
+        if result.errors is not None:
+            body, status = SafeJSONResponse({"detail": result.errors}).body, 422
+        else:
+            body, status = result.body, 200
+        super().__init__(body, status_code=status, media_type="application/json")
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            self.ticket.release()
+
+
+async def _disconnected(request: Request) -> None:
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+
+
+async def run_job(request: Request, gate: ComputeGate, fn: Any, *args: Any) -> Response:
+    """Run a job, answer with its body (serialised by pydantic in the worker: FastAPI's generic
+    encoder costs ~20x more on the trajectory's float lists) or its 422. A client that leaves
+    first cancels it: dropped if still queued, ended at its budget if running."""
+    job = asyncio.ensure_future(gate.run_held(fn, *args))
+    gone = asyncio.ensure_future(_disconnected(request))
+    done, _ = await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    if job not in done:
+        job.cancel()
+        with contextlib.suppress(asyncio.CancelledError, SaturatedError):
+            await job
+        return Response(status_code=503)  # nobody is there to read it
+    gone.cancel()
+    result, ticket = job.result()
+    return HeldResponse(result, ticket)
 
 
 @router.post("", response_model=m.PlanResponse, response_model_exclude_none=True)
 async def plan_posture(
+    request: Request,
     req: Annotated[m.PlanRequest, examples.body(examples.PLAN)],
     settings: SettingsDep,
     gate: GateDep,
@@ -48,14 +83,15 @@ async def plan_posture(
     """Plan a posture transition. 200 with a status for every well-formed request, feasible or
     not; the report names the leg, joint, limit and instant of every failure."""
     _check_backend(req.backend, ["backend"])
-    result = await gate.run(plan_job, req.model_dump_json(), settings)
-    if result.labels:
-        metrics.plans.labels(result.labels["backend"], result.labels["status"]).inc()
-    return job_response(result)
+    resp = await run_job(request, gate, plan_job, req.model_dump_json(), settings)
+    if isinstance(resp, HeldResponse) and resp.labels:
+        metrics.plans.labels(resp.labels["backend"], resp.labels["status"]).inc()
+    return resp
 
 
 @router.post("/compare", response_model=m.CompareResponse)
 async def compare(
+    request: Request,
     req: Annotated[m.CompareRequest, examples.body(examples.COMPARE)],
     settings: SettingsDep,
     gate: GateDep,
@@ -66,4 +102,4 @@ async def compare(
                                "(cap max_compare_backends)", req.backends)  # fmt: skip
     for i, name in enumerate(req.backends):
         _check_backend(name, ["backends", i])
-    return job_response(await gate.run(compare_job, req.model_dump_json(), settings))
+    return await run_job(request, gate, compare_job, req.model_dump_json(), settings)
