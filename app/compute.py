@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing as mp
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -52,6 +53,7 @@ class ComputeGate:
         self._workers = max_concurrency
         self._mode = mode
         self._pool: Executor | None = None
+        self._stopping = False
 
     @property
     def in_flight(self) -> int:
@@ -60,9 +62,13 @@ class ComputeGate:
     def _executor(self) -> Executor:
         if self._pool is None:  # created on first use, again after a shutdown or a crash
             if self._mode == "process":
+                from ._lifecycle import die_with_parent
+
                 ctx = mp.get_context("forkserver")
-                ctx.set_forkserver_preload(["app.jobs"])
-                self._pool = ProcessPoolExecutor(self._workers, mp_context=ctx)
+                ctx.set_forkserver_preload(["app._forkserver", "app.jobs"])
+                self._pool = ProcessPoolExecutor(
+                    self._workers, mp_context=ctx, initializer=die_with_parent
+                )
             else:
                 self._pool = ThreadPoolExecutor(self._workers, thread_name_prefix="hexapose")
         return self._pool
@@ -105,6 +111,11 @@ class ComputeGate:
         loop = asyncio.get_running_loop()
         try:
             cf = self._executor().submit(fn, *args)
+        except BrokenProcessPool:  # broken since the last job: start afresh, let the client retry
+            self._pool = None
+            self._sem.release()
+            ticket.release()
+            raise SaturatedError(self._retry_after, "a compute worker failed; retry") from None
         except BaseException:
             self._sem.release()
             ticket.release()
@@ -115,17 +126,45 @@ class ComputeGate:
         except BrokenProcessPool:
             self._pool = None  # a worker died: start afresh, let the client retry
             ticket.release()
-            raise SaturatedError(self._retry_after, "a compute worker failed; retry") from None
+            why = "the server is shutting down" if self._stopping else "a compute worker failed"
+            raise SaturatedError(self._retry_after, f"{why}; retry") from None
         except BaseException:
             cf.cancel()  # dropped if still queued; a running job ends at its budget
             ticket.release()
             raise
         return result, ticket
 
-    def shutdown(self) -> None:
-        """Cancel queued jobs, wait for running ones (bounded by their budgets) and join the
-        workers: without waiting, the interpreter can exit before the pool tells its worker
-        processes to stop, and they outlive the server."""
-        if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+    def force_stop(self) -> None:
+        """Stop every worker now (a second SIGINT/SIGTERM): the requests waiting on them get
+        BrokenProcessPool, answered 503, and nothing keeps the process from exiting."""
+        self._stopping = True
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        for p in list((getattr(pool, "_processes", None) or {}).values()):
+            if p.is_alive():
+                p.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+    def shutdown(self, grace_s: float = 2.0) -> None:
+        """Cancel queued jobs, give running ones ``grace_s`` to finish, then stop the workers
+        and join them (none outlives the server). After a graceful stop nothing is running by
+        now (the server waited for its requests); after a forced one (a second SIGINT/SIGTERM)
+        the jobs still running are ended and their requests answered 503."""
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        procs = list((getattr(pool, "_processes", None) or {}).values())  # taken before shutdown
+        pool.shutdown(wait=False, cancel_futures=True)
+        deadline = time.monotonic() + grace_s
+        for p in procs:
+            p.join(max(0.0, deadline - time.monotonic()))
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(2.0)
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        pool.shutdown(wait=True)  # reap the executor's manager thread

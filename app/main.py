@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import hmac
 import re
+import signal
+import threading
 import time
 import uuid
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -175,6 +178,27 @@ async def _too_large(limit: int, scope: Scope, receive: Receive, send: Send) -> 
     await resp(scope, receive, send)
 
 
+def _second_signal_stops(gate: ComputeGate) -> None:
+    """On a second SIGINT/SIGTERM the server exits without its lifespan shutdown (uvicorn's
+    forced exit): stop the workers then, so running jobs are answered 503 and the process does
+    not wait for them. The server's own handler still runs."""
+    if threading.current_thread() is not threading.main_thread():
+        return  # in-process test clients run the app off the main thread: no signals there
+    seen = {"n": 0}
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous = signal.getsignal(sig)
+
+        def handler(signum: int, frame: Any, previous: Any = previous) -> None:
+            seen["n"] += 1
+            if seen["n"] >= 2:
+                gate.force_stop()
+            if callable(previous):
+                previous(signum, frame)
+
+        signal.signal(sig, handler)
+
+
 def _unique_id(route: APIRoute) -> str:
     return f"{route.tags[0]}-{route.name}" if route.tags else route.name
 
@@ -185,6 +209,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await app.state.gate.warm_up()
+        _second_signal_stops(app.state.gate)
         yield
         app.state.gate.shutdown()
 

@@ -112,13 +112,14 @@ def map_body_motion(
     Body motion arrays are shaped ``(n, 3)`` (world frame), ``R (n, 3, 3)``; ``euler`` gives the
     trajectory's Euler angles where the caller knows them continuously (default: read off R,
     with ψ, φ in (−π, π]). q comes from IK, q̇ from the differential mapping, q̈ from its
-    analytic derivative (docs/mathematics.md); NaN where a foot is unreachable or a link would
-    hit the body.
+    analytic derivative (docs/mathematics.md); NaN where a foot is out of reach (the body
+    clearance is left to the verifier, which tests it on every trajectory).
     """
     idx = stance.leg_index
     hip, eta = robot.hip_body[idx], robot.eta[idx]
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
-    sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True, clearance=robot.clearance(idx))
+    # no clearance test here: the verifier's reachability check makes it on every trajectory
+    sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True)
     assert sol.jacobian is not None and sol.trig is not None
     ok = sol.reachable
     if ok.all():

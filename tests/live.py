@@ -21,9 +21,18 @@ def free_port() -> int:
 
 @contextmanager
 def live_server(env: dict[str, str] | None = None, workers: int = 1) -> Iterator[str]:
+    with live_server_proc(env, workers) as (url, _):
+        yield url
+
+
+@contextmanager
+def live_server_proc(
+    env: dict[str, str] | None = None, workers: int = 1
+) -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
     port = free_port()
     cmd = [sys.executable, "-m", "uvicorn", "app.main:app", "--host", "127.0.0.1",
-           "--port", str(port), "--workers", str(workers), "--log-level", "warning"]  # fmt: skip
+           "--port", str(port), "--workers", str(workers), "--log-level", "warning",
+           "--no-server-header"]  # fmt: skip
     proc = subprocess.Popen(cmd, env={**os.environ, **(env or {})})
     url = f"http://127.0.0.1:{port}"
     try:
@@ -37,7 +46,7 @@ def live_server(env: dict[str, str] | None = None, workers: int = 1) -> Iterator
             if proc.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f"uvicorn did not start (exit code {proc.poll()})")
             time.sleep(0.1)
-        yield url
+        yield url, proc
     finally:
         proc.terminate()
         try:

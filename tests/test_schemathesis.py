@@ -22,10 +22,20 @@ APP = create_app(
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 
+# Operations whose schema-valid requests can still be refused with a documented 422 for reasons
+# a JSON schema cannot express (docs/api.md, "Contract"): an inline robot whose standing pose is
+# out of reach, collinear feet, q_min >= q_max, over a cap, png_yaw_index >= grid.yaw.num.
+SEMANTIC_422 = {
+    "POST /v1/plan", "POST /v1/plan/compare", "POST /v1/workspace", "POST /v1/kinematics/fk",
+    "POST /v1/kinematics/ik", "POST /v1/pose/estimate",
+}  # fmt: skip
+
+
 @schema.parametrize()
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 def test_every_operation_conforms(case) -> None:
-    # Every other check runs (no 5xx, status codes, content types, response schemas, headers).
-    # Schema-valid requests may still be refused with a documented 422 for semantic reasons the
-    # schema cannot express (unknown preset, collinear feet, over a cap), so that one is excluded.
-    case.call_and_validate(excluded_checks=[positive_data_acceptance])
+    # Every check runs (no 5xx, status codes, content types, response schemas, headers, and
+    # positive data accepted) except positive_data_acceptance on the operations listed above.
+    op = f"{case.method.upper()} {case.path}"
+    excluded = [positive_data_acceptance] if op in SEMANTIC_422 else []
+    case.call_and_validate(excluded_checks=excluded)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 LegName = Literal["RF", "RM", "RR", "LR", "LM", "LF"]
 LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
@@ -107,7 +107,7 @@ class PlanRequest(_Model):
     stance: StanceSpec = Field(default_factory=StanceSpec)
     start: StartState = Field(default_factory=StartState)
     goal: Pose
-    backend: str = Field("quintic", max_length=64)
+    backend: str = Field("quintic", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
     options: PlanOptions = Field(default_factory=PlanOptions)
     limits: LimitsOverride | None = None
     output: Literal["columns", "ros", "both", "none"] = "columns"
@@ -337,12 +337,26 @@ class FKResponse(_Model):
 
 
 class IKRequest(_Model):
+    """Exactly one of ``feet_hip`` (foot points in hip frames) or ``pose`` (every support leg of
+    ``stance`` at that body pose)."""
+
+    model_config = ConfigDict(
+        extra="forbid", allow_inf_nan=False, strict=True,
+        json_schema_extra={"oneOf": [{"required": ["feet_hip"]}, {"required": ["pose"]}]},
+    )  # fmt: skip
+
     robot: RobotRef = "phantomx"
     feet_hip: dict[LegName, Vec3] | None = Field(
         None, min_length=1, description="foot points in hip frames"
     )
     pose: Pose | None = Field(None, description="with stance: solve the legs for this body pose")
     stance: StanceSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_of(self) -> IKRequest:
+        if (self.feet_hip is None) == (self.pose is None):
+            raise ValueError("give exactly one of feet_hip or pose")
+        return self
 
 
 class LegIK(_Model):

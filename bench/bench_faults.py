@@ -1,0 +1,157 @@
+"""Fault behaviour of the service on loopback (bounded in time and count; nothing leaves the
+machine). Run: ``python bench/bench_faults.py``.
+
+Rows: peak server memory (server + forkserver + workers, RSS) with 24 clients that send a plan
+with a ~17 MB answer and never read it; small-plan latency while 10 abandoned heavy compares
+are in the system; recovery time after ``kill -9`` of a worker and of the forkserver; processes
+left after ``kill -9`` of the server; plan throughput and latency at 100 requests/s (the paced
+client of bench_api.py).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import socket
+import sys
+import time
+from pathlib import Path
+
+import _common
+import httpx
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
+from bench_api import paced  # noqa: E402
+from live import live_server_proc  # noqa: E402
+
+GOAL = {"euler": [0.05, 0.07, -0.1]}
+SMALL = {"goal": GOAL, "output": "none"}
+
+
+def descendants(pid: int) -> set[int]:
+    kids: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+def alive(pids: set[int]) -> set[int]:
+    out = set()
+    for p in pids:
+        try:
+            if Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":
+                out.add(p)
+        except OSError:
+            pass
+    return out
+
+
+def rss_mb(pids: set[int]) -> float:
+    total = 0
+    for p in pids:
+        try:
+            for line in Path(f"/proc/{p}/status").read_text().splitlines():
+                if line.startswith("VmRSS:"):
+                    total += int(line.split()[1])
+        except OSError:
+            pass
+    return total / 1024
+
+
+def raw_post(port: int, body: bytes, path: str = "/v1/plan") -> socket.socket:
+    s = socket.create_connection(("127.0.0.1", port), timeout=10)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.sendall((f"POST {path} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n"
+               f"content-length: {len(body)}\r\n\r\n").encode() + body)  # fmt: skip
+    return s
+
+
+def plan_ok(url: str, timeout: float = 30) -> float:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        try:
+            if httpx.post(url + "/v1/plan", json=SMALL, timeout=30).status_code == 200:
+                return time.monotonic() - t0
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.05)
+    return float("nan")
+
+
+def main() -> None:
+    rows = []
+    with live_server_proc() as (url, proc):
+        port = int(url.rsplit(":", 1)[1])
+        plan_ok(url)
+        base = rss_mb({proc.pid} | descendants(proc.pid))
+        big = json.dumps({"goal": GOAL, "options": {"min_duration": 2.0, "dt": 0.0002}}).encode()
+        socks = [raw_post(port, big) for _ in range(24)]
+        peak, t0 = base, time.monotonic()
+        while time.monotonic() - t0 < 15:
+            peak = max(peak, rss_mb({proc.pid} | descendants(proc.pid)))
+            time.sleep(0.2)
+        refused = sum(1 for _ in range(5)
+                      if httpx.post(url + "/v1/plan", json=SMALL).status_code == 503)  # fmt: skip
+        for s in socks:
+            s.close()
+        note = f"baseline {base:.0f} MB; {refused}/5 new plans got 503 meanwhile"
+        rows.append({"what": "24 clients that never read a ~17 MB answer",
+                     "value": round(peak - base, 1), "unit": "MB over baseline",
+                     "note": note})  # fmt: skip
+
+        plan_ok(url)
+        heavy = json.dumps({"goal": GOAL, "backends": ["quintic"] * 3, "output": "none",
+                            "options": {"t_search": "iterative", "iterative_step": 0.0001,
+                                        "budget_s": 3.0}}).encode()  # fmt: skip
+        socks = [raw_post(port, heavy, "/v1/plan/compare") for _ in range(10)]
+        time.sleep(0.3)
+        for s in socks:
+            s.close()
+        t0 = time.monotonic()
+        r = httpx.post(url + "/v1/plan", json=SMALL, timeout=60)
+        rows.append({"what": "small plan after 10 abandoned heavy compares (budget 3 s)",
+                     "value": round(time.monotonic() - t0, 2), "unit": "s",
+                     "note": f"status {r.status_code}"})  # fmt: skip
+
+        for victim in ("worker", "forkserver"):
+            plan_ok(url)
+            forks = [p for p in descendants(proc.pid)
+                     if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()]  # fmt: skip
+            targets = forks if victim == "forkserver" else sorted(descendants(forks[0]))[:1]
+            for p in targets:
+                os.kill(p, signal.SIGKILL)
+            rows.append({"what": f"recovery after kill -9 of the {victim}",
+                         "value": round(plan_ok(url), 2), "unit": "s",
+                         "note": "until a plan answers 200 again (503 before)"})  # fmt: skip
+
+        plan_ok(url)
+        res = asyncio.run(paced(url, 100.0, 5.0))
+        rows.append({"what": "plans at 100 requests/s for 5 s", "value": round(res["p99 ms"], 1),
+                     "unit": "ms p99", "note": f"p50 {res['p50 ms']:.1f} ms, "
+                     f"{res['req/s (2xx)']:.0f} 2xx/s, {res['non-2xx']} non-2xx"})  # fmt: skip
+
+        kids = descendants(proc.pid)
+        proc.kill()
+        proc.wait(10)
+        time.sleep(3.0)
+        rows.append({"what": "processes left 3 s after kill -9 of the server",
+                     "value": len(alive(kids)), "unit": "processes",
+                     "note": f"of {len(kids)} descendants"})  # fmt: skip
+    _common.report("faults", rows)
+
+
+if __name__ == "__main__":
+    main()

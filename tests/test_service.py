@@ -1,0 +1,263 @@
+"""Service hardening against a real uvicorn on loopback: bounded memory and compute per request,
+no 500s, a clean process lifecycle, security headers. Every loop is bounded in count and time."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+from live import free_port, live_server, live_server_proc
+
+from app.main import create_app
+from app.settings import Settings
+from planners import get_preset
+
+GOAL = {"euler": [0.05, 0.07, -0.1]}
+ROOT = Path(__file__).resolve().parent.parent
+SLOW = {"goal": GOAL, "options": {"t_search": "iterative", "iterative_step": 0.0001,
+                                  "budget_s": 3.0}, "output": "none"}  # fmt: skip
+
+
+def descendants(pid: int) -> set[int]:
+    kids: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.add(k)
+            todo.append(k)
+    return out
+
+
+def running(pids: set[int]) -> set[int]:
+    alive = set()
+    for p in pids:
+        try:
+            state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z":
+            alive.add(p)
+    return alive
+
+
+def raw_post(port: int, body: bytes, path: str = "/v1/plan") -> socket.socket:
+    """Send a request and do not read the answer (a slow reader)."""
+    s = socket.create_connection(("127.0.0.1", port), timeout=10)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    head = (f"POST {path} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n"
+            f"content-length: {len(body)}\r\n\r\n").encode()  # fmt: skip
+    s.sendall(head + body)
+    return s
+
+
+def test_sigkill_of_the_server_leaves_no_worker_behind() -> None:
+    with live_server_proc() as (url, proc):
+        assert (
+            httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}).status_code == 200
+        )
+        kids = descendants(proc.pid)
+        assert len(kids) >= 2  # the forkserver and its workers (and the resource tracker)
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while running(kids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not running(kids), f"left running: {sorted(running(kids))}"
+
+
+def test_a_killed_worker_is_replaced() -> None:
+    with live_server_proc({"HEXAPOSE_MAX_CONCURRENCY": "1"}) as (url, proc):
+        assert (
+            httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}).status_code == 200
+        )
+        forkservers = [p for p in descendants(proc.pid)
+                       if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()]  # fmt: skip
+        workers = set().union(*(descendants(p) for p in forkservers))  # forked by the forkserver
+        assert workers
+        for p in workers:
+            os.kill(p, signal.SIGKILL)
+        statuses = []
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}, timeout=20)
+            statuses.append(r.status_code)
+            if r.status_code == 200:
+                break
+            assert r.status_code == 503 and r.headers["retry-after"]
+        assert statuses[-1] == 200 and 500 not in statuses, statuses
+
+
+def test_slow_readers_hold_their_place_not_memory() -> None:
+    env = {"HEXAPOSE_MAX_CONCURRENCY": "1", "HEXAPOSE_MAX_QUEUE": "1"}
+    with live_server_proc(env) as (url, _):
+        port = int(url.rsplit(":", 1)[1])
+        big = json.dumps({"goal": GOAL, "options": {"min_duration": 2.0, "dt": 0.0002}}).encode()
+        readers = [raw_post(port, big) for _ in range(2)]  # ~17 MB each, never read
+        try:
+            deadline = time.monotonic() + 30
+            r = None
+            while time.monotonic() < deadline:
+                r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"})
+                if r.status_code == 503:
+                    break
+                time.sleep(0.2)
+            assert r is not None and r.status_code == 503  # capacity 2: both held until sent
+            assert httpx.get(url + "/readyz").status_code == 503
+        finally:
+            for s in readers:
+                s.close()
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if httpx.get(url + "/readyz").status_code == 200:
+                break
+            time.sleep(0.2)
+        assert (
+            httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}).status_code == 200
+        )
+
+
+def test_abandoned_heavy_work_does_not_block_small_plans() -> None:
+    with live_server_proc({"HEXAPOSE_MAX_QUEUE": "8"}) as (url, _):
+        port = int(url.rsplit(":", 1)[1])
+        heavy = json.dumps({**SLOW, "backends": ["quintic", "quintic", "quintic"]}).encode()
+        socks = [raw_post(port, heavy, "/v1/plan/compare") for _ in range(10)]
+        time.sleep(0.3)
+        for s in socks:
+            s.close()  # the clients leave: queued work is dropped, running work ends at budget
+        t0 = time.monotonic()
+        r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}, timeout=60)
+        waited = time.monotonic() - t0
+        assert r.status_code == 200 and waited < 10.0, waited  # bounded by one budget, not 40 s
+
+
+def test_no_500s_for_the_probe_inputs() -> None:
+    c = TestClient(create_app(Settings(compute="thread", max_body_bytes=2048)))
+    # lone surrogates in a value and in an unknown key: 422 with the input escaped
+    for raw in (b'{"goal": {"euler": [0, 0, 0]}, "backend": "\\ud800"}',
+                b'{"goal": {"euler": [0, 0, 0]}, "zz\\ud800": 1}'):  # fmt: skip
+        r = c.post("/v1/plan", content=raw, headers={"content-type": "application/json"})
+        assert r.status_code == 422, r.text
+        json.loads(r.text)  # valid JSON
+    # an inline robot nested ~250 deep: 422, not a 500 from the worker's re-parse
+    deep: dict = {}
+    node = deep
+    for _ in range(250):
+        node["legs"] = {}
+        node = node["legs"]
+    r = c.post("/v1/plan", json={"goal": GOAL, "robot": deep})
+    assert r.status_code in (413, 422), r.text
+    small = TestClient(create_app(Settings(compute="thread", max_body_bytes=100_000)))
+    r = small.post("/v1/plan", json={"goal": GOAL, "robot": deep})
+    assert r.status_code == 422, r.text
+
+    # a chunked body over the cap: 413 (not 400 "error parsing the body")
+    def chunks():
+        for _ in range(10):
+            yield b" " * 1024
+
+    r = c.post("/v1/plan", content=chunks(), headers={"content-type": "application/json"})
+    assert r.status_code == 413, r.text
+
+
+def test_security_headers_and_request_ids() -> None:
+    with live_server() as url:
+        r = httpx.get(url + "/v1/robots")
+        assert r.headers["x-content-type-options"] == "nosniff"
+        assert r.headers["x-frame-options"] == "DENY" and r.headers["cache-control"] == "no-store"
+        assert "server" not in r.headers
+        docs = httpx.get(url + "/docs")
+        assert "'self'" in docs.headers["content-security-policy"]
+        assert httpx.get(url + "/healthz", headers={"x-request-id": "abc-123"}).headers[
+            "x-request-id"] == "abc-123"  # fmt: skip
+        for bad in ("x" * 200, "a b<script>"):
+            rid = httpx.get(url + "/healthz", headers={"x-request-id": bad}).headers["x-request-id"]
+            assert rid != bad and len(rid) == 32
+
+
+def test_api_key_is_checked_before_the_body_and_an_empty_one_is_refused() -> None:
+    c = TestClient(create_app(Settings(compute="thread", api_key="lab-key")))
+    r = c.post("/v1/plan", content=b"{not json", headers={"content-type": "application/json"})
+    assert r.status_code == 401  # no detailed 422 without the key
+    r = c.post("/v1/plan", content=b"{not json", headers={"content-type": "application/json",
+                                                          "x-api-key": "lab-key"})  # fmt: skip
+    assert r.status_code == 422
+    assert c.get("/healthz").status_code == 200  # probes stay open
+    with pytest.raises(ValueError, match="empty"):
+        Settings(api_key="  ")
+    port = free_port()
+    out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
+                         env={**os.environ, "HEXAPOSE_API_KEY": ""}, capture_output=True,
+                         text=True, timeout=60, cwd=ROOT)  # fmt: skip
+    assert out.returncode == 2 and "HEXAPOSE_API_KEY" in out.stderr
+
+
+def test_serve_honours_host_and_port_from_the_environment() -> None:
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
+                            env={**os.environ, "HEXAPOSE_PORT": str(port),
+                                 "HEXAPOSE_HOST": "127.0.0.1"}, cwd=ROOT)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 30
+        ok = False
+        while time.monotonic() < deadline and not ok:
+            try:
+                ok = httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1).status_code == 200
+            except httpx.TransportError:
+                time.sleep(0.2)
+        assert ok
+    finally:
+        proc.terminate()
+        proc.wait(15)
+
+
+def test_response_size_is_predicted_and_capped() -> None:
+    c = TestClient(create_app(Settings(compute="thread", max_response_bytes=1_000_000)))
+    body = {"goal": GOAL, "options": {"min_duration": 5, "dt": 0.0001}, "output": "both"}
+    t0 = time.monotonic()
+    r = c.post("/v1/plan", json=body)
+    assert r.status_code == 422 and time.monotonic() - t0 < 10
+    d = r.json()["detail"][0]
+    assert d["loc"] == ["body", "options", "dt"] and "max_response_bytes" in d["msg"]
+    assert len(r.content) < 10_000
+    phx = get_preset("phantomx")
+    assert phx is not None
+
+
+def test_a_second_signal_forces_the_exit_and_answers_503() -> None:
+    import threading
+
+    out: dict = {}
+    with live_server_proc({"HEXAPOSE_MAX_BUDGET_S": "60"}) as (url, proc):
+        body = {**SLOW, "options": {**SLOW["options"], "budget_s": 30.0}}
+
+        def go() -> None:
+            try:
+                r = httpx.post(url + "/v1/plan", json=body, timeout=60)
+                out["r"] = (r.status_code, r.json()["detail"])
+            except httpx.HTTPError as e:
+                out["r"] = repr(e)
+
+        th = threading.Thread(target=go)
+        th.start()
+        time.sleep(1.5)  # the job is running in a worker
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        th.join(30)
+        assert proc.wait(15) == 0
+    assert out["r"][0] == 503 and "shutting down" in out["r"][1], out
