@@ -382,19 +382,11 @@ def fk(
     url: UrlOpt = None,
 ) -> None:
     """Foot position of one leg for joint angles (hip, body frames; metres)."""
-    leg = leg.upper()
-    if leg not in LEG_NAMES:
-        fail(f"--leg: unknown leg {leg!r}; legs are {','.join(LEG_NAMES)}")
+    leg = _leg(leg)
     angles = _numbers("--q", q, 3)
     req = m.FKRequest(robot=_robot_ref(robot), q={leg: m.JointValues(  # type: ignore[dict-item]
         **dict(zip(JOINT_NAMES, (math.radians(a) for a in angles), strict=True)))})  # fmt: skip
-    if url:
-        with _remote(url) as c:
-            out = _call_remote(c.fk, req)
-    else:
-        from .routes.kinematics import forward_kinematics
-
-        out = _local(forward_kinematics, req)
+    out = _kinematics("fk", req, url)
     foot = out.feet[leg]
     table = Table("frame", "x (m)", "y (m)", "z (m)", title=f"{leg} foot")
     for name, v in (("hip", foot.hip), ("body", foot.body)):
@@ -410,18 +402,10 @@ def ik(
     url: UrlOpt = None,
 ) -> None:
     """Joint angles of one leg for a foot point in its hip frame (degrees)."""
-    leg = leg.upper()
-    if leg not in LEG_NAMES:
-        fail(f"--leg: unknown leg {leg!r}; legs are {','.join(LEG_NAMES)}")
+    leg = _leg(leg)
     p = _numbers("--foot", foot, 3)
     req = m.IKRequest(robot=_robot_ref(robot), feet_hip={leg: p})  # type: ignore[dict-item]
-    if url:
-        with _remote(url) as c:
-            out = _call_remote(c.ik, req)
-    else:
-        from .routes.kinematics import inverse_kinematics
-
-        out = _local(inverse_kinematics, req)
+    out = _kinematics("ik", req, url)
     sol = out.legs[leg]
     if sol.q is None:
         console.print(f"{leg}: [red]unreachable[/red] ({sol.reason})")
@@ -433,6 +417,24 @@ def ik(
         table.add_row(j, f"{v:.3f}" + (" [red](outside its limits)[/red]" if bad else ""))
     console.print(table)
     raise typer.Exit(0 if sol.within_limits else 1)
+
+
+def _leg(name: str) -> str:
+    leg = name.upper()
+    if leg not in LEG_NAMES:
+        fail(f"--leg: unknown leg {name!r}; legs are {','.join(LEG_NAMES)}")
+    return leg
+
+
+def _kinematics(op: str, req: Any, url: str | None) -> Any:
+    """``fk`` or ``ik`` through the service (``url``) or in-process, with the same answer."""
+    if url:
+        with _remote(url) as c:
+            return _call_remote(getattr(c, op), req)
+    from .routes import kinematics
+
+    route = {"fk": kinematics.forward_kinematics, "ik": kinematics.inverse_kinematics}[op]
+    return _local(route, req)
 
 
 def _numbers(opt: str, text: str, n: int) -> list[float]:

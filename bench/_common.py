@@ -27,6 +27,17 @@ def best_of(fn: Callable[[], Any], repeats: int = 5) -> float:
     return best
 
 
+def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, float, list[float]]:
+    """(best, median, all) wall times of ``repeats`` calls, seconds, after one warm-up call."""
+    fn()
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), sorted(ts)[len(ts) // 2], ts
+
+
 def pin_one_core() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})

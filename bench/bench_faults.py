@@ -14,7 +14,6 @@ import asyncio
 import json
 import os
 import signal
-import socket
 import sys
 import time
 from pathlib import Path
@@ -26,37 +25,10 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 sys.path.insert(0, str(HERE))
 from bench_api import paced  # noqa: E402
-from live import live_server_proc  # noqa: E402
+from live import descendants, live_server_proc, raw_post, running  # noqa: E402
 
 GOAL = {"euler": [0.05, 0.07, -0.1]}
 SMALL = {"goal": GOAL, "output": "none"}
-
-
-def descendants(pid: int) -> set[int]:
-    kids: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = set(), [pid]
-    while todo:
-        for k in kids.get(todo.pop(), []):
-            out.add(k)
-            todo.append(k)
-    return out
-
-
-def alive(pids: set[int]) -> set[int]:
-    out = set()
-    for p in pids:
-        try:
-            if Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z":
-                out.add(p)
-        except OSError:
-            pass
-    return out
 
 
 def rss_mb(pids: set[int]) -> float:
@@ -69,14 +41,6 @@ def rss_mb(pids: set[int]) -> float:
         except OSError:
             pass
     return total / 1024
-
-
-def raw_post(port: int, body: bytes, path: str = "/v1/plan") -> socket.socket:
-    s = socket.create_connection(("127.0.0.1", port), timeout=10)
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    s.sendall((f"POST {path} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n"
-               f"content-length: {len(body)}\r\n\r\n").encode() + body)  # fmt: skip
-    return s
 
 
 def plan_ok(url: str, timeout: float = 30) -> float:
@@ -148,7 +112,7 @@ def main() -> None:
         proc.wait(10)
         time.sleep(3.0)
         rows.append({"what": "processes left 3 s after kill -9 of the server",
-                     "value": len(alive(kids)), "unit": "processes",
+                     "value": len(running(kids)), "unit": "processes",
                      "note": f"of {len(kids)} descendants"})  # fmt: skip
     _common.report("faults", rows)
 

@@ -8,9 +8,6 @@ plus the shared verifier) costs at most 2× the bare pass over the same number o
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
 
@@ -18,16 +15,6 @@ from planners import get_preset
 from planners.kinematics import ik
 from planners.planning import PlanningProblem, plan
 from planners.pose import feet_hip_from_pose
-
-
-def timed(fn, repeats: int) -> tuple[float, float]:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), statistics.median(ts)
 
 
 def main() -> None:
@@ -40,13 +27,13 @@ def main() -> None:
     traj = res.trajectory
     n = traj.n
     feet_hip = feet_hip_from_pose(traj.position, traj.R, pr.stance.feet_world, robot.hip_body)
-    best_ik, med_ik = timed(
+    best_ik, med_ik, _ = _common.timed(
         lambda: ik(feet_hip, robot.link_lengths, robot.eta, with_jacobian=True), 200
     )
-    best_plan, med_plan = timed(lambda: plan(pr), 30)
+    best_plan, med_plan, _ = _common.timed(lambda: plan(pr), 30)
     pr_it = PlanningProblem.create(robot, goal, dt=0.001, t_search="iterative")
     res_it = plan(pr_it)
-    best_it, med_it = timed(lambda: plan(pr_it), 5)
+    best_it, med_it, _ = _common.timed(lambda: plan(pr_it), 5)
     rows = [
         {"what": "bare IK + Jacobian pass", "samples": n, "best ms": best_ik * 1e3,
          "median ms": med_ik * 1e3, "x bare": 1.0},

@@ -10,7 +10,6 @@ that ``plan()`` runs afterwards is excluded. Target: back-end ≤ 1 ms p50 (phan
 
 from __future__ import annotations
 
-import statistics
 import time
 
 import _common  # first: sets one-thread env before numpy loads
@@ -19,16 +18,6 @@ import ruckig
 
 from planners import get_preset
 from planners.planning import PlanningProblem, get_backend, plan
-
-
-def timed(fn, repeats: int) -> tuple[float, float]:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), sorted(ts)[int(0.95 * (len(ts) - 1))]
 
 
 def bare(details: dict, x0, v0, a0, x1, phase: bool) -> float:
@@ -64,9 +53,10 @@ def main() -> None:
 
         Ed, Edd = start_euler_rates(pr)
         x0, v0, a0, x1 = list(st.euler), list(Ed), list(Edd), list(pr.goal.euler)
-        b_p50, _ = timed(lambda d=d, x0=x0, v0=v0, a0=a0, x1=x1, st=st:
+        _, b_p50, _ = _common.timed(lambda d=d, x0=x0, v0=v0, a0=a0, x1=x1, st=st:
                              bare(d, x0, v0, a0, x1, st.at_rest), 200)  # fmt: skip
-        s_p50, s_p95 = timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 50)
+        _, s_p50, ts = _common.timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 50)
+        s_p95 = sorted(ts)[int(0.95 * (len(ts) - 1))]
         res = plan(pr, "ruckig")
         q = plan(pr, "quintic")
         rows.append({

@@ -10,7 +10,6 @@ verifier's grid and the profile. Target: back-end (verifier excluded) ≤ 1.3× 
 
 from __future__ import annotations
 
-import statistics
 import time
 
 import _common  # first: sets one-thread env before numpy loads
@@ -20,16 +19,6 @@ from planners import get_preset
 from planners.backends import toppra as tb
 from planners.backends._common import straight_path
 from planners.planning import PlanningProblem, get_backend, plan
-
-
-def timed(fn, repeats: int) -> tuple[float, float]:
-    fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return min(ts), statistics.median(ts)
 
 
 def bare(pr: PlanningProblem, n: int) -> float:
@@ -53,9 +42,11 @@ def main() -> None:
     T_quintic = plan(PlanningProblem.create(robot, goal)).details["T"]
     for n in (100, 200, 400):
         pr = PlanningProblem.create(robot, goal, gridpoints=n, dt=0.001)
-        b_best, _ = timed(lambda pr=pr, n=n: bare(pr, n), 20)
-        s_best, s_med = timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 20)
-        p_best, _ = timed(lambda pr=pr: plan(pr, "toppra"), 10)
+        b_best, _, _ = _common.timed(lambda pr=pr, n=n: bare(pr, n), 20)
+        s_best, s_med, _ = _common.timed(
+            lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 20
+        )
+        p_best, _, _ = _common.timed(lambda pr=pr: plan(pr, "toppra"), 10)
         res = plan(pr, "toppra")
         assert res.ok, res.message
         rows.append({

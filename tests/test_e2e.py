@@ -22,7 +22,7 @@ from hexapose_client import (
     UnprocessableEntityError,
     models,
 )
-from live import live_server
+from live import descendants, live_server
 
 GOAL = models.Pose(euler=[0.05, 0.07, -0.1])
 
@@ -98,29 +98,12 @@ def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
         busy.join()
 
 
-def _children(pid: int) -> set[int]:
-    """Every descendant of ``pid`` (Linux /proc)."""
-    kids: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = set(), [pid]
-    while todo:
-        for k in kids.get(todo.pop(), []):
-            out.add(k)
-            todo.append(k)
-    return out
-
-
 def test_no_worker_process_outlives_the_server() -> None:
     before = {int(p.name) for p in Path("/proc").glob("[0-9]*")}
     with live_server() as u:
         with Client(u) as c:
             assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
-        workers = _children(os.getpid()) - before
+        workers = descendants(os.getpid()) - before
         assert len(workers) >= 3  # uvicorn, the forkserver, its workers
     deadline = time.monotonic() + 10
     while (

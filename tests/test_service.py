@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -15,7 +14,7 @@ from pathlib import Path
 import httpx
 import pytest
 from fastapi.testclient import TestClient
-from live import free_port, live_server, live_server_proc
+from live import descendants, free_port, live_server, live_server_proc, raw_post, running
 
 from app.main import create_app
 from app.settings import Settings
@@ -25,44 +24,6 @@ GOAL = {"euler": [0.05, 0.07, -0.1]}
 ROOT = Path(__file__).resolve().parent.parent
 SLOW = {"goal": GOAL, "options": {"t_search": "iterative", "iterative_step": 0.0001,
                                   "budget_s": 3.0}, "output": "none"}  # fmt: skip
-
-
-def descendants(pid: int) -> set[int]:
-    kids: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        kids.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = set(), [pid]
-    while todo:
-        for k in kids.get(todo.pop(), []):
-            out.add(k)
-            todo.append(k)
-    return out
-
-
-def running(pids: set[int]) -> set[int]:
-    alive = set()
-    for p in pids:
-        try:
-            state = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != "Z":
-            alive.add(p)
-    return alive
-
-
-def raw_post(port: int, body: bytes, path: str = "/v1/plan") -> socket.socket:
-    """Send a request and do not read the answer (a slow reader)."""
-    s = socket.create_connection(("127.0.0.1", port), timeout=10)
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    head = (f"POST {path} HTTP/1.1\r\nhost: x\r\ncontent-type: application/json\r\n"
-            f"content-length: {len(body)}\r\n\r\n").encode()  # fmt: skip
-    s.sendall(head + body)
-    return s
 
 
 def test_sigkill_of_the_server_leaves_no_worker_behind() -> None:
