@@ -131,8 +131,16 @@ class ComputeGate:
         except BaseException:
             cf.cancel()  # dropped if still queued; a running job ends at its budget
             ticket.release()
+            if self._stopping:  # force_stop() ended the pool under this request
+                raise SaturatedError(
+                    self._retry_after, "the server is shutting down; retry"
+                ) from None
             raise
         return result, ticket
+
+    @property
+    def stopping(self) -> bool:
+        return self._stopping
 
     def force_stop(self) -> None:
         """Stop every worker now (a second SIGINT/SIGTERM): the requests waiting on them get

@@ -209,7 +209,7 @@ def test_a_second_signal_forces_the_exit_and_answers_503() -> None:
         def go() -> None:
             try:
                 r = httpx.post(url + "/v1/plan", json=body, timeout=60)
-                out["r"] = (r.status_code, r.json()["detail"])
+                out["r"] = (r.status_code, r.text)
             except httpx.HTTPError as e:
                 out["r"] = repr(e)
 
@@ -221,4 +221,4 @@ def test_a_second_signal_forces_the_exit_and_answers_503() -> None:
         proc.send_signal(signal.SIGINT)
         th.join(30)
         assert proc.wait(15) == 0
-    assert out["r"][0] == 503 and "shutting down" in out["r"][1], out
+    assert out.get("r", (None,))[0] == 503 and "shutting down" in out["r"][1], out

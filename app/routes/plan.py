@@ -55,18 +55,32 @@ async def _disconnected(request: Request) -> None:
         pass
 
 
+def settings_retry(request: Request) -> int:
+    return int(request.app.state.settings.retry_after_s)
+
+
 async def run_job(request: Request, gate: ComputeGate, fn: Any, *args: Any) -> Response:
     """Run a job, answer with its body (serialised by pydantic in the worker: FastAPI's generic
     encoder costs ~20x more on the trajectory's float lists) or its 422. A client that leaves
     first cancels it: dropped if still queued, ended at its budget if running."""
     job = asyncio.ensure_future(gate.run_held(fn, *args))
     gone = asyncio.ensure_future(_disconnected(request))
-    done, _ = await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    try:
+        done, _ = await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    except asyncio.CancelledError:
+        if not gate.stopping:
+            raise
+        job.cancel()  # the server is being torn down after a forced stop: still answer
+        return SafeJSONResponse({"detail": "the server is shutting down; retry"}, 503,
+                                headers={"Retry-After": str(settings_retry(request))})  # fmt: skip
     if job not in done:
         job.cancel()
         with contextlib.suppress(asyncio.CancelledError, SaturatedError):
             await job
-        return Response(status_code=503)  # nobody is there to read it
+        # the client left, or the server is stopping (it then ends every connection)
+        return SafeJSONResponse({"detail": "the request ended before its job: the client left "
+                                 "or the server is shutting down; retry"}, 503,
+                                headers={"Retry-After": str(settings_retry(request))})  # fmt: skip
     gone.cancel()
     result, ticket = job.result()
     return HeldResponse(result, ticket)
