@@ -222,3 +222,38 @@ def test_a_second_signal_forces_the_exit_and_answers_503() -> None:
         th.join(30)
         assert proc.wait(15) == 0
     assert out.get("r", (None,))[0] == 503 and "shutting down" in out["r"][1], out
+
+
+def test_budgets_cover_the_whole_request() -> None:
+    c = TestClient(create_app(Settings(compute="thread")))
+    # a large output whose serialisation alone outlasts a 0.1 s budget: no trajectory comes back
+    body = {"goal": GOAL, "options": {"min_duration": 5.0, "dt": 0.0002, "budget_s": 0.1}}
+    r = c.post("/v1/plan", json=body)
+    out = r.json()
+    assert r.status_code == 200 and out["status"] == "budget_exceeded", out.get("message")
+    assert "trajectory" not in out and len(r.content) < 200_000
+    # compare shares one budget between its back-ends
+    slow = {**SLOW, "options": {**SLOW["options"], "budget_s": 2.0}, "backends": ["quintic"] * 8}
+    t0 = time.monotonic()
+    r = c.post("/v1/plan/compare", json=slow)
+    spent = time.monotonic() - t0
+    rows = r.json()["rows"]
+    assert r.status_code == 200 and len(rows) == 8 and spent < 6.0, spent
+    assert all(row["status"] == "budget_exceeded" for row in rows)
+
+
+def test_no_500s_on_a_live_server() -> None:
+    with live_server({"HEXAPOSE_MAX_BODY_BYTES": "4096"}) as url:
+        raw = b'{"goal": {"euler": [0, 0, 0]}, "backend": "\\ud800"}'
+        r = httpx.post(url + "/v1/plan", content=raw, headers={"content-type": "application/json"})
+        assert r.status_code == 422 and "\\ud800" in r.text
+
+        def chunks():
+            for _ in range(8):
+                yield b" " * 1024
+
+        r = httpx.post(url + "/v1/plan", content=chunks(),
+                       headers={"content-type": "application/json"})  # fmt: skip
+        assert r.status_code == 413 and "limit" in r.json()["detail"]
+        r = httpx.post(url + "/v1/plan", content=b"goal", headers={"content-type": "text/plain"})
+        assert r.status_code == 415
