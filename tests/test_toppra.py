@@ -197,3 +197,25 @@ def test_breaks_do_not_hide_a_wrong_acceleration() -> None:
     assert rep["consistency"].status == "failed" and rep["consistency"].worst.joint == "RM.femur"
     # without its breaks the same correct trajectory fails: the steps are real
     assert not verify(PHX, stance, with_(traj, breaks=None))["consistency"].passed
+
+
+def test_seeded_random_goals_never_slower_than_the_quintic() -> None:
+    rng = np.random.default_rng(20261214)
+    done = 0
+    for _ in range(12):
+        name = ["phantomx", "pxmark4"][int(rng.integers(2))]
+        kind = ["euler", "geodesic"][int(rng.integers(2))]
+        robot = get_preset(name)
+        E = rng.uniform(-0.1, 0.1, 3)
+        dp = rng.uniform(-0.01, 0.01, 3)
+        pr = PlanningProblem.create(robot, E, path=kind,
+                                    goal_position=robot.default_body_position + dp)  # fmt: skip
+        quintic = plan(pr, "quintic")
+        if quintic.status != Status.OK:  # outside Q_N: toppra must say so too
+            assert plan(pr, "toppra").status == quintic.status
+            continue
+        res = plan(pr, "toppra")
+        check_output(res, pr)
+        assert res.details["T"] <= quintic.details["T"] * (1 + 1e-9)
+        done += 1
+    assert done >= 6
