@@ -68,17 +68,14 @@ def test_slow_readers_hold_their_place_not_memory() -> None:
     with live_server_proc(env) as (url, _):
         port = int(url.rsplit(":", 1)[1])
         big = json.dumps({"goal": GOAL, "options": {"min_duration": 2.0, "dt": 0.0002}}).encode()
-        readers = [raw_post(port, big) for _ in range(2)]  # ~17 MB each, never read
+        readers = [raw_post(port, big) for _ in range(2)]  # ~13 MB each, never read
         try:
-            deadline = time.monotonic() + 30
-            r = None
-            while time.monotonic() < deadline:
-                r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"})
-                if r.status_code == 503:
-                    break
-                time.sleep(0.2)
-            assert r is not None and r.status_code == 503  # capacity 2: both held until sent
+            time.sleep(8.0)  # both jobs are done by now: only their unsent answers remain
+            r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"})
+            assert r.status_code == 503  # capacity 2: both held until their last byte is sent
             assert httpx.get(url + "/readyz").status_code == 503
+            metrics = httpx.get(url + "/metrics").text
+            assert "hexapose_compute_in_flight 2.0" in metrics
         finally:
             for s in readers:
                 s.close()

@@ -32,6 +32,9 @@ def _check_backend(name: str, loc: list[str | int]) -> None:
         raise RequestError(loc, f"unknown backend {name!r}; backends are {backend_names()}", name)
 
 
+CHUNK = 256 * 1024  # bytes per body message
+
+
 class HeldResponse(Response):
     """A job's response that keeps the job's admission until its last byte is sent."""
 
@@ -44,8 +47,17 @@ class HeldResponse(Response):
         super().__init__(body, status_code=status, media_type="application/json")
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Send the body in chunks: the server waits for the client to read each one (its write
+        flow control applies before every send), so a client that does not read holds this
+        request's place, and the body stays here, not in an unbounded transport buffer."""
         try:
-            await super().__call__(scope, receive, send)
+            await send({"type": "http.response.start", "status": self.status_code,
+                        "headers": self.raw_headers})  # fmt: skip
+            body = memoryview(self.body)
+            for start in range(0, max(len(body), 1), CHUNK):
+                part = bytes(body[start : start + CHUNK])
+                await send({"type": "http.response.body", "body": part,
+                            "more_body": start + CHUNK < len(body)})  # fmt: skip
         finally:
             self.ticket.release()
 
