@@ -199,8 +199,6 @@ class SampleCapError(ValueError):
 VERIFY_MIN_INTERVALS = 200
 VERIFY_MAX_PERIOD = 1e-3  # s
 VERIFY_MAX_INTERVALS = 20_000
-
-
 VERIFY_PER_SEGMENT = 4  # samples per smooth piece of a piecewise-smooth motion
 
 
@@ -349,10 +347,11 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             details["dt"] = float(t_out[1] - t_out[0]) if len(t_out) > 1 else 0.0
         else:
             traj = dense
-        details["verified_on"] = {"samples": dense.n, "period_s": dense.duration / (dense.n - 1)}
+        details["verified_on"] = {"grid": "dense", "samples": dense.n,
+                                  "period_s": dense.duration / (dense.n - 1)}  # fmt: skip
     elif traj is not None:
         report = verify(problem.robot, problem.stance, traj, problem.limits)
-        details["verified_on"] = {"samples": traj.n, "period_s": "output samples"}
+        details["verified_on"] = {"grid": "output", "samples": traj.n}  # a baseline's samples
     if report is not None and status == Status.OK and not report.feasible:
         status = Status.INFEASIBLE
         message = (message + "; " if message else "") + report.summary()
