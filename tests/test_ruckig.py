@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import socket
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -40,8 +39,6 @@ def test_rest_to_rest_is_verified_and_no_faster_than_the_jerk_free_optimum(name,
     E_t = res.trajectory.euler
     frac = (E_t - E_t[0]) / (E_t[-1] - E_t[0] + 1e-300)
     np.testing.assert_allclose(frac, frac[:, :1].repeat(3, axis=1), atol=1e-9)
-    quintic = plan(pr, "quintic")
-    res.details["vs_quintic"] = res.details["T"] / quintic.details["T"]  # reported in bench
     # the binding joint limit is used nearly to the full (the scaling rounds)
     used = max(res.report[c].worst.ratio for c in ("joint_velocity", "joint_acceleration"))
     assert 0.9 < used <= 1.0
@@ -88,7 +85,8 @@ def test_retarget_from_a_running_plan_is_continuous(backend) -> None:
     assert np.abs(tr.q[0] - at.q[0]).max() <= 1e-9
     assert np.abs(tr.qd[0] - at.qd[0]).max() <= 1e-8
     assert np.abs(tr.qdd[0] - at.qdd[0]).max() <= 1e-6
-    assert second.details["synchronization"] == "time" if backend == "ruckig" else True
+    if backend == "ruckig":
+        assert second.details["synchronization"] == "time"
 
 
 @pytest.mark.parametrize("start", list(seeded_moving_starts(6)))
@@ -143,8 +141,10 @@ def test_state_at_past_the_end_and_bad_times() -> None:
     assert end.at_rest and np.allclose(end.euler, E_BENCH)
     with pytest.raises(ValueError, match="t must be"):
         res.state_at(-1.0)
-    base = plan(PlanningProblem.create(PHX, [0, 0.7, 0]), "ruckig")  # no motion to sample
-    if base.motion is None:
-        with pytest.raises(ValueError, match="no planned motion"):
-            base.state_at(0.1)
-    assert replace(res.state_at(0.0), omega=np.zeros(3)).at_rest
+    step = plan(PlanningProblem.create(PHX, E_BENCH), "step")  # a baseline: samples only
+    with pytest.raises(ValueError, match="no planned motion"):
+        step.state_at(0.1)
+    start = res.state_at(0.0)
+    assert start.at_rest and np.allclose(start.euler, 0.0)
+    mid = res.state_at(0.5 * res.details["T"])
+    assert not mid.at_rest and np.linalg.norm(mid.omega) > 0.1
