@@ -133,9 +133,8 @@ def test_zero_and_tiny_motion() -> None:
     res = plan(PlanningProblem.create(PHX, [0, 0, 0]), "toppra")
     assert res.status == Status.OK and res.details["null_move"]
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "toppra")
-    assert res.status in (Status.OK, Status.SOLVER_FAILED), res.message
-    if res.status == Status.OK:
-        assert res.report.feasible
+    assert res.status == Status.OK and res.report.feasible, res.message
+    assert res.details["T"] == pytest.approx(tb.MIN_T)  # a tiny move takes the 1 ms floor
 
 
 def test_torque_infeasible_robot() -> None:
