@@ -178,9 +178,9 @@ def workspace_job(req_json: str, settings: Settings) -> JobResult:
 
 def warm_up() -> bool:
     """Run once in each new worker process: imports are done, the first plan is fast."""
-    from planners.backends import quintic, toppra
+    import planners.backends.quintic
+    import planners.backends.ruckig  # noqa: F401
+    from planners.backends import toppra
 
     toppra._toppra()  # toppra imports matplotlib at import: pay it here, not in a request
-    del quintic
-
     return True

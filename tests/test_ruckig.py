@@ -107,6 +107,7 @@ def test_statuses_for_zero_tiny_outside_and_contradicting() -> None:
     assert res.status == Status.OK and res.details["null_move"]
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "ruckig")
     assert res.status == Status.OK, res.message
+    assert res.details["T"] == pytest.approx(1e-3)  # the 1 ms floor, as the other back-ends
     outside = BodyState(position=PHX.default_body_position + [0, 0, 0.2], euler=np.zeros(3),
                         velocity=np.array([0.0, 0.0, -0.01]))  # fmt: skip
     res = plan(PlanningProblem.create(PHX, [0, 0, 0], start=outside), "ruckig")

@@ -52,7 +52,7 @@ MARGIN = 1e-3  # relative, added to each measured ratio when scaling
 USE_TARGET = 0.98  # stop once the binding joint limit is used to this share
 DEFAULT_JERK_RAMP_S = 0.05  # no jerk limit given: a_max reached in 50 ms
 RESERVE = {"acceleration": 0.8, "jerk": 0.7}
-MIN_T = 1e-3
+MIN_T = 1e-3  # s
 
 
 class RuckigBackend:
@@ -108,8 +108,8 @@ class RuckigBackend:
         )
         if opt.duration is not None:
             inp.minimum_duration = opt.duration
-        elif opt.min_duration > 0:
-            inp.minimum_duration = opt.min_duration
+        else:  # a tiny move still takes the shortest duration planned (as the quintic's)
+            inp.minimum_duration = max(opt.min_duration, MIN_T)
         best: tuple[_Profile, dict[str, float]] | None = None
         while len(rounds) < MAX_ROUNDS:
             if time.perf_counter() > deadline:

@@ -63,8 +63,6 @@ MAX_ROUNDS = 6
 OVERSHOOT_MARGIN = 1e-4  # relative, added to each measured overshoot when tightening
 PRE_TIGHTEN = 2e-5  # relative: the usual overshoot between gridpoints, so one round mostly does
 MIN_T = 1e-3  # s, as the quintic's
-_RATE_CHECKS = {"joint_velocity": "velocity", "joint_acceleration": "acceleration",
-                "torque_speed": "torque_speed"}  # fmt: skip
 
 
 def _toppra() -> Any:
