@@ -617,7 +617,7 @@ def _title(resp: m.PlanResponse, what: str) -> str:
 
 
 def _figure_from_result(res: Any, problem: Any, what: str) -> Any:
-    from planners.metrics import quasi_static_torques
+    from planners.metrics import trajectory_torques
     from planners.plot import PlanFigure
 
     from .convert import plan_response
@@ -625,7 +625,7 @@ def _figure_from_result(res: Any, problem: Any, what: str) -> Any:
     traj = res.trajectory
     if traj is None:
         return None
-    tau = quasi_static_torques(problem.robot, problem.stance, traj)
+    tau = trajectory_torques(problem.robot, problem.stance, traj)
     resp = plan_response(res, "none", problem)
     return PlanFigure(traj.t, traj.q, traj.qd, traj.qdd, tau, traj.support, problem.limits,
                       _title(resp, what), _binding_mark(resp),

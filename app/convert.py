@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 from planners import JOINT_NAMES, LEG_NAMES, Robot, Stance, get_preset
 from planners.limits import Limits
-from planners.metrics import quasi_static_torques
+from planners.metrics import trajectory_torques
 from planners.planning import (
     BodyState,
     PlanningProblem,
@@ -103,7 +103,7 @@ def build_limits(robot: Robot, override: m.LimitsOverride | None) -> Limits:
             for leg, v in per_leg.items():
                 arr[LEG_NAMES.index(leg)] = [v.coxa, v.femur, v.tibia]
             kw[name] = arr
-    for name in ("min_stability_margin", "manipulability_floor", "foot_drift_tol"):
+    for name in ("min_stability_margin", "manipulability_floor", "foot_drift_tol", "friction"):
         v = getattr(override, name)
         if v is not None:
             kw[name] = v
@@ -243,7 +243,8 @@ def report_model(rep: FeasibilityReport) -> m.Report:
                               n_samples=c.n_samples, first_failure_time=c.first_failure_time,
                               detail=c.detail))  # fmt: skip
     return m.Report(feasible=rep.feasible, summary=rep.summary(), checks=checks,
-                    min_normal_force=jsonable(rep.min_normal_force))  # fmt: skip
+                    min_normal_force=jsonable(rep.min_normal_force),
+                    torque_model=rep.torque_model)  # fmt: skip
 
 
 def columns(traj: Trajectory) -> m.TrajectoryColumns:
@@ -295,7 +296,7 @@ def plan_response(res: PlanResult, output: str, problem: PlanningProblem) -> m.P
     traj = res.trajectory
     ros = None
     if traj is not None and output in ("ros", "both"):
-        tau = quasi_static_torques(problem.robot, problem.stance, traj)
+        tau = trajectory_torques(problem.robot, problem.stance, traj)
         ros = ros_trajectory(traj, tau, problem.robot.joint_names)
     return m.PlanResponse(
         backend=res.backend,

@@ -21,6 +21,9 @@ class Limits:
     uncertainty of the model's CoM (estimated mass, legs lumped into the body, servo deflection
     under load), so that a small error does not tip the robot (docs/verifier.md).
 
+    ``friction`` (μ, default the robot's, 0.5): planned foot forces must stay in the cone
+    |f_t| ≤ μ f_z (docs/verifier.md).
+
     ``manipulability_floor`` bounds the normalised manipulability
     ``|det J| / (l2 l3 (l1 + l2 + l3)) = (r / (l1 + l2 + l3)) |sin θ3|`` ∈ [0, 1] from below.
     """
@@ -36,6 +39,7 @@ class Limits:
     min_stability_margin: float = 0.015
     manipulability_floor: float = 0.05
     foot_drift_tol: float = 1e-9
+    friction: float = 0.5  # μ of the feet on the ground (checked on planned foot forces)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -60,6 +64,8 @@ class Limits:
                         )
             elif not math.isfinite(v):
                 raise ValueError(f"limits.{f.name} must be finite, got {float(v)!r}")
+        if not self.friction > 0:
+            raise ValueError(f"limits.friction must be > 0, got {self.friction!r}")
         bad = np.argwhere(self.q_min >= self.q_max)
         if len(bad):
             i, j = bad[0]
@@ -80,5 +86,6 @@ class Limits:
             torque=robot.torque_max,
             tau_stall=robot.tau_stall,
             omega_no_load=robot.omega_no_load,
+            friction=robot.friction,
         )
         return replace(base, **overrides) if overrides else base

@@ -11,7 +11,7 @@ from .kinematics import jacobian
 from .limits import Limits
 from .robot import Robot
 from .stance import Stance
-from .statics import foot_forces_min_norm, joint_torques
+from .statics import joint_torques, support_forces
 from .trajectory import Trajectory
 
 
@@ -19,7 +19,8 @@ from .trajectory import Trajectory
 class TrajectoryMetrics:
     """``peak_velocity_ratio``: max |q̇| over the velocity limit; ``rms_jerk``: RMS over joints
     and samples of the numerical jerk (rad/s³); ``energy``: Σ over joints of ∫ |τ q̇| dt with
-    quasi-static torques (J); ``min_stability_margin``: m."""
+    the verifier's torques (J); ``copper_loss``: Σ over joints of ∫ τ² dt (N²·m²·s, the
+    ``min_energy`` objective); ``min_stability_margin``: m."""
 
     duration: float
     peak_velocity_ratio: float
@@ -27,6 +28,7 @@ class TrajectoryMetrics:
     rms_jerk: float
     energy: float
     min_stability_margin: float
+    copper_loss: float = math.nan
 
 
 def peak_to_mean_velocity(traj: Trajectory) -> float:
@@ -41,16 +43,17 @@ def peak_to_mean_velocity(traj: Trajectory) -> float:
     return peak / mean if mean > 0 else math.nan
 
 
-def quasi_static_torques(robot: Robot, stance: Stance, traj: Trajectory) -> np.ndarray:
-    """Joint torques ``(n, m, 3)`` N·m at the trajectory's q, with the verifier's model
-    (minimum-norm foot forces balancing the weight at the CoM)."""
+def trajectory_torques(robot: Robot, stance: Stance, traj: Trajectory) -> np.ndarray:
+    """Joint torques ``(n, m, 3)`` N·m at the trajectory's q, with the verifier's model: the
+    body's Newton–Euler wrench through the trajectory's foot forces, or else the minimum-norm
+    ones."""
     idx = stance.leg_index
     R = traj.R
-    com = traj.position + R @ robot.com
-    return joint_torques(
-        jacobian(traj.q, robot.link_lengths, robot.eta[idx]), R,
-        foot_forces_min_norm(stance.feet_world, com, robot.mass),
-    )  # fmt: skip
+    forces = traj.foot_forces
+    if forces is None:
+        forces = support_forces(robot, stance.feet_world, traj.position, R, traj.acceleration,
+                                traj.omega, traj.omega_dot)  # fmt: skip
+    return joint_torques(jacobian(traj.q, robot.link_lengths, robot.eta[idx]), R, forces)
 
 
 def trajectory_metrics(
@@ -58,9 +61,11 @@ def trajectory_metrics(
 ) -> TrajectoryMetrics:
     t, qd, qdd = traj.t, traj.qd, traj.qdd
     com = traj.position + traj.R @ robot.com
-    tau = quasi_static_torques(robot, stance, traj)
+    tau = trajectory_torques(robot, stance, traj)
     power = np.abs(tau * qd).reshape(len(t), -1).sum(axis=1)
     energy = float(np.trapezoid(power, t)) if len(t) > 1 else 0.0
+    tau2 = (tau * tau).reshape(len(t), -1).sum(axis=1)
+    copper = float(np.trapezoid(tau2, t)) if len(t) > 1 else 0.0
     jerk = np.gradient(qdd, t, axis=0, edge_order=2) if len(t) >= 3 else np.zeros_like(qdd)
     return TrajectoryMetrics(
         duration=traj.duration,
@@ -69,6 +74,7 @@ def trajectory_metrics(
         rms_jerk=_nan_rms(jerk),
         energy=energy,
         min_stability_margin=float(np.min(stance.stability_margin(com))),
+        copper_loss=copper,
     )
 
 

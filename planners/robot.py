@@ -131,6 +131,11 @@ class Robot(_Frozen):
     com_body: Vec3 = Field((0.0, 0.0, 0.0), description="CoM in the body frame, m")
     inertia_body: tuple[Vec3, Vec3, Vec3] = Field(description="body inertia about the CoM, kg·m²")
     standing: Standing
+    friction: Annotated[float, Field(gt=0.0, le=5.0), AfterValidator(_finite)] = Field(
+        0.5,
+        description="Coulomb friction coefficient μ of the feet on the ground (the friction cone "
+        "of planned foot forces); 0.5 is a cautious value for rubber feet on a lab floor",
+    )
     body_outline: tuple[tuple[Finite, Finite], ...] | None = Field(
         None,
         min_length=3,

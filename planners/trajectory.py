@@ -32,6 +32,10 @@ class Trajectory:
         breaks: times (s) where the motion's acceleration may step (a piecewise-smooth time law,
             e.g. TOPP-RA's constant path acceleration per segment); q and q̇ stay continuous
             there. None: smooth throughout. The verifier's consistency check uses them.
+        foot_forces: ``(n, m, 3)`` N, world frame: ground reaction forces the plan chose (e.g.
+            ``optimal`` with ``min_energy``). The verifier then checks them (balance of the
+            Newton–Euler wrench, friction cone) and takes the joint torques from them; None:
+            the verifier's minimum-norm distribution of the same wrench.
     """
 
     support: tuple[str, ...]
@@ -46,6 +50,7 @@ class Trajectory:
     qd: np.ndarray = field(repr=False)
     qdd: np.ndarray = field(repr=False)
     breaks: np.ndarray | None = field(default=None, repr=False)
+    foot_forces: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         n, m = len(self.t), len(self.support)
@@ -64,6 +69,13 @@ class Trajectory:
             if arr.shape != shape:
                 raise ValueError(f"trajectory.{name} must be shaped {shape}, got {arr.shape}")
             object.__setattr__(self, name, arr)
+        if self.foot_forces is not None:
+            f = np.asarray(self.foot_forces, dtype=float)
+            if f.shape != (n, m, 3):
+                raise ValueError(
+                    f"trajectory.foot_forces must be shaped {(n, m, 3)}, got {f.shape}"
+                )
+            object.__setattr__(self, "foot_forces", f)
         if n < 1 or np.any(np.diff(self.t) <= 0):
             raise ValueError("trajectory.t must be non-empty and strictly increasing")
 

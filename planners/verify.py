@@ -1,8 +1,10 @@
 """The one feasibility verifier shared by every back-end (docs/verifier.md).
 
-It trusts nothing a back-end claims beyond the sampled pose (p, E) and joint motion (q, q̇, q̈):
+It trusts nothing a back-end claims beyond the sampled body motion and joint motion (q, q̇, q̈):
 reachability comes from IK of the pose, foot drift from replaying q through FK and the pose,
-torques from statics at q, and q̇, q̈ must agree with the numerical derivatives of q, q̇
+torques from the body's Newton–Euler wrench at q (through the trajectory's own foot forces when
+it carries them, after checking their balance and friction cone; else through the minimum-norm
+distribution), and q̇, q̈ must agree with the numerical derivatives of q, q̇
 (consistency), so that no velocity can be reported that does not belong to its positions.
 Checks run densely at every sample; a sample whose value is NaN counts as failing.
 """
@@ -18,6 +20,7 @@ import numpy as np
 from .kinematics import (
     IK_REASON_TEXT,
     IKReason,
+    cross3,
     fk_from_trig,
     ik,
     jacobian_from_trig,
@@ -26,9 +29,9 @@ from .kinematics import (
 )
 from .limits import Limits
 from .pose import feet_hip_from_pose, rotate
-from .robot import JOINT_NAMES, Robot
+from .robot import GRAVITY, JOINT_NAMES, Robot
 from .stance import Stance
-from .statics import foot_forces_min_norm, joint_torques
+from .statics import body_wrench, foot_forces_min_norm, joint_torques
 from .trajectory import Trajectory
 
 CHECKS: tuple[str, ...] = (
@@ -43,7 +46,13 @@ CHECKS: tuple[str, ...] = (
     "stability",
     "foot_drift",
     "consistency",
+    "force_balance",
+    "friction_cone",
 )
+TORQUE_MODELS = {
+    "min_norm": "Newton–Euler wrench, minimum-norm foot forces",
+    "foot_forces": "Newton–Euler wrench, the plan's foot forces",
+}
 Status = Literal["passed", "failed", "skipped"]
 
 
@@ -86,6 +95,7 @@ class FeasibilityReport:
     feasible: bool
     checks: tuple[CheckResult, ...]
     min_normal_force: float = field(default=float("nan"))  # N, smallest foot normal force
+    torque_model: str = "min_norm"  # which foot forces gave the torques (TORQUE_MODELS)
 
     def __getitem__(self, name: str) -> CheckResult:
         for c in self.checks:
@@ -125,6 +135,7 @@ class VerifyOptions:
     q (q̇), as a fraction of the velocity (acceleration) limit of the joint."""
 
     consistency_rtol: float = 0.02
+    balance_rtol: float = 1e-6  # planned foot forces: wrench residual over m g (and m g ℓ)
 
 
 def _names(support: tuple[str, ...]) -> np.ndarray:
@@ -241,13 +252,18 @@ def verify(
             CheckResult("joint_jerk", "skipped", n_samples=len(t), detail="no jerk limit given")
         )
 
-    # quasi-static torques at the back-end's q (NaN q propagates and fails)
+    # torques at the back-end's q (NaN q propagates and fails) for the body's dynamic wrench
     trig = leg_trig(q, L)  # one trigonometric pass serves the Jacobian and the FK replay
     J = jacobian_from_trig(trig, L, eta)
     com = traj.position + R @ robot.com
-    forces = foot_forces_min_norm(stance.feet_world, com, robot.mass)
+    F, M = body_wrench(robot, R, traj.acceleration, traj.omega, traj.omega_dot)
+    model = "min_norm" if traj.foot_forces is None else "foot_forces"
+    if traj.foot_forces is None:
+        forces = foot_forces_min_norm(stance.feet_world, com, robot.mass, force=F, moment=M)
+    else:
+        forces = traj.foot_forces
     tau = joint_torques(J, R, forces)
-    checks.append(rate_check("joint_torque", tau, lim.torque, "N·m (quasi-static, min-norm)"))
+    checks.append(rate_check("joint_torque", tau, lim.torque, f"N·m ({TORQUE_MODELS[model]})"))
     if np.isfinite(lim.omega_no_load).any():
         capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
         a = np.abs(tau)
@@ -295,8 +311,59 @@ def verify(
     )  # fmt: skip
 
     checks.append(_consistency(ctx, t, q, qd, qdd, lim, opt, traj.breaks))
+    checks.extend(_force_checks(ctx, robot, stance, traj.foot_forces, com, F, M, lim, opt))
     feasible = all(c.passed for c in checks)
-    return FeasibilityReport(feasible, tuple(checks), float(np.nanmin(forces[..., 2])))
+    return FeasibilityReport(
+        feasible, tuple(checks), float(np.nanmin(forces[..., 2])), torque_model=model
+    )
+
+
+def _force_checks(
+    ctx: _Ctx,
+    robot: Robot,
+    stance: Stance,
+    forces: np.ndarray | None,
+    com: np.ndarray,
+    F: np.ndarray,
+    M: np.ndarray,
+    lim: Limits,
+    opt: VerifyOptions,
+) -> list[CheckResult]:
+    """Planned foot forces ``(n, m, 3)``: do they supply the body's wrench (force and moment
+    about the CoM, residual within ``balance_rtol`` of m g, and of m g ℓ with ℓ the feet's
+    largest distance from their centroid), and does each stay in its friction cone,
+    |f_t| ≤ μ f_z (f_z ≥ 0 follows; an unloaded foot, f = 0, passes)?"""
+    n = len(ctx.t)
+    if forces is None:
+        why = "the plan carries no foot forces (torques from the minimum-norm distribution)"
+        return [CheckResult(c, "skipped", n_samples=n, detail=why)
+                for c in ("force_balance", "friction_cone")]  # fmt: skip
+    feet = stance.feet_world
+    weight = robot.mass * GRAVITY
+    ell = float(np.max(np.linalg.norm(feet - feet.mean(axis=0), axis=1)))
+    res_f = np.linalg.norm(forces.sum(axis=1) - F, axis=-1)
+    res_m = np.linalg.norm(cross3(feet[None] - com[:, None, :], forces).sum(axis=1) - M, axis=-1)
+    tol_f, tol_m = opt.balance_rtol * weight, opt.balance_rtol * weight * ell
+    use_f = res_f / tol_f >= res_m / tol_m
+    ratio = np.maximum(res_f / tol_f, res_m / tol_m)
+    value = np.where(use_f, res_f, res_m)
+    limit = np.where(use_f, tol_f, tol_m)
+    balance = ctx.from_ratio(
+        "force_balance", ratio, value, limit, limit - value,
+        "Σ f = m (c̈ + g ẑ) and Σ (P − c) × f = I ω̇ + ω × I ω: residual N (or N·m) within "
+        f"{opt.balance_rtol:g} of m g (m g ℓ)",
+    )  # fmt: skip
+    fz = forces[..., 2]
+    ft = np.linalg.norm(forces[..., :2], axis=-1)
+    cap = lim.friction * fz
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cone = np.where(fz > 0, ft / np.where(fz > 0, cap, 1.0), np.where((ft == 0) & (fz == 0),
+                        0.0, np.inf))  # fmt: skip
+    friction = ctx.from_ratio(
+        "friction_cone", cone, ft, cap, cap - ft,
+        f"tangential force ≤ μ × normal force (μ = {lim.friction:g}, a foot must push), N",
+    )  # fmt: skip
+    return [balance, friction]
 
 
 def _consistency(

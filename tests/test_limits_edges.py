@@ -12,7 +12,7 @@ from helpers import quintic_trajectory
 from planners import Stance, get_preset
 from planners.kinematics import normalised_manipulability
 from planners.limits import Limits
-from planners.metrics import quasi_static_torques
+from planners.metrics import trajectory_torques
 from planners.verify import verify
 
 PHX = get_preset("phantomx")
@@ -32,7 +32,7 @@ def peak(a: np.ndarray) -> np.ndarray:
     [
         ("joint_velocity", "velocity", lambda: peak(TRAJ.qd)),
         ("joint_acceleration", "acceleration", lambda: peak(TRAJ.qdd)),
-        ("joint_torque", "torque", lambda: peak(quasi_static_torques(PHX, STANCE, TRAJ))),
+        ("joint_torque", "torque", lambda: peak(trajectory_torques(PHX, STANCE, TRAJ))),
     ],
 )
 def test_rate_and_torque_checks_at_and_past_the_limit(check, field, values) -> None:
@@ -100,7 +100,7 @@ def test_floors_at_and_past_including_zero_and_negative() -> None:
 
 
 def test_torque_speed_line_at_and_past() -> None:
-    tau = np.abs(quasi_static_torques(PHX, STANCE, TRAJ))
+    tau = np.abs(trajectory_torques(PHX, STANCE, TRAJ))
     qd = np.abs(TRAJ.qd)
     w0 = LIM.omega_no_load
     # the stall torque that puts the worst sample exactly on the line |τ| = τs (1 − |q̇|/ω0)

@@ -27,13 +27,30 @@ from planners.workspace import GridSpec, grid_poses, map_workspace
 
 PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
-RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "torque_speed")
+RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "joint_torque", "torque_speed")
+
+
+def _static_torque_peak() -> np.ndarray:
+    """Largest quasi-static |τ| per joint type on the G path (at rest, no dynamics)."""
+    from planners.backends._common import path_derivatives, straight_path
+
+    pr = PlanningProblem.create(PHX, G)
+    pd = path_derivatives(pr, straight_path(pr), np.linspace(0.0, 1.0, 401))
+    return np.abs(pd.tau).max(axis=(0, 1))
+
 
 LIMIT_CASES = {
     "acceleration": {},
     "velocity": {"acceleration": np.full(3, 1e3), "omega_no_load": np.full(3, np.inf)},
     "torque_speed": {"acceleration": np.full(3, 1e3), "velocity": np.full(3, 10.0)},
     "jerk": {"jerk": np.full(3, 150.0)},
+    # 5 % over the torque at rest: only the Newton–Euler wrench's dynamic part can bind
+    "torque": {
+        "torque": 1.05 * _static_torque_peak(),
+        "acceleration": np.full(3, 1e3),
+        "velocity": np.full(3, 50.0),
+        "omega_no_load": np.full(3, np.inf),
+    },
 }
 
 
@@ -99,7 +116,8 @@ def test_binding_limit_is_active_and_nothing_exceeds_on_a_dense_check(binding) -
     pr = problem(limits=Limits.from_robot(PHX, **LIMIT_CASES[binding]))
     res = plan(pr)
     check = {"acceleration": "joint_acceleration", "velocity": "joint_velocity",
-             "torque_speed": "torque_speed", "jerk": "joint_jerk"}[binding]  # fmt: skip
+             "torque_speed": "torque_speed", "jerk": "joint_jerk",
+             "torque": "joint_torque"}[binding]  # fmt: skip
     rep = verify(PHX, pr.stance, dense_trajectory(pr, res.details["T"], 8001), pr.limits)
     assert rep.feasible, rep.summary()
     assert 1 - 1e-3 <= rep[check].worst.ratio <= 1.0

@@ -17,7 +17,7 @@ from ..rotations import (
     euler_to_matrix,
     matrix_to_euler,
 )
-from ..statics import foot_forces_min_norm, joint_torques
+from ..statics import foot_forces_min_norm, joint_torques, support_forces
 from ..trajectory import MappedMotion, map_body_motion
 from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
 
@@ -46,7 +46,11 @@ def map_path(
 @dataclass(frozen=True)
 class PathDerivatives:
     """Along the path at parameters ``s (k,)``: Q' = dq/ds, Q'' = d²q/ds² ``(k, m, 3)``, the
-    quasi-static torques ``tau (k, m, 3)`` (pose-only) and Q''' (None unless asked for)."""
+    joint torques, and Q''' (None unless asked for).
+
+    Torques are affine in (s̈, ṡ²) for the Newton–Euler wrench of the body (docs/verifier.md):
+    ``τ = tau + tau_sdd s̈ + tau_sd2 ṡ²``, with ``tau`` the quasi-static (at rest) torques,
+    all ``(k, m, 3)`` N·m, from the verifier's minimum-norm distribution."""
 
     s: np.ndarray
     d1: np.ndarray
@@ -54,6 +58,14 @@ class PathDerivatives:
     tau: np.ndarray
     d3: np.ndarray | None = None
     q: np.ndarray | None = None  # (k, m, 3) the joint path itself
+    tau_sdd: np.ndarray | None = None
+    tau_sd2: np.ndarray | None = None
+
+    def torques(self, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
+        """τ ``(k, m, 3)`` for path rates ṡ, s̈ ``(k,)`` (or broadcastable)."""
+        assert self.tau_sdd is not None and self.tau_sd2 is not None
+        sd, sdd = (np.asarray(a, dtype=float)[..., None, None] for a in (sd, sdd))
+        return self.tau + self.tau_sdd * sdd + self.tau_sd2 * sd * sd
 
 
 def path_derivatives(
@@ -62,23 +74,29 @@ def path_derivatives(
     """Unit-speed derivatives of the joint path: mapping with ṡ = 1, s̈ = 0 gives q̇ = Q', q̈ = Q''.
 
     Q''' (for jerk) is a central difference of the analytic Q'' with step 1e-4 in s (error
-    O(1e-8) relative). Torques come from the same statics the verifier uses.
+    O(1e-8) relative). Torques come from the same wrench and distribution the verifier uses.
     """
     one, zero = np.ones_like(s), np.zeros_like(s)
     mm = map_path(problem, path, s, s, one, zero)
     traj = mm.trajectory
-    robot, stance = problem.robot, problem.stance
-    J = mm.jacobian
-    R = traj.R
-    com = traj.position + R @ robot.com
-    tau = joint_torques(J, R, foot_forces_min_norm(stance.feet_world, com, robot.mass))
+    robot, feet = problem.robot, problem.stance.feet_world
+    J, R, p = mm.jacobian, traj.R, traj.position
+    com = p + R @ robot.com
+    tau = joint_torques(J, R, foot_forces_min_norm(feet, com, robot.mass))
+    z3 = np.zeros_like(p)
+    b = path.motion(s, one, zero)  # ṡ = 1: the ṡ² part of the wrench
+    a = path.motion(s, zero, one)  # s̈ = 1: the s̈ part
+    tau_sd2 = joint_torques(J, R, support_forces(robot, feet, p, R, b.acceleration, b.omega,
+                                                 b.omega_dot)) - tau  # fmt: skip
+    tau_sdd = joint_torques(J, R, support_forces(robot, feet, p, R, a.acceleration, z3,
+                                                 a.omega_dot)) - tau  # fmt: skip
     d3 = None
     if third:
         h = 1e-4
         hi = map_path(problem, path, s, s + h, one, zero).trajectory.qdd
         lo = map_path(problem, path, s, s - h, one, zero).trajectory.qdd
         d3 = (hi - lo) / (2 * h)
-    return PathDerivatives(s, traj.qd, traj.qdd, tau, d3, traj.q)
+    return PathDerivatives(s, traj.qd, traj.qdd, tau, d3, traj.q, tau_sdd, tau_sd2)
 
 
 def describe_failures(res: PathLimit) -> dict[str, Any]:

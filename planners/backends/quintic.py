@@ -6,9 +6,12 @@ With both ends at rest the path is only time-scaled, q(t) = Q(s(t/T)), so
     V = Q' s',   A = Q'' s'² + Q' s'',   Jk = Q''' s'³ + 3 Q'' s' s'' + Q' s'''
 
 and the minimum T for each limit follows in closed form from one dense pass over τ:
-``max|V| / v``, ``sqrt(max|A| / a)``, ``cbrt(max|Jk| / j)``, and for the torque-speed line
-``|τ_k| ≤ τ_stall (1 − |V_k| / (T ω0))`` ⇒ ``T ≥ |V_k| / (ω0 (1 − |τ_k| / τ_stall))`` per sample
-(quasi-static torques depend on the pose only). Each bound's peak is refined between grid
+``max|V| / v``, ``sqrt(max|A| / a)``, ``cbrt(max|Jk| / j)``. The torques of the body's
+Newton–Euler wrench are ``τ = τ0 + τ2 / T²`` (τ0 at rest; τ2 = τ_s̈ s'' + τ_ṡ² s'², as every
+dynamic term scales with 1/T²), so with w = 1/T the torque limit ``|τ0 + τ2 w²| ≤ τ_max`` and the
+torque-speed line ``|τ0 + τ2 w²| + τ_stall |V| w / ω0 ≤ τ_stall`` are two quadratics in w per
+sample, negative at w = 0; their first positive root bounds w, i.e. T from below (the smallest T
+from which every longer one meets the limit). Each bound's peak is refined between grid
 points (a parabola through each sampled peak, error O(h³)), so T is the continuous optimum to
 ~1e-9 relative, not a grid artefact; T is then raised by 1e-7 relative so that nothing exceeds.
 
@@ -179,10 +182,13 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
         assert pd.d3 is not None
         Jk = pd.d3 * s1**3 + 3.0 * pd.d2 * s1 * s2 + pd.d1 * s3
         series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
+    tau0 = pd.tau
+    tau2 = pd.torques(s1[:, 0, 0], s2[:, 0, 0]) - tau0  # the dynamic part at T = 1
+    if np.isfinite(lim.torque).any():
+        series["torque"] = _torque_bound(tau0, tau2, lim.torque, np.zeros_like(V))
     if np.isfinite(lim.omega_no_load).any():
-        series["torque_speed"] = np.abs(V) / (
-            lim.omega_no_load * (1.0 - np.abs(pd.tau) / lim.tau_stall)
-        )
+        c = lim.tau_stall * np.abs(V) / lim.omega_no_load
+        series["torque_speed"] = _torque_bound(tau0, tau2, lim.tau_stall, c)
     bounds: dict[str, Any] = {}
     T_best = problem.options.min_duration
     binding: dict[str, Any] = {"limit": "min_duration", "joint": None, "tau": None}
@@ -199,6 +205,23 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
         hold = max(problem.options.dt, problem.options.min_duration)
         return {**bounds, "T_min": hold, "binding": binding, "null_move": True}
     return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding, "null_move": False}
+
+
+def _first_root(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Smallest w > 0 with a w² + b w + c = 0 for c < 0, b ≥ 0 (inf when the quadratic stays
+    negative); the cancellation-free form −2c / (b + √(b² − 4ac))."""
+    disc = b * b - 4.0 * a * c
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        w = -2.0 * c / (b + np.sqrt(np.maximum(disc, 0.0)))
+    return np.where((disc >= 0) & (b + np.sqrt(np.maximum(disc, 0.0)) > 0), w, np.inf)
+
+
+def _torque_bound(tau0: np.ndarray, tau2: np.ndarray, cap: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """T ≥ this per sample so that |τ0 + τ2 w²| + c w ≤ cap for every w = 1/T below it
+    (module docstring); ``(k, m, 3)`` arrays, ``cap (3,)``."""
+    w = np.minimum(_first_root(tau2, c, tau0 - cap), _first_root(-tau2, c, -tau0 - cap))
+    with np.errstate(divide="ignore"):
+        return np.where(np.isfinite(w), 1.0 / w, 0.0)
 
 
 def rate_checks_pass(problem: PlanningProblem, traj: Trajectory) -> bool:

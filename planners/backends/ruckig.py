@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -296,7 +297,7 @@ def _posture_limits(
 
 def _region_torques(problem: PlanningProblem, x0: np.ndarray, x1: np.ndarray, d: int) -> np.ndarray:
     """Largest quasi-static |τ| per joint ``(dof,)`` over the straight segment."""
-    from ..metrics import quasi_static_torques
+    from ..metrics import trajectory_torques
 
     s = np.linspace(0.0, 1.0, N_REGION)[:, None]
     x = x0 + (x1 - x0) * s
@@ -304,15 +305,19 @@ def _region_torques(problem: PlanningProblem, x0: np.ndarray, x1: np.ndarray, d:
     p = x[:, 3:] if d == 6 else np.tile(problem.start.position, (N_REGION, 1))
     traj = map_euler_motion(problem.robot, problem.stance, np.arange(N_REGION, dtype=float), p,
                             z, z, x[:, :3], z, z).trajectory  # fmt: skip
-    tau = np.abs(quasi_static_torques(problem.robot, problem.stance, traj))
+    tau = np.abs(trajectory_torques(problem.robot, problem.stance, traj))
     return np.nanmax(tau.reshape(N_REGION, -1), axis=0)
 
 
 def _rate_ratios(problem: PlanningProblem, profile: _Profile, d: int) -> dict[str, float] | None:
     """Worst share used of the joint velocity, acceleration and jerk limits on the verifier's
-    grid (the torque-speed line counts against the velocity scale); None when a foot is out of
-    reach somewhere (the joint motion is undefined there)."""
-    from ..metrics import quasi_static_torques
+    grid; None when a foot is out of reach somewhere (the joint motion is undefined there).
+
+    The torque-speed line counts against the velocity scale. The torque limit counts against
+    the acceleration scale as the share its dynamic part uses of the room left at rest,
+    (|τ| − |τ0|) / (τ_max − |τ0|) (τ0: the torque at rest at the same pose), which is ≤ 1
+    exactly when |τ| ≤ τ_max and scales with the body's accelerations."""
+    from ..metrics import trajectory_torques
 
     lim = problem.limits
     t = verification_grid(profile.duration)
@@ -328,8 +333,16 @@ def _rate_ratios(problem: PlanningProblem, profile: _Profile, d: int) -> dict[st
     jerk_lim = lim.jerk if np.isfinite(lim.jerk).all() else lim.acceleration / DEFAULT_JERK_RAMP_S
     jk = np.gradient(qdd, t, axis=0, edge_order=2)  # as the verifier
     ratios["jerk"] = float(np.nanmax(np.abs(jk) / np.tile(jerk_lim, m)))
+    tau = np.abs(trajectory_torques(problem.robot, problem.stance, traj)).reshape(len(t), -1)
+    if np.isfinite(lim.torque).any():
+        z = np.zeros_like(traj.acceleration)
+        rest = replace(traj, acceleration=z, omega=z, omega_dot=z)
+        tau0 = np.abs(trajectory_torques(problem.robot, problem.stance, rest)).reshape(len(t), -1)
+        room = np.tile(lim.torque, m) - tau0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(room > 0, np.maximum(tau - tau0, 0.0) / room, np.inf)
+        ratios["acceleration"] = max(ratios["acceleration"], float(np.nanmax(share)))
     if np.isfinite(lim.omega_no_load).any():
-        tau = np.abs(quasi_static_torques(problem.robot, problem.stance, traj)).reshape(len(t), -1)
         cap = np.tile(lim.tau_stall, m) * (1.0 - np.abs(qd) / np.tile(lim.omega_no_load, m))
         with np.errstate(divide="ignore", invalid="ignore"):
             ts = float(np.nanmax(np.where(cap > 0, tau / cap, np.inf)))

@@ -5,9 +5,15 @@ toppra gets the **exact** joint path of the support legs — q(σ), q'(σ), q''(
 project's IK and analytic differential mapping — through :class:`JointPath`, a subclass of its
 ``AbstractGeometricPath``; no spline is fitted through samples.
 
-Constraints, per support joint: |q̇| ≤ min(v_max, ω0 (1 − |τ(σ)| / τ_stall)) — the velocity
-limit and the torque-speed line as one state-dependent velocity limit, with the pose-dependent
-quasi-static torque τ(σ) — and |q̈| ≤ a_max (toppra's interpolation discretisation). A jerk limit
+Constraints, per support joint: |q̇| ≤ v_max, |q̈| ≤ a_max (toppra's interpolation
+discretisation), and on the Newton–Euler torques, which are affine in (u, x) = (s̈, ṡ²),
+τ = τ0 + τ_s̈ u + τ_ṡ² x, the torque limit |τ| ≤ τ_max and the torque-speed line
+|τ| + κ √x ≤ τ_stall (κ = τ_stall |q'| / ω0), as one of toppra's canonical linear constraints
+(collocation). √x is not linear: it is replaced by its tangent at a reference x_r,
+(x + x_r) / (2 √x_r) ≥ √x — conservative everywhere, exact at x_r. The first x_r is the profile
+of the velocity limit and the torque-speed line at rest; each round then re-linearises at the
+profile just found, which stays feasible, so T only shrinks; rounds stop when T changes by less
+than 1e-4 (``details.round_log``). A jerk limit
 cannot be honoured by TOPP-RA: a request with one is refused (:class:`FieldError` on
 ``limits.jerk``).
 
@@ -59,7 +65,8 @@ from ._common import (
 )
 
 DEFAULT_GRIDPOINTS = 200
-MAX_ROUNDS = 6
+MAX_ROUNDS = 10
+X_REF_FLOOR = 1e-8  # (1/s²) the smallest ṡ² the torque-speed line is linearised at
 OVERSHOOT_MARGIN = 1e-4  # relative, added to each measured overshoot when tightening
 PRE_TIGHTEN = 2e-5  # relative: the usual overshoot between gridpoints, so one round mostly does
 MIN_T = 1e-3  # s, as the quintic's
@@ -87,15 +94,24 @@ class JointPath:
         self.tau: np.ndarray | None = None
 
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(q, q', q'', τ) at ``s (k,)``, each ``(k, dof)``."""
+        """(q, q', q'', τ0) at ``s (k,)``, each ``(k, dof)`` (τ0: torques at rest)."""
+        q, d1, d2, tau, _, _ = self._evaluate(s)
+        return q, d1, d2, tau
+
+    def torque_terms(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """τ0, τ_s̈, τ_ṡ² ``(k, dof)``: τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ²."""
+        return self._evaluate(s)[3:]
+
+    def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
         if self._key is None or self._key.shape != s.shape or not np.array_equal(self._key, s):
             pd = path_derivatives(self.problem, self.path, s)
-            assert pd.q is not None
+            assert pd.q is not None and pd.tau_sdd is not None and pd.tau_sd2 is not None
             k = len(s)
             self._key = s.copy()
-            self._val = tuple(a.reshape(k, -1) for a in (pd.q, pd.d1, pd.d2, pd.tau))
-        q, d1, d2, tau = self._val
-        return q, d1, d2, tau
+            self._val = tuple(
+                a.reshape(k, -1) for a in (pd.q, pd.d1, pd.d2, pd.tau, pd.tau_sdd, pd.tau_sd2)
+            )
+        return self._val
 
     def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
         s = np.asarray(path_positions, dtype=float)
@@ -109,6 +125,38 @@ class JointPath:
     @property
     def path_interval(self) -> np.ndarray:
         return np.array([0.0, 1.0])
+
+
+@cache
+def _torque_constraint_class() -> type:
+    """toppra's canonical linear constraint for |τ0 + τ_s̈ u + τ_ṡ² x| ≤ τ_max (u = s̈, x = ṡ²)."""
+    base = _toppra().constraint.linear_constraint.LinearConstraint
+
+    class TorqueConstraint(base):  # type: ignore[misc, valid-type]
+        """Rows ±τ ≤ τ_max and ±τ + κ (x + x_r) / (2 √x_r) ≤ τ_stall (module docstring);
+        ``kappa`` and ``x_ref`` per gridpoint, None without a torque-speed line."""
+
+        def __init__(self, jp: JointPath, cap: np.ndarray, stall: np.ndarray | None,
+                     kappa: np.ndarray | None, x_ref: np.ndarray | None) -> None:  # fmt: skip
+            super().__init__()
+            self.dof = jp.dof
+            self.jp, self.cap, self.stall, self.kappa, self.x_ref = jp, cap, stall, kappa, x_ref
+            self.identical = True
+
+        def compute_constraint_params(self, path: Any, gridpoints: np.ndarray) -> tuple[Any, ...]:
+            tau0, tau_a, tau_b = self.jp.torque_terms(np.asarray(gridpoints, dtype=float))
+            a, b, c, g = [tau_a, -tau_a], [tau_b, -tau_b], [tau0, -tau0], [self.cap, self.cap]
+            if self.kappa is not None and self.x_ref is not None and self.stall is not None:
+                r = np.sqrt(self.x_ref)[:, None]
+                for sign in (1.0, -1.0):
+                    a.append(sign * tau_a)
+                    b.append(sign * tau_b + self.kappa / (2.0 * r))
+                    c.append(sign * tau0 + self.kappa * r / 2.0)
+                    g.append(self.stall)
+            A, B, C = (np.concatenate(v, axis=1) for v in (a, b, c))
+            return A, B, C, np.eye(A.shape[1]), np.concatenate(g), None, None
+
+    return TorqueConstraint
 
 
 @cache
@@ -193,19 +241,28 @@ class ToppraBackend:
         if too_tight is not None:
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, too_tight[0],
                                  {**details, "torque_at_rest": too_tight[1]})  # fmt: skip
-        scale = dict.fromkeys(("velocity", "acceleration", "torque_speed"), 1.0 - PRE_TIGHTEN)
+        scale = dict.fromkeys(("velocity", "acceleration", "torque", "torque_speed"),
+                              1.0 - PRE_TIGHTEN)  # fmt: skip
         rounds: list[dict[str, Any]] = []
         toppra = _toppra()
         profile: Profile | None = None
         data: Any = None
+        # where the torque-speed line is linearised first: the profile its value at rest allows
+        with np.errstate(divide="ignore"):
+            v_rest = _velocity_bounds(lim, jp.m, tau, scale)
+            x_ref = np.min(np.where(np.abs(d1) > 0, (v_rest / np.abs(d1)) ** 2, np.inf), axis=1)
+        x_ref = np.clip(x_ref, X_REF_FLOOR, 1e6)
+        best: Profile | None = None
         while len(rounds) < MAX_ROUNDS:
             if time.perf_counter() > deadline:
+                if best is not None:
+                    break
                 return BackendOutput(Status.BUDGET_EXCEEDED, None,
                                      f"budget ran out after {len(rounds)} TOPP-RA rounds",
                                      {**details, "rounds": rounds})  # fmt: skip
             try:
                 instance = toppra.algorithm.TOPPRA(
-                    _constraints(toppra, jp, lim, grid, tau, scale), jp, gridpoints=grid,
+                    _constraints(toppra, jp, lim, grid, tau, scale, x_ref), jp, gridpoints=grid,
                     solver_wrapper="seidel",
                 )  # fmt: skip
                 _, sd_vec, _ = instance.compute_parameterization(sd0, 0.0)  # sdd, sd, v
@@ -225,17 +282,24 @@ class ToppraBackend:
             profile = Profile.of(grid, np.asarray(sd_vec, dtype=float))
             if profile.duration < MIN_T:
                 profile = profile.scaled(MIN_T / profile.duration)
-            over = _overshoot(jp, lim, profile)
+            used = _ratios(jp, lim, profile)
+            over = {k: v for k, v in used.items() if v > 1.0}
             rounds.append({"T": profile.duration, "scale": dict(scale), "overshoot": over})
-            if not over:
-                break
-            for name, ratio in over.items():
-                scale[name] /= ratio * (1.0 + OVERSHOOT_MARGIN)
-        else:
+            if over:
+                for name, ratio in over.items():
+                    scale[name] /= ratio * (1.0 + OVERSHOOT_MARGIN)
+                continue
+            gain = math.inf if best is None else best.duration - profile.duration
+            if best is None or profile.duration < best.duration:
+                best = profile
+            if used.get("torque_speed", 0.0) < 0.99 or gain <= 1e-4 * profile.duration:
+                break  # the line is not what binds, or re-linearising no longer gains
+            x_ref = np.clip(profile.sd**2, X_REF_FLOOR, 1e6)  # re-linearise where it now runs
+        if best is None:
             return BackendOutput(Status.SOLVER_FAILED, None,
                                  f"a limit was still exceeded after {MAX_ROUNDS} tightening rounds",
                                  {**details, "rounds": rounds})  # fmt: skip
-        assert profile is not None
+        profile = best
         T_opt = profile.duration
         details.update(rounds=len(rounds), round_log=rounds, scale=scale, T_optimal=T_opt,
                        phase_plane=_phase_plane(grid, data, profile, d1, _velocity_bounds(
@@ -273,10 +337,13 @@ class _Motion:
         return replace(traj, breaks=self.profile.t[1:-1])
 
 
-def _velocity_bounds(lim: Limits, m: int, tau: np.ndarray, scale: dict[str, float]) -> np.ndarray:
-    """(N+1, dof) the velocity limit at each gridpoint: min(v_max, ω0 (1 − |τ(σ)| / τ_stall))."""
+def _velocity_bounds(
+    lim: Limits, m: int, tau: np.ndarray, scale: dict[str, float], with_speed_line: bool = True
+) -> np.ndarray:
+    """(N+1, dof) the velocity limit at each gridpoint: min(v_max, ω0 (1 − |τ0(σ)| / τ_stall))
+    (with the torque-speed line at rest), or v_max alone."""
     v = np.tile(lim.velocity, m) * scale["velocity"]
-    if not np.isfinite(lim.omega_no_load).any():
+    if not with_speed_line or not np.isfinite(lim.omega_no_load).any():
         return np.broadcast_to(v, tau.shape)
     w0, stall = np.tile(lim.omega_no_load, m), np.tile(lim.tau_stall, m)
     return np.minimum(v, w0 * (1.0 - np.abs(tau) / stall) * scale["torque_speed"])
@@ -289,9 +356,11 @@ def _constraints(
     grid: np.ndarray,
     tau: np.ndarray,
     scale: dict[str, float],
+    x_ref: np.ndarray | None = None,
 ) -> list[Any]:
+    """``x_ref (N+1,)``: where the torque-speed line is linearised (ṡ², floored > 0)."""
     m = jp.m
-    v_grid = _velocity_bounds(lim, m, tau, scale)
+    v_grid = _velocity_bounds(lim, m, tau, scale, with_speed_line=False)
     bounds = np.stack([-v_grid, v_grid], axis=-1)  # (N+1, dof, 2)
 
     index = {float(s): i for i, s in enumerate(grid)}
@@ -303,22 +372,34 @@ def _constraints(
         return bounds[i]
 
     a = np.tile(lim.acceleration, m) * scale["acceleration"]
-    return [
+    out = [
         toppra.constraint.JointVelocityConstraintVarying(vlim),
         toppra.constraint.JointAccelerationConstraint(
             np.stack([-a, a], axis=-1),
             discretization_scheme=toppra.constraint.DiscretizationType.Interpolation,
         ),
     ]
+    speed_line = np.isfinite(lim.omega_no_load).any()
+    if np.isfinite(lim.torque).any() or speed_line:
+        cap = np.tile(np.where(np.isfinite(lim.torque), lim.torque, 1e9), m) * scale["torque"]
+        stall = kappa = None
+        if speed_line:
+            _, d1, _, _ = jp.evaluate(grid)
+            stall = np.tile(lim.tau_stall, m) * scale["torque_speed"]
+            kappa = np.abs(d1) * np.tile(lim.tau_stall / lim.omega_no_load, m)
+        out.append(_torque_constraint_class()(jp, cap, stall, kappa, x_ref))
+    return out
 
 
-def _overshoot(jp: JointPath, lim: Limits, profile: Profile) -> dict[str, float]:
-    """Worst ratio > 1 of each rate limit on the verifier's grid, by limit name: the verifier's
-    own numbers (the same q̇ = Q' ṡ, q̈ = Q'' ṡ² + Q' s̈ and quasi-static τ at the same instants),
-    without its position, clearance, drift and consistency work."""
+def _ratios(jp: JointPath, lim: Limits, profile: Profile) -> dict[str, float]:
+    """Worst ratio of each rate limit on the verifier's grid (> 1: over), by name: the verifier's
+    own numbers (the same q̇ = Q' ṡ, q̈ = Q'' ṡ² + Q' s̈ and Newton–Euler τ at the same
+    instants), without its position, clearance, drift and consistency work."""
     t = verification_grid(profile.duration, len(profile.u) - 1)
     s, sd, sdd = profile.at(t)
-    _, d1, d2, tau = jp.evaluate(s)
+    _, d1, d2, _ = jp.evaluate(s)
+    tau0, tau_a, tau_b = jp.torque_terms(s)
+    tau = tau0 + tau_a * sdd[:, None] + tau_b * (sd * sd)[:, None]
     m = jp.m
     qd = d1 * sd[:, None]
     qdd = d2 * (sd * sd)[:, None] + d1 * sdd[:, None]
@@ -326,11 +407,13 @@ def _overshoot(jp: JointPath, lim: Limits, profile: Profile) -> dict[str, float]
         "velocity": float(np.max(np.abs(qd) / np.tile(lim.velocity, m))),
         "acceleration": float(np.max(np.abs(qdd) / np.tile(lim.acceleration, m))),
     }
+    if np.isfinite(lim.torque).any():
+        ratios["torque"] = float(np.max(np.abs(tau) / np.tile(lim.torque, m)))
     if np.isfinite(lim.omega_no_load).any():
         cap = np.tile(lim.tau_stall, m) * (1.0 - np.abs(qd) / np.tile(lim.omega_no_load, m))
         with np.errstate(divide="ignore"):
             ratios["torque_speed"] = float(np.max(np.where(cap > 0, np.abs(tau) / cap, np.inf)))
-    return {k: v for k, v in ratios.items() if v > 1.0}
+    return ratios
 
 
 def _torque_at_rest(

@@ -80,6 +80,9 @@ class LimitsOverride(_Model):
     min_stability_margin: float | None = Field(None, ge=-1, le=1)
     manipulability_floor: float | None = Field(None, ge=0, le=1)
     foot_drift_tol: float | None = Field(None, gt=0, le=1)
+    friction: float | None = Field(
+        None, gt=0, le=5, description="friction coefficient μ of the feet (default: the robot's)"
+    )
 
 
 class PlanOptions(_Model):
@@ -206,6 +209,12 @@ class Report(_Model):
     summary: str
     checks: list[Check]
     min_normal_force: float | None = None
+    torque_model: Literal["min_norm", "foot_forces"] = Field(
+        "min_norm",
+        description="which foot forces gave the joint torques: the minimum-norm distribution of "
+        "the body's Newton–Euler wrench, or the plan's own foot forces (checked for balance and "
+        "friction)",
+    )
 
 
 Status = Literal["ok", "infeasible", "limits_too_tight", "budget_exceeded", "solver_failed"]
