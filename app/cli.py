@@ -122,7 +122,8 @@ class _Pose:
 
 def _plan_request(
     pose: _Pose, robot: str, backend: str, path: str, duration: float | None, dt: float,
-    support: str | None, output: str, cls: type[m.PlanRequest] = m.PlanRequest, **extra: Any,
+    support: str | None, output: str, cls: type[m.PlanRequest] = m.PlanRequest,
+    objective: str = "min_jerk", **extra: Any,
 ) -> m.PlanRequest:  # fmt: skip
     pose.check()
     _finite("--duration", duration, positive=True)
@@ -136,7 +137,12 @@ def _plan_request(
             stance=m.StanceSpec(support=_support(support)),  # type: ignore[arg-type]
             goal=pose.goal(r),
             backend=backend,
-            options=m.PlanOptions(path=path, duration=duration, dt=dt),  # type: ignore[arg-type]
+            options=m.PlanOptions(
+                path=path,  # type: ignore[arg-type]
+                duration=duration,
+                dt=dt,
+                objective=objective,  # type: ignore[arg-type]
+            ),
             output=output,  # type: ignore[arg-type]
             **extra,
         )
@@ -233,6 +239,9 @@ def plan_cmd(
     path: Annotated[str, typer.Option(help="euler or geodesic")] = "euler",
     duration: Annotated[float | None, typer.Option(help="fixed T, seconds")] = None,
     dt: Annotated[float, typer.Option(help="output sample period, seconds")] = 0.01,
+    objective: Annotated[
+        str, typer.Option(help="optimal back-end: min_jerk, min_energy or min_time")
+    ] = "min_jerk",
     support: SupportOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the API's JSON response")] = False,
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the joints vs limits")] = None,
@@ -259,7 +268,8 @@ def plan_cmd(
     retarget = retarget_at is not None
     output = "both" if ((wants_traj or retarget) and url) else (
         "columns" if (as_json or wants_traj or retarget) else "none")  # fmt: skip
-    req = _plan_request(pose, robot, backend, path, duration, dt, support, output)
+    req = _plan_request(pose, robot, backend, path, duration, dt, support, output,
+                        objective=objective)  # fmt: skip
     what = f"{robot}, goal {_goal_text(pose)}"
     if url:
         with _remote(url) as c:
@@ -341,7 +351,7 @@ def compare(
 ) -> None:
     """Run one request on several back-ends and print their metrics side by side."""
     names = None if backends is None else [b.strip() for b in backends.split(",") if b.strip()]
-    extra = {} if names is None else {"backends": names}
+    extra: dict[str, Any] = {} if names is None else {"backends": names}
     pose = _Pose(yaw, pitch, roll, 0.0, 0.0, lift)
     req = _plan_request(pose, robot, "quintic", path, None, 0.01, support, "none",
                         m.CompareRequest, **extra)  # fmt: skip

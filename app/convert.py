@@ -179,7 +179,8 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
             path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
             budget_s=budget(o.budget_s, settings), t_search=o.t_search,
             iterative_step=o.iterative_step, max_samples=cap,
-            sample_output=sample_output, gridpoints=o.gridpoints,
+            sample_output=sample_output, gridpoints=o.gridpoints, objective=o.objective,
+            nodes=o.nodes, follow_path=o.follow_path,
         )  # fmt: skip
     except ValueError as e:
         raise RequestError(["options"], str(e), o.model_dump()) from None
@@ -244,7 +245,7 @@ def report_model(rep: FeasibilityReport) -> m.Report:
                               detail=c.detail))  # fmt: skip
     return m.Report(feasible=rep.feasible, summary=rep.summary(), checks=checks,
                     min_normal_force=jsonable(rep.min_normal_force),
-                    torque_model=rep.torque_model)  # fmt: skip
+                    torque_model=rep.torque_model)  # type: ignore[arg-type]  # fmt: skip
 
 
 def columns(traj: Trajectory) -> m.TrajectoryColumns:

@@ -99,6 +99,9 @@ class PlanOptions:
     max_samples: int = 1_000_000
     sample_output: bool = True  # False: no output samples (the dense verified grid is returned)
     gridpoints: int | None = None  # toppra: stages of the path discretisation (None: its rule)
+    objective: str = "min_jerk"  # optimal: min_jerk, min_energy or min_time
+    nodes: int = 40  # optimal: collocation nodes minus one (intervals of constant jerk)
+    follow_path: bool = False  # optimal: keep the body on the straight path (time law only)
 
     def __post_init__(self) -> None:
         if self.path not in ("euler", "geodesic"):
@@ -115,6 +118,11 @@ class PlanOptions:
             raise ValueError(f"options.duration must be > 0 s, got {self.duration!r}")
         if not (math.isfinite(self.min_duration) and self.min_duration >= 0):
             raise ValueError(f"options.min_duration must be >= 0 s, got {self.min_duration!r}")
+        if self.objective not in ("min_jerk", "min_energy", "min_time"):
+            raise ValueError(f"options.objective must be min_jerk, min_energy or min_time, got "
+                             f"{self.objective!r}")  # fmt: skip
+        if not 4 <= self.nodes <= 400:
+            raise ValueError(f"options.nodes must be in 4..400, got {self.nodes!r}")
         if self.gridpoints is not None and not 10 <= self.gridpoints <= 5000:
             raise ValueError(f"options.gridpoints must be in 10..5000, got {self.gridpoints!r}")
 
@@ -279,6 +287,7 @@ _REGISTRY: dict[str, str | Callable[[], Backend]] = {
     "quintic": "planners.backends.quintic:QuinticBackend",
     "toppra": "planners.backends.toppra:ToppraBackend",
     "ruckig": "planners.backends.ruckig:RuckigBackend",
+    "optimal": "planners.backends.optimal:OptimalBackend",
     "step": "planners.backends.baselines:StepBackend",
     "linear": "planners.backends.baselines:LinearBackend",
 }

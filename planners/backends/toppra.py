@@ -100,7 +100,8 @@ class JointPath:
 
     def torque_terms(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """τ0, τ_s̈, τ_ṡ² ``(k, dof)``: τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ²."""
-        return self._evaluate(s)[3:]
+        _, _, _, tau0, tau_a, tau_b = self._evaluate(s)
+        return tau0, tau_a, tau_b
 
     def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
         if self._key is None or self._key.shape != s.shape or not np.array_equal(self._key, s):

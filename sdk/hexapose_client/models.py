@@ -96,6 +96,17 @@ class PlanOptions(_Model):
     gridpoints: int | None = Field(
         None, ge=10, le=5000, description="toppra: path stages (default 200, uniform in σ)"
     )
+    objective: Literal["min_jerk", "min_energy", "min_time"] = Field(
+        "min_jerk",
+        description="optimal: what to minimise (min_jerk and min_energy at the given "
+        "duration or the quintic's minimal T; min_time chooses T)",
+    )
+    nodes: int = Field(40, ge=4, le=200, description="optimal: intervals of constant jerk")
+    follow_path: bool = Field(
+        False,
+        description="optimal: keep the body on the straight Euler-linear path (only the "
+        "time law is optimised); false: the pose is free between start and goal",
+    )
 
 
 RobotRef = Annotated[

@@ -1,0 +1,131 @@
+"""Back-end ``optimal`` with the real CasADi and Ipopt: objectives, starts, statuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import get_preset
+from planners.limits import Limits
+from planners.metrics import trajectory_metrics
+from planners.planning import PlanningProblem, Status, plan, verification_grid
+from planners.verify import verify
+
+PHX = get_preset("phantomx")
+G = np.radians([3.0, 6.0, -7.0])
+
+
+def _dense(res):
+    return res.motion(verification_grid(res.duration))
+
+
+def _passes_verifier(res, pr) -> None:
+    """An independent re-check of what the back-end returned, on a finer grid than plan()'s."""
+    assert res.status == Status.OK, res.message
+    t = np.linspace(0.0, res.duration, 4001)
+    rep = verify(pr.robot, pr.stance, res.motion(t), pr.limits)
+    assert rep.feasible, rep.summary()
+
+
+@pytest.fixture(scope="module")
+def quintic():
+    pr = PlanningProblem.create(PHX, G)
+    return pr, plan(pr)
+
+
+def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
+    prq, rq = quintic
+    T = rq.duration
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", duration=T, budget_s=60.0)
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    assert res.duration == pytest.approx(T, rel=1e-12)
+    t = np.linspace(0.0, T, 301)
+    dq = np.abs(res.motion(t).q - rq.motion(t).q)
+    assert dq.max() <= 1e-3, dq.max()
+    assert dq.max() > 0  # a real solve, not the warm start handed back
+    assert res.details["objective"] == "min_jerk" and res.details["ipopt_status"] in (
+        "Solve_Succeeded", "Solved_To_Acceptable_Level")  # fmt: skip
+
+
+def test_min_jerk_takes_the_quintic_T_without_a_duration(quintic) -> None:
+    _, rq = quintic
+    res = plan(PlanningProblem.create(PHX, G, objective="min_jerk"), "optimal")
+    assert res.status == Status.OK and res.duration == pytest.approx(rq.duration, rel=1e-12)
+
+
+def test_min_energy_uses_less_copper_than_the_quintic_and_its_forces_pass(quintic) -> None:
+    prq, rq = quintic
+    T = rq.duration
+    pr = PlanningProblem.create(PHX, G, objective="min_energy", duration=T, budget_s=60.0)
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    rep = res.report
+    assert rep.torque_model == "foot_forces"
+    assert rep["force_balance"].status == "passed" and rep["friction_cone"].status == "passed"
+    mine = trajectory_metrics(PHX, pr.stance, _dense(res), pr.limits).copper_loss
+    theirs = trajectory_metrics(PHX, prq.stance, _dense(rq), prq.limits).copper_loss
+    assert mine < theirs, (mine, theirs)
+
+
+def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quintic) -> None:
+    _, rq = quintic
+    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, budget_s=60.0)
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    T_toppra = plan(PlanningProblem.create(PHX, G), "toppra").duration
+    assert res.duration < rq.duration
+    # N = 40 intervals of constant jerk round the corners of TOPP-RA's bang-bang acceleration:
+    # 2.6 % measured (docs/planning.md), the issue's 2 % target is not met at this N
+    assert abs(res.duration / T_toppra - 1.0) <= 0.03, (res.duration, T_toppra)
+
+
+def test_a_moving_start(quintic) -> None:
+    _, rq = quintic
+    start = rq.state_at(0.2)
+    goal = np.radians([-2.0, 4.0, 3.0])
+    pr = PlanningProblem.create(PHX, goal, start=start, objective="min_jerk", duration=0.6)
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    s0 = res.motion(np.zeros(1))
+    np.testing.assert_allclose(s0.euler[0], start.euler, atol=1e-9)
+    np.testing.assert_allclose(s0.omega[0], start.omega, atol=1e-7)
+    np.testing.assert_allclose(s0.omega_dot[0], start.omega_dot, atol=1e-6)
+    np.testing.assert_allclose(res.motion(np.array([0.6])).euler[0], goal, atol=1e-9)
+
+
+def test_a_goal_outside_the_workspace_is_infeasible_with_what_fails() -> None:
+    res = plan(PlanningProblem.create(PHX, np.radians([80.0, 0.0, 0.0])), "optimal")
+    assert res.status == Status.INFEASIBLE and res.trajectory is None
+    assert "goal pose is outside the workspace" in res.message
+    assert res.details["violation"]["at"] == "goal"
+
+
+def test_a_budget_too_small_to_converge(quintic) -> None:
+    plan(PlanningProblem.create(PHX, G, objective="min_jerk"), "optimal")  # cached
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", budget_s=0.03)
+    res = plan(pr, "optimal")
+    assert res.status == Status.BUDGET_EXCEEDED and res.trajectory is None, res.message
+    assert res.compute_time < 1.0  # the budget is honoured, not the solve finished first
+
+
+def test_no_motion_holds_and_bad_options_are_named() -> None:
+    res = plan(PlanningProblem.create(PHX, [0.0, 0.0, 0.0], objective="min_time"), "optimal")
+    assert res.status == Status.OK and res.details["null_move"]
+    with pytest.raises(ValueError, match="options.objective"):
+        PlanningProblem.create(PHX, G, objective="fastest")
+    with pytest.raises(ValueError, match="options.nodes"):
+        PlanningProblem.create(PHX, G, nodes=2)
+
+
+def test_a_torque_limit_between_nodes_is_never_returned_broken() -> None:
+    from planners.backends._common import path_derivatives, straight_path
+
+    pr0 = PlanningProblem.create(PHX, G)
+    at_rest = path_derivatives(pr0, straight_path(pr0), np.linspace(0.0, 1.0, 401)).tau
+    lim = Limits.from_robot(PHX, torque=1.05 * np.abs(at_rest).max(axis=(0, 1)))
+    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, limits=lim,
+                                budget_s=60.0)  # fmt: skip
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    assert 0.99 <= res.report["joint_torque"].worst.ratio <= 1.0  # torque binds, within it
