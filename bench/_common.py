@@ -45,11 +45,11 @@ def pin_one_core() -> None:
 
 def report(name: str, rows: list[dict[str, Any]]) -> Path:
     """Print ``rows`` as a table and write them with machine info to ``results/<name>.json``."""
-    keys = list(rows[0])
-    widths = [max(len(k), *(len(_fmt(r[k])) for r in rows)) for k in keys]
+    keys = list(dict.fromkeys(k for r in rows for k in r))  # every column, first-seen order
+    widths = [max(len(k), *(len(_fmt(r.get(k, ""))) for r in rows)) for k in keys]
     print("  ".join(k.ljust(w) for k, w in zip(keys, widths, strict=True)))
     for r in rows:
-        print("  ".join(_fmt(r[k]).ljust(w) for k, w in zip(keys, widths, strict=True)))
+        print("  ".join(_fmt(r.get(k, "")).ljust(w) for k, w in zip(keys, widths, strict=True)))
     RESULTS.mkdir(exist_ok=True)
     out = RESULTS / f"{name}.json"
     meta = {"python": platform.python_version(), "machine": platform.machine(), "cpus": 1}

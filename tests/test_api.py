@@ -335,3 +335,19 @@ def test_toppra_through_the_api(api) -> None:
     by = {row["backend"]: row for row in rows}
     assert set(by) == {"quintic", "toppra", "ruckig", "linear", "step"}
     assert by["toppra"]["duration_s"] < by["quintic"]["duration_s"]
+
+
+def test_optimal_through_the_api(api) -> None:
+    body = {"goal": GOAL, "backend": "optimal", "output": "none",
+            "options": {"objective": "min_energy", "budget_s": 30}}  # fmt: skip
+    r = api.post("/v1/plan", json=body)
+    out = r.json()
+    assert r.status_code == 200 and out["status"] == "ok", out
+    assert out["details"]["objective"] == "min_energy"
+    assert out["report"]["torque_model"] == "foot_forces"
+    checks = {c["name"]: c["status"] for c in out["report"]["checks"]}
+    assert checks["force_balance"] == checks["friction_cone"] == "passed"
+    body["options"]["objective"] = "fastest"
+    r = api.post("/v1/plan", json=body)
+    assert r.status_code == 422
+    assert r.json()["detail"][0]["loc"] == ["body", "options", "objective"]
