@@ -34,7 +34,7 @@ def quintic():
 
 
 def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
-    prq, rq = quintic
+    _, rq = quintic
     T = rq.duration
     pr = PlanningProblem.create(PHX, G, objective="min_jerk", duration=T, budget_s=60.0)
     res = plan(pr, "optimal")
@@ -112,9 +112,9 @@ def test_a_budget_too_small_to_converge(quintic) -> None:
 def test_no_motion_holds_and_bad_options_are_named() -> None:
     res = plan(PlanningProblem.create(PHX, [0.0, 0.0, 0.0], objective="min_time"), "optimal")
     assert res.status == Status.OK and res.details["null_move"]
-    with pytest.raises(ValueError, match="options.objective"):
+    with pytest.raises(ValueError, match=r"options\.objective"):
         PlanningProblem.create(PHX, G, objective="fastest")
-    with pytest.raises(ValueError, match="options.nodes"):
+    with pytest.raises(ValueError, match=r"options\.nodes"):
         PlanningProblem.create(PHX, G, nodes=2)
 
 
