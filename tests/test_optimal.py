@@ -8,7 +8,7 @@ import pytest
 from planners import get_preset
 from planners.limits import Limits
 from planners.metrics import trajectory_metrics
-from planners.planning import PlanningProblem, Status, plan, verification_grid
+from planners.planning import FieldError, PlanningProblem, Status, plan, verification_grid
 from planners.verify import verify
 
 PHX = get_preset("phantomx")
@@ -116,6 +116,9 @@ def test_no_motion_holds_and_bad_options_are_named() -> None:
         PlanningProblem.create(PHX, G, objective="fastest")
     with pytest.raises(ValueError, match=r"options\.nodes"):
         PlanningProblem.create(PHX, G, nodes=2)
+    with pytest.raises(FieldError, match="min_time chooses T") as e:
+        plan(PlanningProblem.create(PHX, G, objective="min_time", duration=0.5), "optimal")
+    assert e.value.loc == ("options", "duration")
 
 
 def test_a_torque_limit_between_nodes_is_never_returned_broken() -> None:

@@ -76,7 +76,7 @@ REG_TIME = 1e-4  # … and in min_time
 T_BOUNDS = (1e-3, 60.0)  # s, min_time
 BIG = 1e9  # stands for an infinite limit inside the NLP
 SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
-_EXTRA_OPTS: dict[str, Any] = {}
+_EXTRA_OPTS: dict[str, Any] = {}  # extra Ipopt options for experiments (bench), none by default
 _LOCK = threading.Lock()  # one Ipopt solve per process at a time
 _CACHE: dict[tuple[Any, ...], _Nlp] = {}
 _CHECK_SCALE = {
@@ -125,6 +125,9 @@ class OptimalBackend:
         if objective not in OBJECTIVES:
             msg = f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}"
             raise FieldError(("options", "objective"), msg)
+        if opt.duration is not None and objective == "min_time":
+            raise FieldError(("options", "duration"), "min_time chooses T; leave duration out "
+                             "or use min_jerk or min_energy")  # fmt: skip
         st, g = problem.start, problem.goal
         ends = _check_ends(problem)
         if ends is not None:
@@ -203,14 +206,10 @@ class OptimalBackend:
         details.update(T=motion.T, rounds=len(rounds), round_log=rounds, ipopt_status=ipopt,
                        iterations=sum(r["iterations"] for r in rounds),
                        objective_value=float(sol["f"]), copper_loss_nodes=energy)  # fmt: skip
-        status = Status.OK
         message = ""
-        if not rep.feasible:
+        if not rep.feasible:  # plan() reports it infeasible, with the verifier's reasons
             message = f"a limit was still exceeded after {len(rounds)} tightening rounds"
-        if opt.duration is not None and objective == "min_time":
-            raise FieldError(("options", "duration"), "min_time chooses T; leave duration out "
-                             "or use min_jerk or min_energy")  # fmt: skip
-        return BackendOutput(status, message=message, details=details, motion=motion,
+        return BackendOutput(Status.OK, message=message, details=details, motion=motion,
                              duration=motion.T)  # fmt: skip
 
 
