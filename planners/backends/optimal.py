@@ -600,7 +600,7 @@ def _params(
     d = len(x0)
     ell = float(np.mean(np.linalg.norm(feet - feet.mean(axis=0), axis=1)))
     weights = np.array([1.0, 1.0, 1.0, 1.0 / ell, 1.0 / ell, 1.0 / ell])[:d]
-    dx = B @ y_goal if len(y_goal) == B.shape[1] else y_goal
+    dx = B @ y_goal  # x1 − x0
     J_ref = max(720.0 * float(np.sum((weights * dx) ** 2)) / T_ref**5, 1e-9)
     from ..metrics import trajectory_torques
 
@@ -676,6 +676,8 @@ class _Motion:
         k += 1 if nlp.free_time else 0
         self.z = w[k:].reshape(N + 1, nlp.n_z) if nlp.n_z else None
         self.problem, self.x0, self.B, self.d, self.N = problem, x0, B, d, N
+        # the equilibrium map's factors, once per plan (not per sampling call)
+        _, self.A_pinv, self.Nmat = equilibrium_basis(problem.stance.feet_world)
 
     def __call__(self, t: np.ndarray) -> Trajectory:
         N, h = self.N, self.T / self.N
@@ -698,11 +700,10 @@ class _Motion:
         if self.z is None:
             return traj
         feet = pr.stance.feet_world
-        _, A_pinv, Nmat = equilibrium_basis(feet)
         R = traj.R
         F, M = body_wrench(pr.robot, R, traj.acceleration, traj.omega, traj.omega_dot)
         w = wrench_about_centroid(feet, traj.position + R @ pr.robot.com, F, M)
         frac = (t / h - k)[:, None]
         z = self.z[k] * (1.0 - frac) + self.z[np.minimum(k + 1, N)] * frac
-        f = w @ A_pinv.T + z @ Nmat.T
+        f = w @ self.A_pinv.T + z @ self.Nmat.T
         return replace(traj, foot_forces=f.reshape(n, pr.stance.n, 3))
