@@ -75,9 +75,23 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
     _passes_verifier(res, pr)
     T_toppra = plan(PlanningProblem.create(PHX, G), "toppra").duration
     assert res.duration < rq.duration
-    # N = 40 intervals of constant jerk round the corners of TOPP-RA's bang-bang acceleration:
-    # 2.6 % measured (docs/planning.md), the 2 % target is not met at this N
-    assert abs(res.duration / T_toppra - 1.0) <= 0.03, (res.duration, T_toppra)
+    # without a jerk limit: constant acceleration per interval, its steps declared as breaks
+    assert res.details["controls"] == "acceleration"
+    dense = _dense(res)
+    assert dense.breaks is not None and len(dense.breaks) == pr.options.nodes - 1
+    assert res.report["consistency"].passed
+    assert abs(res.duration / T_toppra - 1.0) <= 0.02, (res.duration, T_toppra)
+
+
+def test_min_time_with_a_jerk_limit_uses_jerk_controls() -> None:
+    lim = Limits.from_robot(PHX, jerk=np.full(3, 2000.0))
+    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, limits=lim,
+                                budget_s=60.0)  # fmt: skip
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    assert res.details["controls"] == "jerk" and _dense(res).breaks is None
+    assert res.report["joint_jerk"].status == "passed"
+    assert res.report["joint_jerk"].worst.ratio > 0.5  # the jerk limit shapes the plan
 
 
 def test_a_moving_start(quintic) -> None:

@@ -5,7 +5,10 @@ moves the body) is x = x0 + B y: B = I (the pose is free between start and goal)
 ``options.follow_path``, B = x1 − x0 (one coordinate σ: the straight Euler-linear path, only
 the time law is optimised). y is a triple integrator on N + 1 nodes (``options.nodes``,
 default 40) with piecewise-constant jerk as the control, integrated exactly; T is a parameter
-(``min_jerk``, ``min_energy``) or a variable (``min_time``).
+(``min_jerk``, ``min_energy``) or a variable (``min_time``). ``min_time`` without a jerk limit
+uses a double integrator instead (piecewise-constant acceleration: a time-optimal profile is
+bang-bang in acceleration), with every constraint imposed at both ends of each interval and the
+acceleration steps at the nodes declared as the trajectory's ``breaks``.
 
 **Joints.** The closed-form IK of the project (knee-down branch) is written symbolically, and
 q̇, q̈ (and q⃛ where a jerk limit is given) follow by automatic differentiation along the
@@ -25,7 +28,8 @@ centroid: a body rotation of 1 rad moves a foot by about ℓ):
   to rest with no active limit it reproduces the quintic (to O(1/N²));
 - ``min_energy``: ∫ Σ τ² dt over the support joints (copper loss) plus 1e-3 of the normalised
   jerk cost (to keep the motion smooth), at the same T;
-- ``min_time``: T plus 1e-4 of the normalised jerk cost.
+- ``min_time``: T plus 1e-4 of the normalised jerk cost (with acceleration controls, of the
+  jerk of the steps, Σ ‖Δu‖² / h).
 
 **Solver.** The NLP is built once per structure (N, pose dimension, follow_path, objective,
 support set, robot, which limits are finite) and cached per process; start, goal, feet, limits
@@ -102,6 +106,7 @@ class _Nlp:
     energy_fn: Any  # (w, p) → ∫ Σ τ² dt
     stop: Any  # the iteration callback that ends a solve at the deadline
     layout: _Layout
+    order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
 
 
 def _casadi() -> Any:
@@ -166,6 +171,7 @@ class OptimalBackend:
         details: dict[str, Any] = {"objective": objective, "nodes": N, "pose_dimension": d,
                                    "follow_path": opt.follow_path, "T_reference": T_ref,
                                    "cache": "hit" if build_s < 1e-3 else "built",
+                                   "controls": "jerk" if nlp.order == 3 else "acceleration",
                                    "build_s": build_s}  # fmt: skip
         rounds: list[dict[str, Any]] = []
         while True:
@@ -195,7 +201,8 @@ class OptimalBackend:
             if bad is not None:
                 return bad
             motion = _Motion(problem, nlp, w, x0, B, d, T_ref)
-            dense = motion(verification_grid(motion.T))
+            n_breaks = N - 1 if nlp.order == 2 else 0
+            dense = motion(verification_grid(motion.T, n_breaks))
             rep = verify(problem.robot, problem.stance, dense, lim)
             over = _tighten(rep, scale, extra)
             rounds[-1].update(T=motion.T, overshoot=over)
@@ -210,7 +217,7 @@ class OptimalBackend:
         if not rep.feasible:  # plan() reports it infeasible, with the verifier's reasons
             message = f"a limit was still exceeded after {len(rounds)} tightening rounds"
         return BackendOutput(Status.OK, message=message, details=details, motion=motion,
-                             duration=motion.T)  # fmt: skip
+                             duration=motion.T, n_breaks=n_breaks)  # fmt: skip
 
 
 def _check_ends(problem: PlanningProblem) -> BackendOutput | None:
@@ -309,6 +316,12 @@ def _tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, f
 
 
 # ---- the NLP ---------------------------------------------------------------------------------
+
+
+def _order(objective: str, jerk_limited: bool) -> int:
+    """The integrator's order: acceleration controls (2, the steps of a bang-bang profile, as in
+    time-optimal path parameterisation) for ``min_time`` without a jerk limit, else jerk (3)."""
+    return 2 if objective == "min_time" and not jerk_limited else 3
 
 
 def _key(problem: PlanningProblem, d: int, dy: int, objective: str) -> tuple[Any, ...]:
@@ -466,25 +479,42 @@ def _build(problem: PlanningProblem, d: int, dy: int, objective: str) -> _Nlp:
     node = ca.Function("node", [ys, yds, ydds, us, zs, p], [ca.vertcat(*rows), ca.sumsqr(tau)])
     nodes = node.map(N + 1)
 
-    # decision variables: Y (3dy × N+1), U (dy × N), [T], [Z (nz × N+1)]
-    Y = SX.sym("Y", 3 * dy, N + 1)
+    # decision variables: Y (order·dy × N+1), U (dy × N), [T], [Z (nz × N+1)]
+    order = _order(objective, jerk_on)
+    Y = SX.sym("Y", order * dy, N + 1)
     U = SX.sym("U", dy, N)
     T = SX.sym("T") if objective == "min_time" else T_par
     Z = SX.sym("Z", max(nz, 1), N + 1)
     h = T / N
     dyn = []
     for k in range(N):
-        y, yd, ydd = Y[:dy, k], Y[dy : 2 * dy, k], Y[2 * dy :, k]
-        u = U[:, k]
-        dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * ydd + h**3 / 6 * u))
-        dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * ydd + h**2 / 2 * u))
-        dyn.append(Y[2 * dy :, k + 1] - (ydd + h * u))
-    U_ext = ca.horzcat(U, U[:, -1])  # the last node's jerk: the last interval's
-    g_nodes, tau2 = nodes(Y[:dy, :], Y[dy : 2 * dy, :], Y[2 * dy :, :], U_ext, Z, p)
-    jerk_cost = h * ca.sumsqr(ca.diag(wts) @ (B @ U))
-    wq = np.ones(N + 1)
-    wq[[0, -1]] = 0.5
-    copper = h * ca.dot(ca.DM(wq), tau2.T)
+        y, yd, u = Y[:dy, k], Y[dy : 2 * dy, k], U[:, k]
+        if order == 3:
+            ydd = Y[2 * dy :, k]
+            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * ydd + h**3 / 6 * u))
+            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * ydd + h**2 / 2 * u))
+            dyn.append(Y[2 * dy :, k + 1] - (ydd + h * u))
+        else:  # u is the acceleration
+            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * u))
+            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * u))
+    if order == 3:
+        U_ext = ca.horzcat(U, U[:, -1])  # the last node's jerk: the last interval's
+        g_nodes, tau2 = nodes(Y[:dy, :], Y[dy : 2 * dy, :], Y[2 * dy :, :], U_ext, Z, p)
+        jerk_cost = h * ca.sumsqr(ca.diag(wts) @ (B @ U))
+        wq = np.ones(N + 1)
+        wq[[0, -1]] = 0.5
+        copper = h * ca.dot(ca.DM(wq), tau2.T)
+        node_labels = [f"{lab} at node {k}" for k in range(N + 1) for lab in labels]
+    else:  # every interval's constant acceleration checked at both of its ends
+        both = node.map(2 * N)
+        zero_u = ca.DM.zeros(dy, 2 * N)
+        g_nodes, tau2 = both(ca.horzcat(Y[:dy, :-1], Y[:dy, 1:]),
+                             ca.horzcat(Y[dy:, :-1], Y[dy:, 1:]), ca.horzcat(U, U), zero_u,
+                             ca.DM.zeros(max(nz, 1), 2 * N), p)  # fmt: skip
+        jerk_cost = ca.sumsqr(ca.diag(wts) @ (B @ ca.diff(U, 1, 1))) / h
+        copper = h / 2 * ca.sum2(tau2)
+        node_labels = [f"{lab} at the start of interval {k}" for k in range(N) for lab in labels]
+        node_labels += [f"{lab} at the end of interval {k}" for k in range(N) for lab in labels]
     if objective == "min_jerk":
         J = jerk_cost / J_ref
     elif objective == "min_energy":
@@ -492,11 +522,11 @@ def _build(problem: PlanningProblem, d: int, dy: int, objective: str) -> _Nlp:
     else:
         J = T / T_ref + REG_TIME * jerk_cost / J_ref
     g = ca.vertcat(*dyn, ca.vec(g_nodes))
-    n_rows = len(rows)
-    node_labels = [f"{lab} at node {k}" for k in range(N + 1) for lab in labels]
-    lbg = np.concatenate([np.zeros(3 * dy * N), np.tile(lo, N + 1)])
-    ubg = np.concatenate([np.zeros(3 * dy * N), np.tile(hi, N + 1)])
-    assert len(node_labels) == n_rows * (N + 1)
+    n_eval = N + 1 if order == 3 else 2 * N
+    n_dyn = order * dy * N
+    lbg = np.concatenate([np.zeros(n_dyn), np.tile(lo, n_eval)])
+    ubg = np.concatenate([np.zeros(n_dyn), np.tile(hi, n_eval)])
+    assert len(node_labels) == len(rows) * n_eval == g.numel() - n_dyn
     parts = [ca.vec(Y), ca.vec(U)] + ([T] if objective == "min_time" else [])
     parts += [ca.vec(Z)] if energy else []
     w = ca.vertcat(*parts)
@@ -510,9 +540,9 @@ def _build(problem: PlanningProblem, d: int, dy: int, objective: str) -> _Nlp:
     }  # fmt: skip
     solver = ca.nlpsol("optimal", "ipopt", {"x": w, "p": p, "f": J, "g": g}, opts)
     energy_fn = ca.Function("energy", [w, p], [copper])
-    return _Nlp(solver, ["dynamics"] * (3 * dy * N) + node_labels, lbg, ubg, dy, nz, N,
+    return _Nlp(solver, ["dynamics"] * n_dyn + node_labels, lbg, ubg, dy, nz, N,
                 objective == "min_time", time.perf_counter() - t_build, energy_fn, stop,
-                P)  # fmt: skip
+                P, order)  # fmt: skip
 
 
 def _deadline_callback(ca: Any, nx: int, ng: int, npar: int) -> Any:
@@ -633,13 +663,17 @@ def _params(
 
 
 def _var_bounds(nlp: _Nlp, y_start: np.ndarray, y_goal: np.ndarray) -> tuple[np.ndarray, ...]:
-    dy, N = nlp.n_y, nlp.N
-    n_Y = 3 * dy * (N + 1)
+    """Start state ``y_start (3 dy,)`` = (y, ẏ, ÿ) and the goal at rest fixed; with
+    acceleration controls, a start that accelerates fixes the first interval's control."""
+    dy, N, o = nlp.n_y, nlp.N, nlp.order
+    n_Y = o * dy * (N + 1)
     n = n_Y + dy * N + (1 if nlp.free_time else 0) + nlp.n_z * (N + 1)
     lbx, ubx = np.full(n, -np.inf), np.full(n, np.inf)
-    lbx[: 3 * dy] = ubx[: 3 * dy] = y_start
-    end = np.concatenate([y_goal, np.zeros(2 * dy)])
-    lbx[n_Y - 3 * dy : n_Y] = ubx[n_Y - 3 * dy : n_Y] = end
+    lbx[: o * dy] = ubx[: o * dy] = y_start[: o * dy]
+    if o == 2 and np.any(y_start[2 * dy :]):
+        lbx[n_Y : n_Y + dy] = ubx[n_Y : n_Y + dy] = y_start[2 * dy :]
+    end = np.concatenate([y_goal, np.zeros((o - 1) * dy)])
+    lbx[n_Y - o * dy : n_Y] = ubx[n_Y - o * dy : n_Y] = end
     if nlp.free_time:
         lbx[n_Y + dy * N], ubx[n_Y + dy * N] = T_BOUNDS
     return lbx, ubx
@@ -653,24 +687,36 @@ def _warm_start(nlp: _Nlp, y_start: np.ndarray, y_goal: np.ndarray, T: float) ->
     t = np.linspace(0.0, T, N + 1)
     y, yd, ydd = general_quintic(y_start[:dy], y_start[dy : 2 * dy], y_start[2 * dy :], y_goal,
                                  T, t)  # fmt: skip
-    Y = np.concatenate([y, yd, ydd], axis=1)  # (N+1, 3dy): vec of the (3dy, N+1) matrix
-    U = np.diff(ydd, axis=0) / (T / N)
+    if nlp.order == 3:
+        Y = np.concatenate([y, yd, ydd], axis=1)  # (N+1, 3dy): vec of the (3dy, N+1) matrix
+        U = np.diff(ydd, axis=0) / (T / N)
+    else:
+        Y = np.concatenate([y, yd], axis=1)
+        U = np.diff(yd, axis=0) / (T / N)  # each interval's mean acceleration
     parts = [Y.ravel(), U.ravel()] + ([np.array([T])] if nlp.free_time else [])
     parts += [np.zeros(nlp.n_z * (N + 1))]
     return np.concatenate(parts)
 
 
 class _Motion:
-    """The planned pose, exact between nodes: y cubic per interval (constant jerk), x = x0 + B y,
-    joints from the mapping; with min_energy, foot forces A⁺ w(t) + N z(t) (z linear)."""
+    """The planned pose, exact between nodes: y cubic per interval (constant jerk) or, with
+    acceleration controls, quadratic (constant acceleration; its steps at the nodes declared as
+    ``breaks``); x = x0 + B y, joints from the mapping; with min_energy, foot forces
+    A⁺ w(t) + N z(t) (z linear)."""
 
     def __init__(self, problem: PlanningProblem, nlp: _Nlp, w: np.ndarray, x0: np.ndarray,
                  B: np.ndarray, d: int, T_ref: float) -> None:  # fmt: skip
-        dy, N = nlp.n_y, nlp.N
-        n_Y = 3 * dy * (N + 1)
-        Y = w[:n_Y].reshape(N + 1, 3 * dy)
-        self.y, self.yd, self.ydd = Y[:, :dy], Y[:, dy : 2 * dy], Y[:, 2 * dy :]
+        dy, N, o = nlp.n_y, nlp.N, nlp.order
+        n_Y = o * dy * (N + 1)
+        Y = w[:n_Y].reshape(N + 1, o * dy)
         self.u = w[n_Y : n_Y + dy * N].reshape(N, dy)
+        self.y, self.yd = Y[:, :dy], Y[:, dy : 2 * dy]
+        self.order = o
+        if o == 3:
+            self.ydd = Y[:, 2 * dy :]
+        else:  # at each node the acceleration of the interval it starts; jerk 0 within
+            self.ydd = np.vstack([self.u, self.u[-1:]])
+            self.u = np.zeros_like(self.u)
         k = n_Y + dy * N
         self.T = float(w[k]) if nlp.free_time else T_ref
         k += 1 if nlp.free_time else 0
@@ -697,6 +743,8 @@ class _Motion:
             pd = pdd = np.zeros((n, 3))
         traj = map_euler_motion(pr.robot, pr.stance, t, p, pd, pdd, x[:, :3], xd[:, :3],
                                 xdd[:, :3]).trajectory  # fmt: skip
+        if self.order == 2:
+            traj = replace(traj, breaks=h * np.arange(1, N))
         if self.z is None:
             return traj
         feet = pr.stance.feet_world
