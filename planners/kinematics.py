@@ -376,7 +376,8 @@ def normalised_manipulability(
     singularity (foot on the coxa axis, knee straight or folded). ``q (..., 3)`` → ``(...)``;
     ``trig`` of q, if the caller has it, saves recomputing r."""
     g = trig if trig is not None else leg_trig(q, lengths)
-    return g.r / float(np.sum(lengths)) * np.abs(np.sin(q[..., 2]))
+    # |r|: r < 0 (foot behind the coxa axis, the other IK branch) is no nearer a singularity
+    return np.abs(g.r) / float(np.sum(lengths)) * np.abs(np.sin(q[..., 2]))
 
 
 def manipulability(J: np.ndarray) -> np.ndarray:

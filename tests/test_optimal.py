@@ -146,3 +146,38 @@ def test_a_torque_limit_between_nodes_is_never_returned_broken() -> None:
     res = plan(pr, "optimal")
     _passes_verifier(res, pr)
     assert 0.99 <= res.report["joint_torque"].worst.ratio <= 1.0  # torque binds, within it
+
+
+@pytest.mark.parametrize(
+    ("ipopt", "status"),
+    [
+        ("Solve_Succeeded", None),
+        ("Solved_To_Acceptable_Level", None),
+        ("Infeasible_Problem_Detected", Status.INFEASIBLE),
+        ("Restoration_Failed", Status.INFEASIBLE),
+        ("Maximum_CpuTime_Exceeded", Status.BUDGET_EXCEEDED),
+        ("User_Requested_Stop", Status.BUDGET_EXCEEDED),
+        ("Maximum_Iterations_Exceeded", Status.SOLVER_FAILED),
+        ("Invalid_Number_Detected", Status.SOLVER_FAILED),
+    ],
+)
+def test_ipopt_statuses_become_statuses(ipopt, status) -> None:
+    """Ipopt's return status → ours; infeasible names the row with the largest |multiplier|."""
+    from types import SimpleNamespace
+
+    from planners.backends.optimal import _ipopt_status
+
+    nlp = SimpleNamespace(labels=["dynamics", "RF.femur velocity limit at node 3", "LM reach"])
+    lam = np.array([0.5, -7.0, 2.0])
+    out = _ipopt_status(ipopt, nlp, lam, {"objective": "min_jerk"}, [{"ipopt": ipopt}])
+    if status is None:
+        assert out is None
+        return
+    assert out.status == status and out.trajectory is None
+    assert out.details["ipopt_status"] == ipopt and out.details["objective"] == "min_jerk"
+    assert out.details["round_log"] == [{"ipopt": ipopt}]
+    if status == Status.INFEASIBLE:
+        assert out.details["binding"] == "RF.femur velocity limit at node 3"
+        assert "RF.femur velocity limit at node 3" in out.message and ipopt in out.message
+    elif status == Status.SOLVER_FAILED:
+        assert out.message == f"Ipopt: {ipopt}"
