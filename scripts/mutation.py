@@ -47,36 +47,68 @@ TARGETS: dict[str, list[str]] = {
     "planners/verify.py": [
         "tests/test_limits_edges.py",
         "tests/test_consistency.py",
+        "tests/test_verify_report.py",
         "tests/test_verify.py",
         "tests/test_dynamics.py",
         "tests/test_resolution.py",
     ],
     "planners/kinematics.py": [
+        "tests/test_kinematics_edges.py",
         "tests/test_kinematics.py",
         "tests/test_pose.py",
         "tests/test_verify.py",
         "tests/test_limits_edges.py",
     ],
-    "planners/pose.py": ["tests/test_pose.py", "tests/test_kinematics.py", "tests/test_verify.py"],
+    "planners/pose.py": [
+        "tests/test_pose.py",
+        "tests/test_pose_edges.py",
+        "tests/test_kinematics.py",
+        "tests/test_verify.py",
+    ],
     "planners/trajectory.py": [
+        "tests/test_trajectory.py",
         "tests/test_verify.py",
         "tests/test_consistency.py",
         "tests/test_resolution.py",
         "tests/test_dynamics.py",
     ],
-    "planners/workspace.py": ["tests/test_workspace.py"],
-    "planners/statics.py": ["tests/test_dynamics.py", "tests/test_verify.py"],
+    "planners/workspace.py": [
+        "tests/test_workspace_edges.py",
+        "tests/test_workspace.py",
+    ],
+    "planners/statics.py": [
+        "tests/test_statics.py",
+        "tests/test_dynamics.py",
+        "tests/test_verify.py",
+        "tests/test_verify_report.py",
+    ],
     "planners/backends/_common.py": [
         "tests/test_backend_common.py",
         "tests/test_dynamics.py",
+        "tests/test_backend_internals.py",
         "tests/test_toppra.py",
         "tests/test_quintic.py",
     ],
-    "planners/backends/quintic.py": ["tests/test_quintic.py", "tests/test_resolution.py"],
-    "planners/backends/baselines.py": ["tests/test_baselines.py", "tests/test_resolution.py"],
-    "planners/backends/toppra.py": ["tests/test_toppra.py"],
-    "planners/backends/ruckig.py": ["tests/test_ruckig.py"],
-    "planners/backends/optimal.py": ["tests/test_optimal.py"],
+    "planners/backends/quintic.py": [
+        "tests/test_quintic_search.py",
+        "tests/test_quintic.py",
+        "tests/test_resolution.py",
+    ],
+    "planners/backends/baselines.py": [
+        "tests/test_baselines.py",
+        "tests/test_resolution.py",
+    ],
+    "planners/backends/toppra.py": [
+        "tests/test_backend_internals.py",
+        "tests/test_toppra.py",
+    ],
+    "planners/backends/ruckig.py": [
+        "tests/test_ruckig.py",
+        "tests/test_backend_internals.py",
+    ],
+    "planners/backends/optimal.py": [
+        "tests/test_optimal.py",
+    ],
 }
 
 # Comparison, logic and arithmetic mutants. Bit-wise and shift replacements of float arithmetic
@@ -98,6 +130,18 @@ PYTEST = (
     "-W ignore::pytest.PytestConfigWarning "
     "--hypothesis-seed=0 {tests}"
 )
+
+
+def _is_signature_star(source: list[str], start: tuple[int, int]) -> bool:
+    """A bare ``*`` of a parameter list (keyword-only marker): not arithmetic; cosmic-ray's
+    ``*`` → ``/`` turns it into a positional-only marker, which no caller here notices."""
+    line = source[start[0] - 1]
+    before, after = line[: start[1]].rstrip(), line[start[1] + 1 :].lstrip()
+    return (
+        line[start[1] : start[1] + 1] == "*"
+        and after[:1] in (",", ")")
+        and (before == "" or before[-1:] in ("(", ","))
+    )
 
 
 def _copy_tree(dest: Path) -> None:
@@ -144,11 +188,13 @@ def _run_target(target: str, tests: list[str], seed: int, per_file: int, timeout
             capture_output=True,
         )
         with use_db(str(session), WorkDB.Mode.open) as db:
+            source = (work / target).read_text().splitlines()
             items = sorted(
                 (
                     it
                     for it in db.pending_work_items
                     if OPERATORS.match(it.mutations[0].operator_name)
+                    and not _is_signature_star(source, it.mutations[0].start_pos)
                 ),
                 key=lambda it: (it.mutations[0].start_pos, it.mutations[0].operator_name),
             )

@@ -198,3 +198,12 @@ def test_path_derivatives_match_finite_differences() -> None:
     np.testing.assert_allclose(d.torques(np.zeros(7), np.zeros(7)), d.tau)
     sd, sdd = np.full(7, 2.0), np.full(7, -3.0)
     np.testing.assert_allclose(d.torques(sd, sdd), d.tau - 3.0 * d.tau_sdd + 4.0 * d.tau_sd2)
+
+
+def test_path_derivatives_are_frozen() -> None:
+    import dataclasses
+
+    pr = _problem()
+    d = path_derivatives(pr, straight_path(pr), np.linspace(0.0, 1.0, 3))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        d.s = np.zeros(3)  # type: ignore[misc]

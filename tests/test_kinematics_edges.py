@@ -156,3 +156,39 @@ def test_exactly_2048_rows_is_one_block() -> None:
     ok = sol.reachable
     assert ok.sum() > 1000
     np.testing.assert_allclose(sol.trig.r[ok], leg_trig(sol.q, phx.link_lengths).r[ok], atol=1e-12)
+
+
+def test_the_trig_from_ik_is_the_trig_of_its_solution() -> None:
+    phx = get_preset("phantomx")
+    Lp = phx.link_lengths
+    rng = np.random.default_rng(9)
+    q = _random_q(rng, 300)
+    sol = ik(fk(q, Lp, phx.eta[0]), Lp, phx.eta[0], with_trig=True)
+    ok = sol.reachable
+    ref = leg_trig(sol.q[ok], Lp)
+    for name in ("c1", "s1", "c2", "s2", "c23", "s23", "r"):
+        np.testing.assert_allclose(getattr(sol.trig, name)[ok], getattr(ref, name), atol=1e-12)
+    assert ik(fk(q, Lp, 1.0), Lp, 1.0).trig is None  # only when asked for
+    assert ik(fk(q, Lp, 1.0), Lp, 1.0).jacobian is None
+
+
+def test_the_paper_literal_ik_is_the_mirrored_theta2() -> None:
+    """θ1 and θ3 as ours; θ2 = arccos B − atan2(z, x′) where ours is atan2(z, x′) + arccos B."""
+    from planners.kinematics import ik_paper_literal
+
+    phx = get_preset("phantomx")
+    Lp = phx.link_lengths
+    rng = np.random.default_rng(10)
+    q = _random_q(rng, 200)
+    q[:, 1] = rng.uniform(-0.6, 0.6, 200)
+    for eta in (1.0, -1.0):
+        p = fk(q, Lp, eta)
+        sol = ik(p, Lp, eta)
+        with np.errstate(invalid="ignore"):
+            paper = ik_paper_literal(p, Lp, eta)
+        ok = sol.reachable & np.isfinite(paper).all(axis=1) & (np.abs(sol.q[:, 1]) < 3.0)
+        assert ok.sum() > 150
+        xp = np.hypot(p[ok, 0], p[ok, 1]) - Lp[0]
+        np.testing.assert_allclose(paper[ok][:, [0, 2]], sol.q[ok][:, [0, 2]], atol=1e-9)
+        want = sol.q[ok, 1] - 2 * np.arctan2(p[ok, 2], xp)
+        np.testing.assert_allclose(paper[ok, 1], want, atol=1e-9)

@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
 from planners import get_preset
 from planners.limits import Limits
 from planners.metrics import trajectory_metrics
-from planners.planning import FieldError, PlanningProblem, Status, plan, verification_grid
+from planners.planning import (
+    FieldError,
+    PlanningProblem,
+    Status,
+    get_backend,
+    plan,
+    verification_grid,
+)
 from planners.verify import verify
 
 PHX = get_preset("phantomx")
@@ -46,6 +55,12 @@ def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
     assert dq.max() > 0  # a real solve, not the warm start handed back
     assert res.details["objective"] == "min_jerk" and res.details["ipopt_status"] in (
         "Solve_Succeeded", "Solved_To_Acceptable_Level")  # fmt: skip
+    # the NLP's own torques (its copper loss at the nodes) are the verifier's, to O(h²)
+    dense = trajectory_metrics(PHX, pr.stance, _dense(res), pr.limits).copper_loss
+    assert res.details["copper_loss_nodes"] == pytest.approx(dense, rel=2e-3)
+    log = res.details["round_log"]
+    assert all(0.0 < r["solve_s"] < res.compute_time for r in log)
+    assert res.details["controls"] == "jerk"
 
 
 def test_min_jerk_takes_the_quintic_T_without_a_duration(quintic) -> None:
@@ -81,6 +96,8 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
     assert dense.breaks is not None and len(dense.breaks) == pr.options.nodes - 1
     assert res.report["consistency"].passed
     assert abs(res.duration / T_toppra - 1.0) <= 0.02, (res.duration, T_toppra)
+    out = get_backend("optimal").solve(pr, time.perf_counter() + 60.0)  # cached: the grid rule
+    assert out.n_breaks == pr.options.nodes - 1
 
 
 def test_min_time_with_a_jerk_limit_uses_jerk_controls() -> None:

@@ -5,10 +5,11 @@ moves the body) is x = x0 + B y: B = I (the pose is free between start and goal)
 ``options.follow_path``, B = x1 − x0 (one coordinate σ: the straight Euler-linear path, only
 the time law is optimised). y is a triple integrator on N + 1 nodes (``options.nodes``,
 default 40) with piecewise-constant jerk as the control, integrated exactly; T is a parameter
-(``min_jerk``, ``min_energy``) or a variable (``min_time``). ``min_time`` without a jerk limit
-uses a double integrator instead (piecewise-constant acceleration: a time-optimal profile is
-bang-bang in acceleration), with every constraint imposed at both ends of each interval and the
-acceleration steps at the nodes declared as the trajectory's ``breaks``.
+(``min_jerk``, ``min_energy``) or a variable (``min_time``). ``min_time`` on the straight path
+(``follow_path``) without a jerk limit uses a double integrator instead (piecewise-constant
+acceleration: a time-optimal profile is bang-bang in acceleration), with every constraint
+imposed at both ends of each interval and the acceleration steps at the nodes declared as the
+trajectory's ``breaks``.
 
 **Joints.** The closed-form IK of the project (knee-down branch) is written symbolically, and
 q̇, q̈ (and q⃛ where a jerk limit is given) follow by automatic differentiation along the
@@ -318,10 +319,13 @@ def _tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, f
 # ---- the NLP ---------------------------------------------------------------------------------
 
 
-def _order(objective: str, jerk_limited: bool) -> int:
+def _order(objective: str, jerk_limited: bool, dy: int) -> int:
     """The integrator's order: acceleration controls (2, the steps of a bang-bang profile, as in
-    time-optimal path parameterisation) for ``min_time`` without a jerk limit, else jerk (3)."""
-    return 2 if objective == "min_time" and not jerk_limited else 3
+    time-optimal path parameterisation) for ``min_time`` on the straight path (``dy`` = 1)
+    without a jerk limit, else jerk (3). The free pose keeps jerk controls: acceleration
+    controls check every interval at both ends, which doubled its solve time (measured: 2.2×,
+    for T 2.5 % shorter on the bench case)."""
+    return 2 if objective == "min_time" and not jerk_limited and dy == 1 else 3
 
 
 def _key(problem: PlanningProblem, d: int, dy: int, objective: str) -> tuple[Any, ...]:
@@ -480,7 +484,7 @@ def _build(problem: PlanningProblem, d: int, dy: int, objective: str) -> _Nlp:
     nodes = node.map(N + 1)
 
     # decision variables: Y (order·dy × N+1), U (dy × N), [T], [Z (nz × N+1)]
-    order = _order(objective, jerk_on)
+    order = _order(objective, jerk_on, dy)
     Y = SX.sym("Y", order * dy, N + 1)
     U = SX.sym("U", dy, N)
     T = SX.sym("T") if objective == "min_time" else T_par

@@ -1,0 +1,138 @@
+"""The path back-ends' inner pieces against independent evaluations: toppra's joint-path cache and
+its torque constraint rows, its own limit ratios against the verifier, its phase-plane report,
+the min_duration stretch; ruckig with a goal below and behind the start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import get_preset
+from planners.backends import toppra as tb
+from planners.backends._common import path_derivatives, straight_path
+from planners.limits import Limits
+from planners.planning import PlanningProblem, Status, get_backend, plan, verification_grid
+from planners.verify import verify
+
+PHX = get_preset("phantomx")
+E = np.radians([3.0, 6.0, -7.0])
+
+
+def test_joint_path_cache_is_keyed_by_the_values_not_the_shape() -> None:
+    pr = PlanningProblem.create(PHX, E)
+    path = straight_path(pr)
+    jp = tb.joint_path(pr, path)
+    s1, s2 = np.linspace(0.0, 0.5, 7), np.linspace(0.4, 1.0, 7)
+    jp.evaluate(s1)
+    q2, d1, _, tau = jp.evaluate(s2)
+    ref = path_derivatives(pr, path, s2)
+    np.testing.assert_allclose(q2, ref.q.reshape(7, -1))
+    np.testing.assert_allclose(d1, ref.d1.reshape(7, -1))
+    np.testing.assert_allclose(tau, ref.tau.reshape(7, -1))
+    assert jp(0.3).shape == (18,) and jp(np.array([0.3])).shape == (1, 18)
+
+
+@pytest.mark.parametrize("speed_line", [False, True])
+def test_torque_rows_are_the_torque_on_both_sides(speed_line: bool) -> None:
+    """The canonical rows a u + b x + c ≤ g (u = s̈, x = ṡ²): ±τ(u, x) ≤ cap, and with the
+    torque-speed line ±τ + κ √x ≤ τ_stall, √x replaced by its tangent at x_ref."""
+    pr = PlanningProblem.create(PHX, E)
+    jp = tb.joint_path(pr, straight_path(pr))
+    grid = np.linspace(0.0, 1.0, 11)
+    dof = 18
+    cap = np.full(dof, 1.5)
+    stall = np.full(dof, 1.8) if speed_line else None
+    kappa = np.full(dof, 0.2) if speed_line else None
+    x_ref = np.full(11, 4.0) if speed_line else None
+    cons = tb._torque_constraint_class()(jp, cap, stall, kappa, x_ref)
+    a, b, c, F, g, _, _ = cons.compute_constraint_params(None, grid)
+    tau0, tau_a, tau_b = jp.torque_terms(grid)
+    u, x = 0.7, 4.0  # at x_ref the tangent is exact
+    tau = tau0 + tau_a * u + tau_b * x
+    rows = a * u + b * x + c
+    np.testing.assert_allclose(rows[:, :dof], tau)
+    np.testing.assert_allclose(rows[:, dof : 2 * dof], -tau)
+    np.testing.assert_allclose(g[: 2 * dof], np.concatenate([cap, cap]))
+    np.testing.assert_array_equal(F, np.eye(rows.shape[1]))
+    if speed_line:
+        assert rows.shape[1] == 4 * dof
+        np.testing.assert_allclose(rows[:, 2 * dof : 3 * dof], tau + 0.2 * 2.0)
+        np.testing.assert_allclose(rows[:, 3 * dof :], -tau + 0.2 * 2.0)
+        np.testing.assert_allclose(g[2 * dof :], 1.8)
+    else:
+        assert rows.shape[1] == 2 * dof
+
+
+def _toppra(pr: PlanningProblem):
+    return get_backend("toppra").solve(pr, float("inf"))
+
+
+def test_its_own_ratios_are_the_verifiers() -> None:
+    at_rest = path_derivatives(PlanningProblem.create(PHX, E), straight_path(
+        PlanningProblem.create(PHX, E)), np.linspace(0, 1, 401)).tau  # fmt: skip
+    lim = Limits.from_robot(PHX, torque=1.1 * np.abs(at_rest).max(axis=(0, 1)))
+    pr = PlanningProblem.create(PHX, E, limits=lim)
+    out = _toppra(pr)
+    assert out.status == Status.OK
+    profile = out.motion.profile
+    jp = tb.joint_path(pr, straight_path(pr))
+    used = tb._ratios(jp, lim, profile)
+    t = verification_grid(profile.duration, len(profile.u) - 1)
+    rep = verify(PHX, pr.stance, out.motion(t), lim)
+    assert used["torque"] == pytest.approx(rep["joint_torque"].worst.ratio, rel=1e-9)
+    assert used["velocity"] == pytest.approx(rep["joint_velocity"].worst.ratio, rel=1e-9)
+    assert used["acceleration"] == pytest.approx(rep["joint_acceleration"].worst.ratio, rel=1e-9)
+    assert 0.95 < used["torque"] <= 1.0  # the torque limit nearly binds
+
+
+def test_the_phase_plane_velocity_curve_is_the_velocity_limits_over_the_path_speed() -> None:
+    pr = PlanningProblem.create(PHX, E)
+    res = plan(pr, "toppra")
+    pp = res.details["phase_plane"]
+    sigma = np.array(pp["sigma"])
+    pd = path_derivatives(pr, straight_path(pr), sigma)
+    lim = pr.limits
+    m = pr.stance.n
+    tau = np.abs(pd.tau.reshape(len(sigma), -1))
+    speed_line = np.tile(lim.omega_no_load, m) * (1.0 - tau / np.tile(lim.tau_stall, m))
+    v = np.minimum(np.tile(lim.velocity, m), speed_line)
+    d1 = np.abs(pd.d1.reshape(len(sigma), -1))
+    with np.errstate(divide="ignore"):
+        want = np.min(np.where(d1 > 0, v / d1, np.inf), axis=1)
+    got = np.array([np.inf if x is None else x for x in pp["sd_max"]])
+    np.testing.assert_allclose(got, want, rtol=1e-3)  # the limits as tightened by its rounds
+
+
+def test_min_duration_stretches_the_optimal_profile() -> None:
+    T_opt = _toppra(PlanningProblem.create(PHX, E)).duration
+    out = _toppra(PlanningProblem.create(PHX, E, min_duration=2.0 * T_opt))
+    assert out.duration == pytest.approx(2.0 * T_opt, rel=1e-12)
+    assert out.details["t_search"].startswith("min_duration")
+    out = _toppra(PlanningProblem.create(PHX, E, min_duration=0.5 * T_opt))
+    assert out.duration == pytest.approx(T_opt, rel=1e-12)
+    assert out.details["t_search"] == "time-optimal"
+
+
+def test_the_relinearised_speed_line_keeps_the_best_round_and_converges() -> None:
+    lim = Limits.from_robot(PHX, omega_no_load=np.full(3, 1.2))  # the speed line binds
+    pr = PlanningProblem.create(PHX, E, limits=lim)
+    out = _toppra(pr)
+    assert out.status == Status.OK
+    log = out.details["round_log"]
+    clean = [r["T"] for r in log if not r["overshoot"]]
+    assert out.details["T_optimal"] == pytest.approx(min(clean))
+    assert out.details["rounds"] < tb.MAX_ROUNDS  # stopped on gain, not on the round cap
+
+
+@pytest.mark.parametrize("dp", [[-0.01, 0.0, 0.0], [0.0, -0.008, -0.01], [0.004, -0.006, 0.0]])
+def test_ruckig_reaches_a_goal_behind_or_below(dp) -> None:
+    goal_p = PHX.default_body_position + np.array(dp)
+    pr = PlanningProblem.create(PHX, E, goal_position=goal_p)
+    res = plan(pr, "ruckig")
+    assert res.status == Status.OK, res.message
+    end = res.motion(np.array([res.duration]))
+    np.testing.assert_allclose(end.position[0], goal_p, atol=1e-9)
+    np.testing.assert_allclose(end.euler[0], E, atol=1e-9)
+    mid = res.motion(np.array([0.5 * res.duration]))
+    assert np.all(np.sign(mid.position[0] - PHX.default_body_position)[np.array(dp) != 0]
+                  == np.sign(np.array(dp))[np.array(dp) != 0])  # fmt: skip

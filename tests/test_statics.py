@@ -1,0 +1,72 @@
+"""Statics at its conventions: the torque sign by virtual work against finite differences of the
+FK, the equilibrium map's rank and null space (also for collinear feet), and one-sample calls."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planners import Stance, get_preset
+from planners.kinematics import fk, jacobian
+from planners.rotations import euler_to_matrix
+from planners.statics import (
+    equilibrium_basis,
+    foot_forces_min_norm,
+    joint_torques,
+    wrench_about_centroid,
+)
+
+PHX = get_preset("phantomx")
+STANCE = Stance.default(PHX)
+
+
+def test_torque_sign_by_virtual_work() -> None:
+    """τ = −Jᵀ Rᵀ f holds the foot against the ground force f: for any small joint motion δq,
+    τ · δq = −f_body · δp with δp the FK displacement (not J δq)."""
+    rng = np.random.default_rng(4)
+    L, eta = PHX.link_lengths, PHX.eta
+    q = np.array([[0.1, 0.3, -1.2], [-0.2, 0.1, -1.5], [0.0, -0.2, -1.0],
+                  [0.3, 0.4, -1.3], [-0.1, 0.2, -1.1], [0.2, 0.0, -0.9]])  # fmt: skip
+    R = euler_to_matrix(np.array([0.1, -0.05, 0.08]))
+    f_world = rng.normal(size=(6, 3)) + [0.0, 0.0, 5.0]
+    tau = joint_torques(jacobian(q, L, eta)[None], R[None], f_world[None])[0]
+    f_body = f_world @ R  # Rᵀ f per row
+    h = 1e-7
+    for _ in range(5):
+        dq = rng.normal(size=(6, 3))
+        dp = (fk(q + h * dq, L, eta) - fk(q - h * dq, L, eta)) / 2  # (6, 3), about h J dq
+        np.testing.assert_allclose(
+            np.sum(tau * dq, axis=1) * h, -np.sum(f_body * dp, axis=1), rtol=1e-6, atol=1e-15
+        )
+
+
+def test_equilibrium_basis_maps_forces_to_the_wrench_and_spans_its_null_space() -> None:
+    feet = STANCE.feet_world
+    A, A_pinv, N = equilibrium_basis(feet)
+    m = len(feet)
+    assert A.shape == (6, 3 * m) and A_pinv.shape == (3 * m, 6) and N.shape == (3 * m, 3 * m - 6)
+    rng = np.random.default_rng(8)
+    f = rng.normal(size=(m, 3))
+    rho = feet - feet.mean(axis=0)
+    np.testing.assert_allclose(A @ f.ravel(), np.concatenate([f.sum(0), np.cross(rho, f).sum(0)]))
+    np.testing.assert_allclose(A @ A_pinv, np.eye(6), atol=1e-12)
+    np.testing.assert_allclose(A @ N, 0.0, atol=1e-12)
+    np.testing.assert_allclose(N.T @ N, np.eye(3 * m - 6), atol=1e-12)
+    # the wrench about the centroid of forces that supply (F, M) about a CoM c
+    c = feet.mean(axis=0) + [0.01, -0.02, 0.1]
+    F, M = f.sum(0), np.cross(feet - c, f).sum(0)
+    np.testing.assert_allclose(
+        A @ f.ravel(), wrench_about_centroid(feet, c[None], F[None], M[None])[0]
+    )
+    np.testing.assert_allclose(wrench_about_centroid(feet, c, F, M), A @ f.ravel())  # (3,) inputs
+    # the minimum-norm forces are the pseudo-inverse's
+    w = wrench_about_centroid(feet, c[None], F[None], M[None])
+    got = foot_forces_min_norm(feet, c[None], PHX.mass, force=F[None], moment=M[None])[0]
+    np.testing.assert_allclose(got.ravel(), A_pinv @ w[0], atol=1e-10)
+
+
+def test_collinear_feet_lose_one_rank() -> None:
+    """Feet on a line cannot resist a moment about it: rank 5, a null space of 3m − 5."""
+    feet = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.25, 0.0, 0.0], [0.4, 0.0, 0.0]])
+    A, _, N = equilibrium_basis(feet)
+    assert N.shape == (12, 7)
+    np.testing.assert_allclose(A @ N, 0.0, atol=1e-12)

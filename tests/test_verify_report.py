@@ -1,0 +1,121 @@
+"""What the verifier's report says, exactly: which check failed first in time, where (leg, joint,
+instant), the margins it prints, the reasons of an unreachable leg, ratios at zero values, and
+the force-balance tolerance of a pure moment."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from helpers import quintic_trajectory, with_
+
+from planners import Stance, get_preset
+from planners.kinematics import IK_REASON_TEXT
+from planners.limits import Limits
+from planners.robot import GRAVITY
+from planners.statics import support_forces
+from planners.verify import CHECKS, VerifyOptions, verify
+
+PHX = get_preset("phantomx")
+STANCE = Stance.default(PHX)
+TRAJ = quintic_trajectory(PHX, STANCE, np.radians([5.0, 6.0, -8.0]), T=1.0, dt=0.01)
+LIM = Limits.from_robot(PHX)
+
+
+def _drifted() -> object:
+    q = TRAJ.q.copy()
+    q[:, 0, 1] += 1e-3  # RF.femur off by 1 mrad throughout: the foot is not where it is planted
+    return with_(TRAJ, q=q)
+
+
+def test_first_failure_is_the_earliest_in_time_not_the_first_in_order() -> None:
+    slow = replace(LIM, velocity=np.full(3, 0.2))  # joint_velocity fails mid-motion
+    rep = verify(PHX, STANCE, _drifted(), slow)
+    vel, drift = rep["joint_velocity"], rep["foot_drift"]
+    assert vel.status == drift.status == "failed"
+    assert [c.name for c in rep.failed] == ["joint_velocity", "foot_drift"]
+    assert drift.first_failure_time == 0.0 < vel.first_failure_time
+    assert CHECKS.index("joint_velocity") < CHECKS.index("foot_drift")
+    assert rep.first_failure is drift
+    assert verify(PHX, STANCE, TRAJ, slow).first_failure.name == "joint_velocity"
+    assert verify(PHX, STANCE, TRAJ).first_failure is None
+
+
+def test_a_per_leg_check_names_its_leg_not_a_joint_and_its_margin() -> None:
+    rep = verify(PHX, STANCE, _drifted())
+    c = rep["foot_drift"]
+    assert c.worst.leg == "RF" and c.worst.joint is None
+    tol = LIM.foot_drift_tol
+    assert c.worst.limit == tol
+    assert c.worst.margin == pytest.approx(tol - c.worst.value) and c.worst.margin < 0
+    assert c.worst.ratio == pytest.approx(c.worst.value / tol)
+    s = rep.summary()
+    assert f"foot_drift at RF, t = {c.worst.time:.4f} s: " in s
+    # a whole-body check names neither
+    off = replace(TRAJ, position=TRAJ.position + [0.5, 0.0, 0.0])
+    st = verify(PHX, STANCE, off)["stability"]
+    assert st.worst.leg is None and st.worst.joint is None
+    assert "stability at -, t = " in verify(PHX, STANCE, off).summary()
+
+
+def test_joint_checks_name_the_joint() -> None:
+    rep = verify(PHX, STANCE, TRAJ, replace(LIM, velocity=np.full(3, 0.2)))
+    w = rep["joint_velocity"].worst
+    assert w.joint is not None and w.joint.startswith(w.leg + ".")
+    assert f"joint_velocity at {w.joint}, t = {w.time:.4f} s" in rep.summary()
+
+
+def test_unreachable_legs_are_named_with_their_reasons_in_order() -> None:
+    far = replace(TRAJ, position=TRAJ.position + np.linspace(0, 0.3, TRAJ.n)[:, None] * [1, 0, 0])
+    c = verify(PHX, STANCE, far)["reachability"]
+    assert c.status == "failed"
+    assert "from t = " in c.detail
+    assert any(text in c.detail for text in IK_REASON_TEXT.values())
+    parts = c.detail.split("; ")[1:]
+    assert parts, c.detail
+    times = [float(p.split("from t = ")[1].split(" s")[0]) for p in parts]
+    assert times == sorted(times)  # in the order they first fail
+    assert c.first_failure_time == pytest.approx(min(times))
+    ok = verify(PHX, STANCE, TRAJ)["reachability"]
+    assert ok.status == "passed" and ";" not in ok.detail
+
+
+def test_a_value_exactly_zero_under_a_positive_floor_has_an_infinite_ratio() -> None:
+    q = TRAJ.q.copy()
+    q[50, 2, 2] = 0.0  # RR's knee exactly straight at one sample: manipulability 0
+    c = verify(PHX, STANCE, with_(TRAJ, q=q))["singularity"]
+    assert c.status == "failed" and c.worst.ratio == np.inf and c.worst.value == 0.0
+    assert c.worst.leg == "RR" and c.worst.sample == 50 and c.n_failed == 1
+
+
+def test_force_balance_of_a_pure_moment_uses_the_moment_tolerance() -> None:
+    """Forces that balance F but leave a couple: the residual is a moment, measured against
+    balance_rtol × m g ℓ (ℓ: the feet's largest distance from their centroid)."""
+    f = support_forces(PHX, STANCE.feet_world, TRAJ.position, TRAJ.R, TRAJ.acceleration,
+                       TRAJ.omega, TRAJ.omega_dot)  # fmt: skip
+    feet = STANCE.feet_world
+    ell = float(np.max(np.linalg.norm(feet - feet.mean(axis=0), axis=1)))
+    tol_m = 1e-6 * PHX.mass * GRAVITY * ell
+    # ±δ ẑ on two feet: zero net force, moment δ ẑ × (P0 − P3)
+    arm = float(np.linalg.norm((feet[0] - feet[3])[:2]))
+    for want in (0.5, 2.0):
+        delta = want * tol_m / arm
+        g = f.copy()
+        g[40, 0, 2] += delta
+        g[40, 3, 2] -= delta
+        c = verify(PHX, STANCE, with_(TRAJ, foot_forces=g))["force_balance"]
+        assert c.worst.sample == 40
+        assert c.worst.ratio == pytest.approx(want, rel=1e-3)
+        assert c.worst.limit == pytest.approx(tol_m)
+        assert c.status == ("passed" if want < 1 else "failed")
+    # the force tolerance, by a net force along x̂
+    g = f.copy()
+    g[40, 0, 0] += 2.0 * 1e-6 * PHX.mass * GRAVITY
+    c = verify(PHX, STANCE, with_(TRAJ, foot_forces=g))["force_balance"]
+    assert c.worst.limit == pytest.approx(1e-6 * PHX.mass * GRAVITY)
+    assert c.worst.ratio >= 2.0 - 1e-6 and c.status == "failed"
+    looser = verify(
+        PHX, STANCE, with_(TRAJ, foot_forces=g), options=VerifyOptions(balance_rtol=1e-3)
+    )
+    assert looser["force_balance"].passed
