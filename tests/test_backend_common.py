@@ -93,6 +93,14 @@ def test_failure_values_give_the_numbers() -> None:
     pf = replace(pf, failures=("LR.coxa",), q=q)
     assert failure_values(pr, pf)[0].startswith("LR.coxa = ")
     assert "lower limit" in failure_values(pr, pf)[0]
+    # far past a limit (at twice it) is "beyond", never "reaches"
+    hi_rf = lim.q_max[i("RF"), 0]
+    assert hi_rf > 0
+    q[k("RF"), 0] = 2.0 * hi_rf
+    pf = replace(pf, failures=("RF.coxa",), q=q)
+    assert failure_values(pr, pf)[0] == (
+        f"RF.coxa = {2 * hi_rf:.4f} rad, beyond its upper limit {hi_rf:.4f} rad"
+    )
 
 
 def test_a_straight_path_out_of_the_workspace_is_named_with_its_values() -> None:
@@ -126,6 +134,10 @@ def _moving(problem: PlanningProblem, sd0: float, **extra) -> PlanningProblem:
 def test_start_path_speed_along_the_path(sd0: float) -> None:
     pr = _problem(goal_position=P0 + [0.01, -0.005, 0.004])
     mv = _moving(pr, sd0)
+    assert start_path_speed(mv, straight_path(mv)) == pytest.approx(sd0, rel=1e-12, abs=1e-15)
+    # from a tilted start the tangent is E1 − E0, not E1
+    tilted = replace(pr, start=BodyState(position=P0, euler=np.radians([2.0, -3.0, 1.5])))
+    mv = _moving(tilted, sd0)
     assert start_path_speed(mv, straight_path(mv)) == pytest.approx(sd0, rel=1e-12, abs=1e-15)
 
 

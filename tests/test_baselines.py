@@ -98,6 +98,20 @@ def test_linear_with_a_duration_and_its_end_accelerations() -> None:
     # (W(E) differs by O(dt) between the end sample and its neighbour)
     np.testing.assert_allclose(traj.omega_dot[0], w_mid / 0.01, rtol=5e-3)
     np.testing.assert_allclose(traj.omega_dot[-1], -traj.omega[-2] / 0.01, rtol=5e-3)
+    # exactly: at rest at the ends, ω̇ = W(E) Ë with Ë = ±(E1 / T) / dt
+    from planners.rotations import euler_rates_to_omega
+
+    jump = GOAL / 0.5 / 0.01
+    np.testing.assert_allclose(traj.omega_dot[0], euler_rates_to_omega(np.zeros(3), jump))
+    np.testing.assert_allclose(traj.omega_dot[-1], euler_rates_to_omega(GOAL, -jump), rtol=1e-12)
+
+
+def test_the_baselines_say_they_are_baselines() -> None:
+    for name in ("step", "linear"):
+        info = get_backend(name).info
+        assert info.baseline and info.name == name
+    assert get_backend("linear").info.minimal_duration
+    assert not get_backend("step").info.minimal_duration
 
 
 def test_linear_out_of_the_workspace_is_infeasible_with_the_violation() -> None:

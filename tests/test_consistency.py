@@ -214,6 +214,15 @@ def test_a_declared_step_at_a_sample_is_exact(uniform: bool) -> None:
     assert _consistency(_traj(t, q, qd, qdd, breaks=np.array([t[k - 1]]))).status == "failed"
 
 
+@pytest.mark.parametrize("uniform", [True, False])
+def test_a_declared_step_in_the_first_interval(uniform: bool) -> None:
+    t = np.linspace(0.0, 1.0, 11) if uniform else _nonuniform(11, 2)
+    tb = 0.35 * t[1]
+    q, qd, qdd = _stepped(t, tb, 4.0, -6.0)
+    c = _consistency(_traj(t, q, qd, qdd, breaks=np.array([tb])))
+    assert c.status == "passed" and c.worst.ratio < 1e-9
+
+
 def test_two_breaks_in_one_interval_are_checked_as_smooth() -> None:
     t = np.linspace(0.0, 1.0, 11)
     k = 5

@@ -169,6 +169,8 @@ def test_friction_cone_exactly_at_the_edge_passes_and_just_over_fails(case) -> N
     forces[k, leg, :2] = [mu * fz * (1 + 1e-9), 0.0]
     c = verify(PHX, pr.stance, _planned(traj, forces), pr.limits)["friction_cone"]
     assert c.status == "failed" and c.worst.leg == pr.stance.support[leg] and c.worst.sample == k
+    assert c.worst.value == pytest.approx(mu * fz * (1 + 1e-9)) and c.worst.limit == mu * fz
+    assert c.worst.margin == pytest.approx(c.worst.limit - c.worst.value, abs=1e-15)
     forces = mn.copy()
     forces[k, leg] = [0.0, 0.0, -1e-9]  # pulling, however little
     c = verify(PHX, pr.stance, _planned(traj, forces), pr.limits)["friction_cone"]

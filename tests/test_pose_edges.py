@@ -14,7 +14,8 @@ B = np.array([[0.1, 0.05, -0.1], [0.0, 0.12, -0.1], [-0.1, 0.05, -0.1], [-0.1, -
 @pytest.mark.parametrize(
     ("world", "body"),
     [(np.zeros((4, 2)), np.zeros((4, 2))), (np.zeros((4, 4)), np.zeros((4, 4))),
-     (np.zeros((4, 3)), np.zeros((5, 3))), (np.zeros(3), np.zeros(3))],
+     (np.zeros((4, 3)), np.zeros((5, 3))), (np.zeros((5, 3)), np.zeros((4, 3))),
+     (np.zeros(3), np.zeros(3))],
 )  # fmt: skip
 def test_shapes_that_are_not_n_by_3_are_refused(world, body) -> None:
     with pytest.raises(ValueError, match=r"must both be \(N, 3\)"):
@@ -27,6 +28,10 @@ def test_fewer_than_three_feet_and_collinear_feet_are_refused() -> None:
     line = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.3, 0.0, 0.0]])
     with pytest.raises(ValueError, match="collinear"):
         estimate_pose(line + 1.0, line)
+    # collinear to 1e-13 of their extent, at a large scale: still refused (a relative test)
+    big = np.array([[0.0, 0.0, 0.0], [1e3, 0.0, 0.0], [3e3, 1e-10, 0.0]])
+    with pytest.raises(ValueError, match="collinear"):
+        estimate_pose(big + 1.0, big)
     # nearly collinear at a small scale is still a plane: solved
     small = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0]])
     R = euler_to_matrix(np.array([0.2, 0.1, -0.1]))

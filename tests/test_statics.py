@@ -64,6 +64,21 @@ def test_equilibrium_basis_maps_forces_to_the_wrench_and_spans_its_null_space() 
     np.testing.assert_allclose(got.ravel(), A_pinv @ w[0], atol=1e-10)
 
 
+def test_the_equilibrium_map_on_uneven_ground() -> None:
+    """Feet at different heights: the moment rows use every component of ρ = P − P̄."""
+    rng = np.random.default_rng(12)
+    feet = STANCE.feet_world + np.column_stack([np.zeros((6, 2)), rng.uniform(-0.03, 0.03, 6)])
+    A, A_pinv, N = equilibrium_basis(feet)
+    f = rng.normal(size=(6, 3))
+    rho = feet - feet.mean(axis=0)
+    np.testing.assert_allclose(A @ f.ravel(), np.concatenate([f.sum(0), np.cross(rho, f).sum(0)]))
+    np.testing.assert_allclose(A @ N, 0.0, atol=1e-12)
+    c = feet.mean(axis=0) + [0.0, 0.01, 0.12]
+    F, M = f.sum(0), np.cross(feet - c, f).sum(0)
+    got = foot_forces_min_norm(feet, c[None], PHX.mass, force=F[None], moment=M[None])[0]
+    np.testing.assert_allclose(got.ravel(), A_pinv @ A @ f.ravel(), atol=1e-10)
+
+
 def test_collinear_feet_lose_one_rank() -> None:
     """Feet on a line cannot resist a moment about it: rank 5, a null space of 3m − 5."""
     feet = np.array([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.25, 0.0, 0.0], [0.4, 0.0, 0.0]])
