@@ -83,6 +83,15 @@ def test_its_own_ratios_are_the_verifiers() -> None:
     assert used["velocity"] == pytest.approx(rep["joint_velocity"].worst.ratio, rel=1e-9)
     assert used["acceleration"] == pytest.approx(rep["joint_acceleration"].worst.ratio, rel=1e-9)
     assert 0.95 < used["torque"] <= 1.0  # the torque limit nearly binds
+    assert used["torque_speed"] == pytest.approx(rep["torque_speed"].worst.ratio, rel=1e-9)
+
+
+def test_toppra_with_its_budget_spent_before_any_round() -> None:
+    import time
+
+    out = get_backend("toppra").solve(PlanningProblem.create(PHX, E), time.perf_counter() - 1.0)
+    assert out.status == Status.BUDGET_EXCEEDED and out.motion is None
+    assert out.message == "budget ran out after 0 TOPP-RA rounds"
 
 
 def test_the_phase_plane_velocity_curve_is_the_velocity_limits_over_the_path_speed() -> None:
@@ -136,3 +145,61 @@ def test_ruckig_reaches_a_goal_behind_or_below(dp) -> None:
     mid = res.motion(np.array([0.5 * res.duration]))
     assert np.all(np.sign(mid.position[0] - PHX.default_body_position)[np.array(dp) != 0]
                   == np.sign(np.array(dp))[np.array(dp) != 0])  # fmt: skip
+
+
+def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> None:
+    """Velocity limits per posture coordinate, c_v w: the worst joint over the segment, moved
+    by every coordinate at its limit at once, is exactly at its own velocity limit (and
+    acceleration at RESERVE of it)."""
+    from planners.backends import ruckig as rb
+
+    pr = PlanningProblem.create(PHX, E, goal_position=PHX.default_body_position + [0.01, 0, 0])
+    x0 = np.concatenate([np.zeros(3), PHX.default_body_position])
+    x1 = np.concatenate([E, pr.goal.position])
+    jerk = pr.limits.acceleration / 0.05
+    lims = rb._posture_limits(pr, x0, np.zeros(6), x1, 6, jerk)
+    s = np.linspace(0.0, 1.0, rb.N_REGION)[:, None]
+    Jx = np.abs(rb._unit_rates(pr, x0 + (x1 - x0) * s, 6))  # (k, d, dof)
+    m = pr.stance.n
+    v_joint = np.minimum(np.tile(pr.limits.velocity, m), np.inf)
+    tau = rb._region_torques(pr, x0, x1, 6)
+    w0, stall = np.tile(pr.limits.omega_no_load, m), np.tile(pr.limits.tau_stall, m)
+    v_joint = np.minimum(v_joint, w0 * (1.0 - tau / stall))
+    use_v = np.nanmax(np.einsum("kdj,d->kj", Jx, lims["velocity"]) / v_joint)
+    assert use_v == pytest.approx(1.0, rel=1e-12)
+    a_joint = np.tile(pr.limits.acceleration, m)
+    use_a = np.nanmax(np.einsum("kdj,d->kj", Jx, lims["acceleration"]) / a_joint)
+    assert use_a == pytest.approx(rb.RESERVE["acceleration"], rel=1e-12)
+    use_j = np.nanmax(np.einsum("kdj,d->kj", Jx, lims["jerk"]) / np.tile(jerk, m))
+    assert use_j == pytest.approx(rb.RESERVE["jerk"], rel=1e-12)
+    # the weights follow the distance to go (plus the start rate): proportional to |x1 − x0|
+    moved = np.abs(x1 - x0) > 0
+    ratio = lims["velocity"][moved] / np.abs(x1 - x0)[moved]
+    np.testing.assert_allclose(ratio, ratio[0], rtol=1e-12)
+    # a coordinate that does not move keeps a tiny limit (1e-6 of the largest weight)
+    np.testing.assert_allclose(lims["velocity"][~moved], 1e-6 * ratio[0] * np.abs(x1 - x0).max())
+
+
+def test_ruckig_rate_ratios_are_the_verifiers() -> None:
+    from planners.backends import ruckig as rb
+
+    pr = PlanningProblem.create(PHX, E)
+    out = get_backend("ruckig").solve(pr, float("inf"))
+    assert out.status == Status.OK
+    profile = out.motion.profile
+    used = rb._rate_ratios(pr, profile, 3)
+    rep = verify(PHX, pr.stance, out.motion(verification_grid(profile.duration)), pr.limits)
+    assert used["velocity"] == pytest.approx(
+        max(rep["joint_velocity"].worst.ratio, rep["torque_speed"].worst.ratio), rel=1e-9
+    )
+    assert used["acceleration"] >= rep["joint_acceleration"].worst.ratio * (1 - 1e-12)
+    assert 0.97 <= max(used.values()) <= 1.0  # scaled until the binding limit is used to 98 %
+
+
+def test_ruckig_null_move_from_a_tilted_pose() -> None:
+    tilted = np.radians([2.0, -3.0, 1.0])
+    from planners.planning import BodyState
+
+    st = BodyState(position=PHX.default_body_position, euler=tilted)
+    res = plan(PlanningProblem.create(PHX, tilted, start=st), "ruckig")
+    assert res.status == Status.OK and res.details["null_move"]

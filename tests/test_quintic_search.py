@@ -100,3 +100,26 @@ def test_general_quintic_meets_its_six_boundary_conditions(seed: int) -> None:
     x, xd, xdd = general_quintic(x0, v0, a0, x1, T, tm)
     np.testing.assert_allclose(xd[1], (x[2] - x[0]) / (2 * h), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(xdd[1], (xd[2] - xd[0]) / (2 * h), rtol=1e-6, atol=1e-6)
+
+
+def test_iterative_search_with_a_jerk_limit_agrees_with_the_closed_form() -> None:
+    from planners.limits import Limits
+
+    lim = Limits.from_robot(PHX, jerk=np.full(3, 150.0))
+    T_cf = plan(PlanningProblem.create(PHX, G, limits=lim)).details["T"]
+    res = plan(PlanningProblem.create(PHX, G, limits=lim, t_search="iterative",
+                                      iterative_step=0.01))  # fmt: skip
+    assert res.status == Status.OK
+    assert T_cf - 1e-9 <= res.details["T"] < T_cf + 0.01 + 1e-9
+
+
+def test_a_stall_torque_below_the_torque_at_rest_is_too_tight() -> None:
+    """The torque-speed line at q̇ = 0 is τ_stall: under the static torque, no T helps, even
+    with a generous torque limit."""
+    from planners.limits import Limits
+
+    lim = Limits.from_robot(PHX, torque=np.full(3, 50.0), tau_stall=np.full(3, 0.05))
+    res = plan(PlanningProblem.create(PHX, G, limits=lim))
+    assert res.status == Status.LIMITS_TOO_TIGHT
+    r = res.details["bounds"]["torque_at_rest"]
+    assert r["limit_nm"] == pytest.approx(0.05) and abs(r["value_nm"]) > 0.05
