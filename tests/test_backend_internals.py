@@ -203,3 +203,31 @@ def test_ruckig_null_move_from_a_tilted_pose() -> None:
     st = BodyState(position=PHX.default_body_position, euler=tilted)
     res = plan(PlanningProblem.create(PHX, tilted, start=st), "ruckig")
     assert res.status == Status.OK and res.details["null_move"]
+
+
+def test_the_speed_line_rounds_stop_when_relinearising_gains_nothing() -> None:
+    lim = Limits.from_robot(PHX, omega_no_load=np.full(3, 2.0))  # the line binds, ≥ 99 %
+    out = _toppra(PlanningProblem.create(PHX, E, limits=lim))
+    log = out.details["round_log"]
+    assert out.status == Status.OK and len(log) == 2  # the second round gains < 1e-4 T: stop
+    assert log[1]["T"] == pytest.approx(log[0]["T"], rel=1e-4)
+
+
+def test_a_torque_limit_without_a_speed_line_is_a_constraint_from_the_first_round() -> None:
+    pr0 = PlanningProblem.create(PHX, E)
+    at_rest = path_derivatives(pr0, straight_path(pr0), np.linspace(0, 1, 401)).tau
+    lim = Limits.from_robot(
+        PHX,
+        torque=1.05 * np.abs(at_rest).max(axis=(0, 1)),
+        acceleration=np.full(3, 1e3),
+        velocity=np.full(3, 50.0),
+        omega_no_load=np.full(3, np.inf),
+    )  # only the torque can bind
+    pr = PlanningProblem.create(PHX, E, limits=lim)
+    out = _toppra(pr)
+    assert out.status == Status.OK
+    first = out.details["round_log"][0]
+    # constrained at the gridpoints from the first round: over only between them, by < 2 %
+    assert first["overshoot"].get("torque", 1.0) < 1.02
+    jp = tb.joint_path(pr, straight_path(pr))
+    assert 0.99 <= tb._ratios(jp, lim, out.motion.profile)["torque"] <= 1.0
