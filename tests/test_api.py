@@ -338,8 +338,9 @@ def test_toppra_through_the_api(api) -> None:
 
 
 def test_optimal_through_the_api(api) -> None:
+    # 12 nodes: the worker's cold NLP build fits the 30 s budget cap even on a loaded machine
     body = {"goal": GOAL, "backend": "optimal", "output": "none",
-            "options": {"objective": "min_energy", "budget_s": 30}}  # fmt: skip
+            "options": {"objective": "min_energy", "nodes": 12, "budget_s": 30}}  # fmt: skip
     r = api.post("/v1/plan", json=body)
     out = r.json()
     assert r.status_code == 200 and out["status"] == "ok", out
