@@ -107,6 +107,7 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_backend_internals.py",
     ],
     "planners/backends/optimal.py": [
+        "tests/test_optimal_rows.py",
         "tests/test_optimal.py",
     ],
 }
