@@ -110,3 +110,18 @@ def test_torque_speed_reach_and_stability_rows(rows) -> None:
     com = traj.position + traj.R @ PHX.com
     margin = pr.stance.stability_margin(com)
     np.testing.assert_allclose(stab[:N], margin - lim.min_stability_margin, atol=1e-9)
+
+
+def test_singularity_rows_are_the_manipulability_floor(rows) -> None:
+    """r² (1 − A²) − (floor Σl)² = (Σl)² (w² − floor²), w the verifier's normalised
+    manipulability."""
+    from planners.kinematics import normalised_manipulability
+
+    pr, traj, by_label = rows
+    L = PHX.link_lengths
+    w = normalised_manipulability(traj.q, L)
+    floor = pr.limits.manipulability_floor
+    assert floor > 0
+    for li, leg in enumerate(pr.stance.support):
+        want = L.sum() ** 2 * (w[:, li] ** 2 - floor**2)
+        np.testing.assert_allclose(_node(by_label, f"{leg} singularity floor"), want, atol=1e-12)
