@@ -128,4 +128,7 @@ def test_jumps_of_an_all_nan_trajectory() -> None:
         PHX, np.zeros(3), goal_position=PHX.default_body_position + [0.5, 0, 0]
     )
     out = get_backend("step").solve(pr, float("inf"))
-    assert out.details["max_velocity_jump"] is None or np.isfinite(out.details["max_velocity_jump"])
+    # every rate after the jump is NaN (unreachable): no jump can be measured, and none is made up
+    assert np.isnan(out.trajectory.qd[1:]).all()
+    assert (out.details["max_velocity_jump"], out.details["at_time"], out.details["joint"]) == (
+        None, None, None)  # fmt: skip

@@ -113,7 +113,13 @@ def test_unreachable_samples_are_nan_and_the_rest_exact() -> None:
     assert head.reachable.all()
     np.testing.assert_allclose(tr.qd[:k], head.trajectory.qd, atol=1e-12)
     np.testing.assert_allclose(tr.qdd[:k], head.trajectory.qdd, atol=1e-9)
-    # on the reachable legs of the partly unreachable samples too
-    both = ok[k:]
-    full = map_body_motion(PHX, STANCE, t, position, velocity, acceleration, R, z, z)
-    np.testing.assert_array_equal(full.trajectory.qd[k:][both], tr.qd[k:][both])
+    # on the reachable legs of the partly unreachable samples too: J q̇ = the foot's body rate
+    from planners.kinematics import jacobian
+    from planners.pose import foot_rate_body
+
+    idx = STANCE.leg_index
+    J = jacobian(np.nan_to_num(tr.q), PHX.link_lengths, PHX.eta[idx])
+    rate = foot_rate_body(R, z, velocity, position, STANCE.feet_world)
+    part = ok & ~ok.all(axis=1, keepdims=True)  # reachable legs of samples with an unreachable one
+    assert part.any()
+    np.testing.assert_allclose(np.einsum("nmij,nmj->nmi", J, tr.qd)[part], rate[part], atol=1e-12)
