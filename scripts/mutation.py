@@ -145,6 +145,11 @@ def _is_signature_star(source: list[str], start: tuple[int, int]) -> bool:
     )
 
 
+def _cosmic_ray(verb: str, config: Path, session: Path, work: Path, env: dict) -> None:
+    subprocess.run(["cosmic-ray", verb, str(config), str(session)], cwd=work, check=True,
+                   env=env, capture_output=True)  # fmt: skip
+
+
 def _copy_tree(dest: Path) -> None:
     files = subprocess.run(
         ["git", "ls-files", "-co", "--exclude-standard"],
@@ -181,13 +186,7 @@ def _run_target(target: str, tests: list[str], seed: int, per_file: int, timeout
         session = work / "session.sqlite"
         env = {**os.environ, "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1", "PYTHONHASHSEED": "0"}
         env["PYTHONPATH"] = str(work)
-        subprocess.run(
-            ["cosmic-ray", "init", str(config), str(session)],
-            cwd=work,
-            check=True,
-            env=env,
-            capture_output=True,
-        )
+        _cosmic_ray("init", config, session, work, env)
         with use_db(str(session), WorkDB.Mode.open) as db:
             source = (work / target).read_text().splitlines()
             items = sorted(
@@ -211,13 +210,7 @@ def _run_target(target: str, tests: list[str], seed: int, per_file: int, timeout
                 f"{target}: the tests fail on the unmutated code:\n{baseline.stdout}"
             )
         t0 = time.monotonic()
-        subprocess.run(
-            ["cosmic-ray", "exec", str(config), str(session)],
-            cwd=work,
-            check=True,
-            env=env,
-            capture_output=True,
-        )
+        _cosmic_ray("exec", config, session, work, env)
         survivors: list[dict[str, Any]] = []
         run = killed = 0
         with use_db(str(session), WorkDB.Mode.open) as db:
