@@ -323,8 +323,8 @@ def _order(objective: str, jerk_limited: bool, dy: int) -> int:
     """The integrator's order: acceleration controls (2, the steps of a bang-bang profile, as in
     time-optimal path parameterisation) for ``min_time`` on the straight path (``dy`` = 1)
     without a jerk limit, else jerk (3). The free pose keeps jerk controls: acceleration
-    controls check every interval at both ends, which doubled its solve time (measured: 2.2×,
-    for T 2.5 % shorter on the bench case)."""
+    controls check every interval at both ends, twice the constraint rows of 3–6 coordinates,
+    too slow for a request's budget there."""
     return 2 if objective == "min_time" and not jerk_limited and dy == 1 else 3
 
 
@@ -667,15 +667,13 @@ def _params(
 
 
 def _var_bounds(nlp: _Nlp, y_start: np.ndarray, y_goal: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Start state ``y_start (3 dy,)`` = (y, ẏ, ÿ) and the goal at rest fixed; with
-    acceleration controls, a start that accelerates fixes the first interval's control."""
+    """Start state ``y_start (3 dy,)`` = (y, ẏ, ÿ) and the goal at rest fixed. Acceleration
+    controls run only on the straight path, which starts at rest: their state is (y, ẏ)."""
     dy, N, o = nlp.n_y, nlp.N, nlp.order
     n_Y = o * dy * (N + 1)
     n = n_Y + dy * N + (1 if nlp.free_time else 0) + nlp.n_z * (N + 1)
     lbx, ubx = np.full(n, -np.inf), np.full(n, np.inf)
     lbx[: o * dy] = ubx[: o * dy] = y_start[: o * dy]
-    if o == 2 and np.any(y_start[2 * dy :]):
-        lbx[n_Y : n_Y + dy] = ubx[n_Y : n_Y + dy] = y_start[2 * dy :]
     end = np.concatenate([y_goal, np.zeros((o - 1) * dy)])
     lbx[n_Y - o * dy : n_Y] = ubx[n_Y - o * dy : n_Y] = end
     if nlp.free_time:
