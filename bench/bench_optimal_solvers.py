@@ -14,9 +14,11 @@ the same functions to another plugin:
   ``structure_detection = auto`` needs; ``min_time``'s free T is not a stage variable, so fatrop
   runs ``min_jerk`` only.
 
-Per solver: cold build, warm back-end time p50 (one request of the same structure, the
-tightening rounds included), the time inside the solver, iterations, the objective value and
-the largest joint-angle difference from the shipped solver's plan on the verifier's grid.
+Per solver: the cold first request (NLP build included), warm back-end time p50 (one request of
+the same structure, the tightening rounds included), the time inside the solver and the share
+of it spent evaluating derivatives (the solver's own timers, last solve), iterations, the
+objective value and the largest joint-angle difference from the shipped solver's plan on the
+verifier's grid.
 """
 
 from __future__ import annotations
@@ -146,10 +148,15 @@ def main() -> None:
             finally:
                 ca.nlpsol = _REAL_NLPSOL
             log = out.details.get("round_log", [])
+            solver = next(iter(optimal._CACHE.values())).solver
+            st = (solver.solver if isinstance(solver, _Reordered) else solver).stats()
+            deriv = sum(v for k, v in st.items() if k.startswith(("t_wall_nlp_jac",
+                        "t_wall_nlp_hess", "t_wall_nlp_grad")))  # fmt: skip
             row: dict[str, Any] = {
                 "objective": objective, "solver": variant, "status": out.status.value,
-                "build s": out.details.get("build_s"), "cold s": cold, "warm p50 ms": p50 * 1e3,
+                "cold s": cold, "warm p50 ms": p50 * 1e3,
                 "in solver ms": sum(r["solve_s"] for r in log) * 1e3,
+                "derivatives %": 100 * deriv / log[-1]["solve_s"] if log else None,
                 "iterations": sum(r["iterations"] for r in log), "rounds": len(log),
                 "objective value": out.details.get("objective_value"), "T s": out.duration,
             }  # fmt: skip
