@@ -34,6 +34,11 @@ def _figures(res, pr) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument(
+        "--objectives",
+        default="min_jerk,min_energy,min_time,min_time_path",
+        help="comma-separated; min_time_path is min_time with follow_path",
+    )
     args = ap.parse_args()
     _common.pin_one_core()
     robot = get_preset("phantomx")
@@ -44,8 +49,13 @@ def main() -> None:
         res = plan(base, name)
         rows.append({"plan": name, "status": res.status.value, **_figures(res, base)})
     backend = get_backend("optimal")
-    for objective, extra in (("min_jerk", {}), ("min_energy", {}), ("min_time", {}),
-                             ("min_time", {"follow_path": True})):  # fmt: skip
+    cases = {
+        "min_jerk": ("min_jerk", {}),
+        "min_energy": ("min_energy", {}),
+        "min_time": ("min_time", {}),
+        "min_time_path": ("min_time", {"follow_path": True}),
+    }
+    for objective, extra in (cases[c] for c in args.objectives.split(",")):
         pr = PlanningProblem.create(robot, goal, objective=objective, budget_s=120.0, **extra)
         optimal._CACHE.clear()
         t0 = time.perf_counter()
@@ -61,6 +71,7 @@ def main() -> None:
             "plan": f"optimal {label}", "status": res.status.value, **_figures(res, pr),
             "build s": build, "cold s": cold, "warm p50 ms": p50 * 1e3, "warm p95 ms": p95 * 1e3,
             "iterations": res.details.get("iterations"), "rounds": res.details.get("rounds"),
+            "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
         })  # fmt: skip
     _common.report("optimal", rows)
     print("target: warm min_jerk p50 <= 30 ms on one core (N = 40)")

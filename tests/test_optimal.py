@@ -53,8 +53,10 @@ def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
     dq = np.abs(res.motion(t).q - rq.motion(t).q)
     assert dq.max() <= 1e-3, dq.max()
     assert dq.max() > 0  # a real solve, not the warm start handed back
-    assert res.details["objective"] == "min_jerk" and res.details["ipopt_status"] in (
-        "Solve_Succeeded", "Solved_To_Acceptable_Level")  # fmt: skip
+    # at the quintic's minimum T one acceleration row binds: the active-set path, not Ipopt
+    assert res.details["objective"] == "min_jerk" and res.details["ipopt_status"] == "not_run"
+    assert [r["solver"] for r in res.details["round_log"]] == ["active_set"]
+    assert res.details["iterations"] > 1
     # the NLP's own torques (its copper loss at the nodes) are the verifier's, to O(h²)
     dense = trajectory_metrics(PHX, pr.stance, _dense(res), pr.limits).copper_loss
     assert res.details["copper_loss_nodes"] == pytest.approx(dense, rel=2e-3)
@@ -133,8 +135,8 @@ def test_a_goal_outside_the_workspace_is_infeasible_with_what_fails() -> None:
 
 
 def test_a_budget_too_small_to_converge(quintic) -> None:
-    plan(PlanningProblem.create(PHX, G, objective="min_jerk"), "optimal")  # cached
-    pr = PlanningProblem.create(PHX, G, objective="min_jerk", budget_s=0.03)
+    plan(PlanningProblem.create(PHX, G, objective="min_energy"), "optimal")  # cached
+    pr = PlanningProblem.create(PHX, G, objective="min_energy", budget_s=0.05)
     res = plan(pr, "optimal")
     assert res.status == Status.BUDGET_EXCEEDED and res.trajectory is None, res.message
     assert res.compute_time < 1.0  # the budget is honoured, not the solve finished first
@@ -198,3 +200,77 @@ def test_ipopt_statuses_become_statuses(ipopt, status) -> None:
         assert "RF.femur velocity limit at node 3" in out.message and ipopt in out.message
     elif status == Status.SOLVER_FAILED:
         assert out.message == f"Ipopt: {ipopt}"
+
+
+def _ipopt_only(monkeypatch):
+    from planners.backends import optimal
+
+    monkeypatch.setattr(optimal, "_active_set", lambda *a, **k: None)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "binding",  # at the quintic's T: one acceleration row binds
+        "slack",  # longer: the relaxation, one linear solve
+        "moving",  # from a moving start (the start state's drift)
+        "path",  # follow_path: one coordinate, B a column
+    ],
+)
+def test_the_active_set_path_is_ipopts_optimum(quintic, monkeypatch, case) -> None:
+    """min_jerk's active-set SQP returns the NLP's optimum: Ipopt's, to its tolerance."""
+    _, rq = quintic
+    T = rq.duration
+    kw: dict = {"objective": "min_jerk", "budget_s": 60.0, "duration": T}
+    goal = G
+    if case == "slack":
+        kw["duration"] = 0.6
+    elif case == "moving":
+        kw.update(start=rq.state_at(0.2), duration=0.6)
+        goal = np.radians([-2.0, 4.0, 3.0])
+    elif case == "path":
+        kw["follow_path"] = True
+    pr = PlanningProblem.create(PHX, goal, **kw)
+    fast = plan(pr, "optimal")
+    _passes_verifier(fast, pr)
+    assert {r["solver"] for r in fast.details["round_log"]} == {"active_set"}
+    assert (fast.details["iterations"] == 1) == (case == "slack"), fast.details["round_log"]
+    _ipopt_only(monkeypatch)
+    ref = plan(pr, "optimal")
+    assert ref.details["round_log"][0]["solver"] == "ipopt"
+    t = np.linspace(0.0, T, 101) * kw["duration"] / T
+    dq = np.abs(fast.motion(t).q - ref.motion(t).q).max()
+    assert dq <= 1e-6, dq
+    # the same objective to Ipopt's tolerance; the active set holds rows 1e-7 inside
+    f, f_ref = fast.details["objective_value"], ref.details["objective_value"]
+    assert abs(f - f_ref) <= 1e-6 * abs(f_ref), (f, f_ref)
+
+
+def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
+    """Out of iterations, or past the deadline, the active set gives up and Ipopt decides."""
+    from planners.backends import optimal
+
+    _, rq = quintic
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", duration=rq.duration)
+    monkeypatch.setattr(optimal, "ACTIVE_SET_ITERATIONS", 1)  # a row binds: 1 is not enough
+    res = plan(pr, "optimal")
+    _passes_verifier(res, pr)
+    assert [r["solver"] for r in res.details["round_log"]] == ["ipopt"]
+    assert res.details["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    monkeypatch.setattr(optimal, "ACTIVE_SET_ITERATIONS", 20)
+    nlp = next(v for k, v in optimal._CACHE.items() if k[3] == "min_jerk" and k[1] == 3)
+    d = 3
+    scale = dict.fromkeys(optimal.SCALES, 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    args = (np.zeros(3 * d), G, rq.duration)
+    p = optimal._params(pr, nlp, np.zeros(d), np.eye(d), *args, scale, extra)
+    assert optimal._active_set(nlp, p, *args, time.perf_counter() - 1.0) is None
+    w, f, its = optimal._active_set(nlp, p, *args, time.perf_counter() + 60.0)
+    assert its > 1
+    g = np.asarray(nlp.g_fn(w, p)[0]).ravel()
+    assert np.all(g >= nlp.lbg - 1e-12) and np.all(g <= nlp.ubg + 1e-12)
+    # the binding row sits ACTIVE_SET_BACKOFF inside its bound, no closer and no further
+    inner = g[nlp.lbg != nlp.ubg]
+    lo, hi = nlp.lbg[nlp.lbg != nlp.ubg], nlp.ubg[nlp.lbg != nlp.ubg]
+    gap = np.min(np.minimum(inner - lo, hi - inner))
+    assert gap == pytest.approx(optimal.ACTIVE_SET_BACKOFF, rel=1e-3), gap

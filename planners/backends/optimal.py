@@ -34,7 +34,10 @@ centroid: a body rotation of 1 rad moves a foot by about ℓ):
 
 **Solver.** The NLP is built once per structure (N, pose dimension, follow_path, objective,
 support set, robot, which limits are finite) and cached per process; start, goal, feet, limits
-and T are parameters. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the remaining
+and T are parameters. ``min_jerk`` first tries an exact active-set path (:func:`_active_set`:
+the relaxation without node rows, then a primal active-set SQP on the rows that bind), whose
+fixed point is a KKT point of the same NLP; Ipopt takes over where it does not converge.
+Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the remaining
 budget, warm-started from the quintic; one solve at a time per process (a lock: MUMPS is not
 thread-safe). Ipopt's status becomes a status: converged → the verifier decides; infeasible →
 ``infeasible`` naming the constraint with the largest multiplier; CPU time → ``budget_exceeded``;
@@ -80,6 +83,9 @@ REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
 REG_TIME = 1e-4  # … and in min_time
 T_BOUNDS = (1e-3, 60.0)  # s, min_time
 BIG = 1e9  # stands for an infinite limit inside the NLP
+ACTIVE_SET_ITERATIONS = 20  # min_jerk's active-set SQP, before Ipopt
+ACTIVE_SET_TOL = 1e-9  # its relative step at convergence
+ACTIVE_SET_BACKOFF = 1e-7  # its active rows' distance inside their bound (rows are scaled to ±1)
 SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
 _EXTRA_OPTS: dict[str, Any] = {}  # extra Ipopt options for experiments (bench), none by default
 _LOCK = threading.Lock()  # one Ipopt solve per process at a time
@@ -108,6 +114,9 @@ class _Nlp:
     stop: Any  # the iteration callback that ends a solve at the deadline
     layout: _Layout
     order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
+    g_fn: Any = None  # (w, p) → (g, J): every row and the objective (active-set path)
+    node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
+    n_rows: int = 0  # constraint rows per node
 
 
 def _casadi() -> Any:
@@ -182,25 +191,38 @@ class OptimalBackend:
                                      f"budget ran out after {len(rounds)} solves",
                                      {**details, "round_log": rounds})  # fmt: skip
             p = _params(problem, nlp, x0, B, y_start, y_goal, T_ref, scale, extra)
-            lbx, ubx = _var_bounds(nlp, y_start, y_goal)
-            args: dict[str, Any] = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-            if lam is not None:
-                args.update(lam_x0=lam[0], lam_g0=lam[1])
-            with _LOCK:
-                solver = nlp.solver
-                t0 = time.perf_counter()
-                nlp.stop.deadline = deadline  # Ipopt stops at its next iteration past it
-                sol = solver(**args)
-                stats = solver.stats()
-                solve_s = time.perf_counter() - t0
-            ipopt = str(stats.get("return_status", "unknown"))
-            w = np.asarray(sol["x"]).ravel()
-            rounds.append({"ipopt": ipopt, "iterations": int(stats.get("iter_count", -1)),
-                           "solve_s": solve_s, "scale": dict(scale),
-                           "extra": dict(extra)})  # fmt: skip
-            bad = _ipopt_status(ipopt, nlp, np.asarray(sol["lam_g"]).ravel(), details, rounds)
-            if bad is not None:
-                return bad
+            t0 = time.perf_counter()
+            fast = _active_set(nlp, p, y_start, y_goal, T_ref, deadline)
+            if fast is not None:  # a KKT point of the NLP: Ipopt not needed
+                w, f_opt, its = fast
+                ipopt = "not_run"
+                rounds.append({"solver": "active_set", "ipopt": ipopt, "iterations": its,
+                               "solve_s": time.perf_counter() - t0, "scale": dict(scale),
+                               "extra": dict(extra)})  # fmt: skip
+            else:
+                lbx, ubx = _var_bounds(nlp, y_start, y_goal)
+                args: dict[str, Any] = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg,
+                                            ubg=nlp.ubg)  # fmt: skip
+                if lam is not None:
+                    args.update(lam_x0=lam[0], lam_g0=lam[1])
+                with _LOCK:
+                    solver = nlp.solver
+                    t0 = time.perf_counter()
+                    nlp.stop.deadline = deadline  # Ipopt stops at its next iteration past it
+                    sol = solver(**args)
+                    stats = solver.stats()
+                    solve_s = time.perf_counter() - t0
+                ipopt = str(stats.get("return_status", "unknown"))
+                w, f_opt = np.asarray(sol["x"]).ravel(), float(sol["f"])
+                rounds.append({"solver": "ipopt", "ipopt": ipopt,
+                               "iterations": int(stats.get("iter_count", -1)),
+                               "solve_s": solve_s, "scale": dict(scale),
+                               "extra": dict(extra)})  # fmt: skip
+                lam_g = np.asarray(sol["lam_g"]).ravel()
+                bad = _ipopt_status(ipopt, nlp, lam_g, details, rounds)
+                if bad is not None:
+                    return bad
+                lam = (np.asarray(sol["lam_x"]).ravel(), lam_g)
             motion = _Motion(problem, nlp, w, x0, B, d, T_ref)
             n_breaks = N - 1 if nlp.order == 2 else 0
             dense = motion(verification_grid(motion.T, n_breaks))
@@ -209,11 +231,11 @@ class OptimalBackend:
             rounds[-1].update(T=motion.T, overshoot=over)
             if not over or len(rounds) >= MAX_ROUNDS:
                 break
-            w0, lam = w, (np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+            w0 = w
         energy = float(nlp.energy_fn(w, p))
         details.update(T=motion.T, rounds=len(rounds), round_log=rounds, ipopt_status=ipopt,
                        iterations=sum(r["iterations"] for r in rounds),
-                       objective_value=float(sol["f"]), copper_loss_nodes=energy)  # fmt: skip
+                       objective_value=f_opt, copper_loss_nodes=energy)  # fmt: skip
         message = ""
         if not rep.feasible:  # plan() reports it infeasible, with the verifier's reasons
             message = f"a limit was still exceeded after {len(rounds)} tightening rounds"
@@ -544,9 +566,17 @@ def _build(problem: PlanningProblem, d: int, dy: int, objective: str) -> _Nlp:
     }  # fmt: skip
     solver = ca.nlpsol("optimal", "ipopt", {"x": w, "p": p, "f": J, "g": g}, opts)
     energy_fn = ca.Function("energy", [w, p], [copper])
+    g_fn = node_jac = None
+    if objective == "min_jerk" and order == 3:
+        g_fn = ca.Function("g", [w, p], [g, J])
+        node_jac = ca.Function(
+            "node_jac",
+            [ys, yds, ydds, us, p],
+            [ca.jacobian(ca.vertcat(*rows), ca.vertcat(ys, yds, ydds, us))],
+        )
     return _Nlp(solver, ["dynamics"] * n_dyn + node_labels, lbg, ubg, dy, nz, N,
                 objective == "min_time", time.perf_counter() - t_build, energy_fn, stop,
-                P, order)  # fmt: skip
+                P, order, g_fn, node_jac, len(rows))  # fmt: skip
 
 
 def _deadline_callback(ca: Any, nx: int, ng: int, npar: int) -> Any:
@@ -698,6 +728,108 @@ def _warm_start(nlp: _Nlp, y_start: np.ndarray, y_goal: np.ndarray, T: float) ->
     parts = [Y.ravel(), U.ravel()] + ([np.array([T])] if nlp.free_time else [])
     parts += [np.zeros(nlp.n_z * (N + 1))]
     return np.concatenate(parts)
+
+
+def _active_set(
+    nlp: _Nlp,
+    p: np.ndarray,
+    y_start: np.ndarray,
+    y_goal: np.ndarray,
+    T: float,
+    deadline: float,
+) -> tuple[np.ndarray, float, int] | None:
+    """``min_jerk`` by a primal active-set SQP on its few binding rows, before Ipopt.
+
+    With the states eliminated, the NLP is min Σ_k u_kᵀ H u_k (H = Bᵀ diag(wts)² B) over the
+    jerks U (N, dy), with the goal state linear in U and the node rows nonlinear. Its relaxation
+    (no node rows) is one linear solve; a relaxation's optimum that satisfies every row is the
+    NLP's optimum (the cost is convex and the dynamics linear, so the global one). Otherwise the
+    violated rows join the active set, held at their bound by their linearisation (each row's
+    gradient from its node's Jacobian), rows whose multiplier has the wrong sign leave, and the
+    equality-constrained QP is solved again: a fixed point (feasible, multipliers of the right
+    sign, step ≈ 0) satisfies the NLP's KKT conditions; ignoring the rows' curvature only slows
+    convergence. Returns ``(w, objective, iterations)``, or None for Ipopt to decide: not
+    ``min_jerk`` with jerk controls, no convergence in ``ACTIVE_SET_ITERATIONS`` or by the
+    deadline, or a degenerate active set.
+    """
+    if nlp.g_fn is None:
+        return None
+    dy, N = nlp.n_y, nlp.N
+    h = T / N
+    n_dyn = 3 * dy * N
+    s0 = y_start.reshape(3, dy)  # rows y, ẏ, ÿ
+    k = np.arange(N + 1)[:, None]  # node
+    j = np.arange(N)[None, :]  # interval
+    tau = (k - 1 - j) * h  # time from the end of interval j to node k
+    # (3, N+1, N): the node states per unit jerk in each interval
+    S = np.stack([h**3 / 6 + tau * h**2 / 2 + tau**2 * h / 2, h**2 / 2 + tau * h,
+                  np.full_like(tau, h)]) * (k > j)  # fmt: skip
+    tk = k * h  # (N+1, 1)
+    drift = np.stack([s0[0] + tk * s0[1] + tk**2 / 2 * s0[2], s0[1] + tk * s0[2],
+                      np.broadcast_to(s0[2], (N + 1, dy))])  # (3, N+1, dy)  # fmt: skip
+    goal = np.stack([y_goal, np.zeros(dy), np.zeros(dy)]) - drift[:, -1, :]  # (3, dy)
+    lay = nlp.layout
+    B = p[lay.slices["B"]].reshape(dy, -1).T  # (d, dy); stored column-major
+    H = np.kron(np.eye(N), B.T @ np.diag(p[lay.slices["weights"]] ** 2) @ B)  # (N dy, N dy)
+    eye = np.eye(dy)
+    A_goal = np.einsum("lj,cd->lcjd", S[:, -1, :], eye).reshape(3 * dy, N * dy)
+    lo, hi = nlp.lbg[n_dyn:], nlp.ubg[n_dyn:]
+    g = np.zeros(len(lo))
+    u = np.zeros((N, dy))
+    states = drift.copy()  # (3, N+1, dy) at u
+    # node row (index into g after the dynamics) → (its target, at its upper bound): a row is
+    # held ACTIVE_SET_BACKOFF inside its bound, as an interior point stays (the verifier's rule
+    # |value| ≤ limit has no tolerance)
+    active: dict[int, tuple[float, bool]] = {}
+    for it in range(1, ACTIVE_SET_ITERATIONS + 1):
+        if time.perf_counter() > deadline:
+            return None
+        # the QP: rows in ``active`` linearised at u and held at their bound
+        rows = np.array(sorted(active), dtype=int)
+        A_rows = np.zeros((len(rows), N * dy))
+        g_rows = np.zeros(len(rows))
+        for node in np.unique(rows // nlp.n_rows):
+            kk = min(node, N - 1)  # the last node's jerk is the last interval's
+            Jn = np.asarray(nlp.node_jac(states[0, node], states[1, node], states[2, node],
+                                         u[kk], p))  # (n_rows, 4 dy)  # fmt: skip
+            sel = rows // nlp.n_rows == node
+            Jr = Jn[rows[sel] % nlp.n_rows].reshape(-1, 4, dy)  # (r, [y ẏ ÿ u], dy)
+            grad = np.einsum("rlc,lj->rjc", Jr[:, :3], S[:, node, :])
+            grad[:, kk, :] += Jr[:, 3]
+            A_rows[sel] = grad.reshape(-1, N * dy)
+            g_rows[sel] = g[rows[sel]]
+        A = np.vstack([A_goal, A_rows])
+        b = np.concatenate([(goal - np.einsum("lj,jc->lc", S[:, -1, :], u)).ravel(),
+                            np.array([active[i][0] for i in rows]) - g_rows])  # fmt: skip
+        m = len(b)
+        K = np.block([[H, A.T], [A, np.zeros((m, m))]])
+        try:
+            sol = np.linalg.solve(K, np.concatenate([-H @ u.ravel(), b]))
+        except np.linalg.LinAlgError:
+            return None  # dependent active rows: Ipopt handles degeneracy
+        if not np.all(np.isfinite(sol)):
+            return None
+        du = sol[: N * dy].reshape(N, dy)
+        lam = sol[N * dy + 3 * dy :]  # ≥ 0 at an upper bound, ≤ 0 at a lower one
+        u = u + du
+        step = float(np.max(np.abs(du))) / max(float(np.max(np.abs(u))), 1e-300)
+        states = drift + S @ u
+        w = np.concatenate([states.transpose(1, 0, 2).reshape(N + 1, 3 * dy).ravel(),
+                            u.ravel()])  # fmt: skip
+        g_all, f = nlp.g_fn(w, p)
+        g = np.asarray(g_all).ravel()[n_dyn:]
+        violated = np.flatnonzero((g < lo) | (g > hi))
+        wrong = [int(i) for i, lam_i in zip(rows, lam, strict=True)
+                 if (lam_i < 0 if active[int(i)][1] else lam_i > 0)]  # fmt: skip
+        if not len(violated) and not wrong and (not len(rows) or step <= ACTIVE_SET_TOL):
+            return w, float(f), it
+        for i in wrong:
+            del active[i]
+        for i in violated:
+            upper = bool(g[i] > hi[i])
+            active[int(i)] = (hi[i] - ACTIVE_SET_BACKOFF if upper else lo[i] + ACTIVE_SET_BACKOFF,
+                              upper)  # fmt: skip
+    return None
 
 
 class _Motion:
