@@ -9,7 +9,7 @@ import pytest
 
 from planners import get_preset
 from planners.limits import Limits
-from planners.metrics import trajectory_metrics
+from planners.metrics import trajectory_metrics, trajectory_torques
 from planners.planning import (
     FieldError,
     PlanningProblem,
@@ -34,6 +34,12 @@ def _passes_verifier(res, pr) -> None:
     t = np.linspace(0.0, res.duration, 4001)
     rep = verify(pr.robot, pr.stance, res.motion(t), pr.limits)
     assert rep.feasible, rep.summary()
+
+
+def _node_tau2(res, pr, t):
+    """Σ τ² over the support joints at times t (n,), the verifier's torque model."""
+    tau = trajectory_torques(PHX, pr.stance, res.motion(t))
+    return np.sum(tau**2, axis=(1, 2))
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +69,18 @@ def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
     log = res.details["round_log"]
     assert all(0.0 < r["solve_s"] < res.compute_time for r in log)
     assert res.details["controls"] == "jerk"
+    # ... and exactly the trapezoid of the torques at the nodes (the active-set w is consistent)
+    N, h = pr.options.nodes, T / pr.options.nodes
+    tau2 = _node_tau2(res, pr, h * np.arange(N + 1))
+    wq = np.ones(N + 1)
+    wq[[0, -1]] = 0.5
+    assert res.details["copper_loss_nodes"] == pytest.approx(h * wq @ tau2, rel=1e-9)
+    # the objective: ∫ ‖jerk‖² / J_ref, J_ref the quintic's (720 ‖Δx‖² / T⁵; angles weighted 1)
+    u = res.motion.u  # (N, 3) the jerk per interval
+    J_ref = 720.0 * float(np.sum(G**2)) / T**5
+    assert res.details["objective_value"] == pytest.approx(h * np.sum(u**2) / J_ref, rel=1e-9)
+    out = get_backend("optimal").solve(pr, time.perf_counter() + 60.0)
+    assert out.n_breaks == 0  # jerk controls: a smooth plan, no declared steps
 
 
 def test_min_jerk_takes_the_quintic_T_without_a_duration(quintic) -> None:
@@ -100,6 +118,23 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
     assert abs(res.duration / T_toppra - 1.0) <= 0.02, (res.duration, T_toppra)
     out = get_backend("optimal").solve(pr, time.perf_counter() + 60.0)  # cached: the grid rule
     assert out.n_breaks == pr.options.nodes - 1
+    # copper at both ends of each interval (its own constant acceleration), trapezoid per interval
+    N, T = pr.options.nodes, res.duration
+    h = T / N
+    k = np.arange(N)
+    starts = _node_tau2(res, pr, h * k)
+    ends = _node_tau2(res, pr, h * (k + 1) - 1e-12 * T)
+    assert res.details["copper_loss_nodes"] == pytest.approx(h / 2 * (starts + ends).sum(),
+                                                             rel=1e-8)  # fmt: skip
+    # the objective: T / T_ref + REG_TIME Σ ‖Δu‖² / h / J_ref (the jerk of the steps)
+    from planners.backends.optimal import REG_TIME
+
+    T_ref = res.details["T_reference"]
+    du = np.diff(res.motion.ydd[:-1, 0])  # the steps of σ̈ between intervals
+    J_ref = 720.0 * float(np.sum(G**2)) / T_ref**5
+    reg = float(np.sum(G**2)) * np.sum(du**2) / h / J_ref
+    assert res.details["objective_value"] == pytest.approx(T / T_ref + REG_TIME * reg, rel=1e-9)
+    assert REG_TIME * reg > 1e-9  # the regulariser is there
 
 
 def test_min_time_with_a_jerk_limit_uses_jerk_controls() -> None:
@@ -267,7 +302,9 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
     assert optimal._active_set(nlp, p, *args, time.perf_counter() - 1.0) is None
     w, f, its = optimal._active_set(nlp, p, *args, time.perf_counter() + 60.0)
     assert its > 1
-    g = np.asarray(nlp.g_fn(w, p)[0]).ravel()
+    g_all, f_w = nlp.g_fn(w, p)
+    assert f == float(f_w)
+    g = np.asarray(g_all).ravel()
     assert np.all(g >= nlp.lbg - 1e-12) and np.all(g <= nlp.ubg + 1e-12)
     # the binding row sits ACTIVE_SET_BACKOFF inside its bound, no closer and no further
     inner = g[nlp.lbg != nlp.ubg]

@@ -14,17 +14,29 @@ from planners import get_preset
 from planners.backends import optimal as ob
 from planners.limits import Limits
 from planners.metrics import trajectory_torques
-from planners.planning import PlanningProblem
+from planners.planning import BodyState, PlanningProblem
+from planners.stance import Stance
 
 PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
 N = 6
 
 
+OFFSET = np.array([0.3, -0.2, 0.05])  # world: a stance away from the origin
+
+
 @pytest.fixture(scope="module")
 def rows():
     lim = Limits.from_robot(PHX, min_stability_margin=0.01)
-    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N, limits=lim)
+    # five legs, away from the world origin: the centroid of the feet is neither the origin
+    # nor under the body, so the wrench's moment arm (CoM − centroid) matters
+    support = ("RF", "RM", "RR", "LR", "LF")
+    base = Stance.default(PHX, support)
+    stance = Stance(support, base.feet_world + OFFSET)
+    p0 = PHX.default_body_position + OFFSET
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N, limits=lim, stance=stance,
+                                start=BodyState(position=p0, euler=np.zeros(3)),
+                                goal_position=p0)  # fmt: skip
     d = 3
     x0, x1 = np.zeros(3), G
     B = np.eye(d)
@@ -125,3 +137,73 @@ def test_singularity_rows_are_the_manipulability_floor(rows) -> None:
     for li, leg in enumerate(pr.stance.support):
         want = L.sum() ** 2 * (w[:, li] ** 2 - floor**2)
         np.testing.assert_allclose(_node(by_label, f"{leg} singularity floor"), want, atol=1e-12)
+
+
+def _worst(ratio: float, margin: float):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(ratio=ratio, margin=margin)
+
+
+def test_tightening_rules() -> None:
+    """Each failed check tightens its own limit by its overshoot plus TIGHTEN_MARGIN."""
+    from types import SimpleNamespace
+
+    k = 1.0 + ob.TIGHTEN_MARGIN
+    failed = [
+        SimpleNamespace(name="joint_velocity", worst=_worst(1.2, -0.3)),
+        SimpleNamespace(name="joint_torque", worst=_worst(1.1, -0.01)),
+        SimpleNamespace(name="joint_position", worst=_worst(1.01, -0.002)),
+        SimpleNamespace(name="stability", worst=_worst(1.5, -0.004)),
+        SimpleNamespace(name="singularity", worst=_worst(1.3, -0.01)),
+        SimpleNamespace(name="friction_cone", worst=_worst(1.25, -0.5)),
+        SimpleNamespace(name="clearance", worst=_worst(1.4, -0.01)),  # not in the NLP: left
+        SimpleNamespace(name="joint_acceleration", worst=None),  # nothing measured: left
+    ]
+    scale = dict.fromkeys(ob.SCALES, 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    over = ob._tighten(SimpleNamespace(failed=failed), scale, extra)
+    assert over == {"joint_velocity": 1.2, "joint_torque": 1.1, "joint_position": 1.01,
+                    "stability": 1.5, "singularity": 1.3, "friction_cone": 1.25}  # fmt: skip
+    want = {"velocity": 1 / (1.2 * k), "acceleration": 1.0, "jerk": 1.0,
+            "torque": 1 / (1.1 * k), "torque_speed": 1.0}  # fmt: skip
+    assert scale == pytest.approx(want, rel=1e-15)
+    assert extra["q_margin"] == pytest.approx(0.002 * k + 1e-6, rel=1e-15)
+    assert extra["stability"] == pytest.approx(0.004 * k + 1e-6, rel=1e-15)
+    assert extra["floor"] == pytest.approx(1.3 * k, rel=1e-15)
+    assert extra["friction"] == pytest.approx(1 / (1.25 * k), rel=1e-15)
+    # a singularity far below its floor raises the floor at most twofold per round; an
+    # infinite friction ratio (zero normal force) is not a friction limit to tighten
+    failed = [SimpleNamespace(name="singularity", worst=_worst(5.0, -0.1)),
+              SimpleNamespace(name="friction_cone", worst=_worst(np.inf, -1.0))]  # fmt: skip
+    over = ob._tighten(SimpleNamespace(failed=failed), scale, extra)
+    assert over == {"singularity": 5.0}
+    assert extra["floor"] == pytest.approx(1.3 * k * 2.0 * k, rel=1e-15)
+    assert extra["friction"] == pytest.approx(1 / (1.25 * k), rel=1e-15)
+
+
+def test_reach_rows_are_strictly_inside_the_annulus() -> None:
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N)
+    nlp = ob._get_nlp(pr, 3, 3, "min_jerk")
+    _, l2, l3 = PHX.link_lengths
+    k = [i for i, lab in enumerate(nlp.labels) if lab.endswith("reach at node 2")]
+    assert len(k) == 6
+    np.testing.assert_allclose(nlp.lbg[k], (l2 - l3) ** 2 * (1 + 1e-6), rtol=1e-15)
+    np.testing.assert_allclose(nlp.ubg[k], (l2 + l3) ** 2 * (1 - 1e-6), rtol=1e-15)
+
+
+def test_the_acceleration_warm_start_is_the_quintic_with_mean_accelerations() -> None:
+    from planners.backends.quintic import general_quintic
+
+    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, nodes=N)
+    nlp = ob._get_nlp(pr, 3, 1, "min_time")
+    assert nlp.order == 2 and nlp.free_time
+    T = 0.5
+    w = ob._warm_start(nlp, np.zeros(3), np.ones(1), T)
+    t = np.linspace(0.0, T, N + 1)
+    y, yd, _ = general_quintic(np.zeros(1), np.zeros(1), np.zeros(1), np.ones(1), T, t)
+    Y = w[: 2 * (N + 1)].reshape(N + 1, 2)
+    np.testing.assert_allclose(Y, np.hstack([y, yd]), atol=1e-15)
+    U = w[2 * (N + 1) : 2 * (N + 1) + N]
+    np.testing.assert_allclose(U, np.diff(yd[:, 0]) / (T / N), rtol=1e-12)
+    assert w[2 * (N + 1) + N] == T and len(w) == 2 * (N + 1) + N + 1
