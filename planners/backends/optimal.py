@@ -788,7 +788,7 @@ def _active_set(
         rows = np.array(sorted(active), dtype=int)
         A_rows = np.zeros((len(rows), N * dy))
         g_rows = np.zeros(len(rows))
-        for node in np.unique(rows // nlp.n_rows):
+        for node in np.unique(rows // nlp.n_rows).tolist():
             kk = min(node, N - 1)  # the last node's jerk is the last interval's
             Jn = np.asarray(nlp.node_jac(states[0, node], states[1, node], states[2, node],
                                          u[kk], p))  # (n_rows, 4 dy)  # fmt: skip
@@ -825,10 +825,10 @@ def _active_set(
             return w, float(f), it
         for i in wrong:
             del active[i]
-        for i in violated:
-            upper = bool(g[i] > hi[i])
-            active[int(i)] = (hi[i] - ACTIVE_SET_BACKOFF if upper else lo[i] + ACTIVE_SET_BACKOFF,
-                              upper)  # fmt: skip
+        for r in violated.tolist():
+            upper = bool(g[r] > hi[r])
+            active[r] = (hi[r] - ACTIVE_SET_BACKOFF if upper else lo[r] + ACTIVE_SET_BACKOFF,
+                         upper)  # fmt: skip
     return None
 
 
