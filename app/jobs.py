@@ -180,7 +180,8 @@ def warm_up() -> bool:
     """Run once in each new worker process: imports are done, the first plan is fast."""
     import planners.backends.quintic
     import planners.backends.ruckig  # noqa: F401
-    from planners.backends import toppra
+    from planners.backends import optimal, toppra
 
     toppra._toppra()  # toppra imports matplotlib at import: pay it here, not in a request
+    optimal._casadi()  # casadi's import, 0.16 s; the NLPs are built by their first request
     return True

@@ -65,3 +65,14 @@ def test_demo_prints_every_leg_within_limits() -> None:
     out = subprocess.run([sys.executable, "-m", "planners", "0", "5", "10"], capture_output=True,
                          text=True, cwd=ROOT, timeout=60)  # fmt: skip
     assert "RR" in out.stdout and "outside joint limits" in out.stdout
+
+
+def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
+    """A fresh worker's warm-up imports what back-ends import lazily, so no request pays it;
+    plain ``import planners`` stays light."""
+    code = ("import sys, planners; light = {'casadi', 'toppra'} & set(sys.modules); "
+            "from app.jobs import warm_up; assert warm_up(); "
+            "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules)")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)  # fmt: skip
+    assert out.stdout.split() == ["[]", "True", "True"], out.stdout + out.stderr
