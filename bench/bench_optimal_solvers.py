@@ -1,5 +1,6 @@
-"""The ``optimal`` back-end's NLP under other solvers than the one it ships with (Ipopt with a
-limited-memory Hessian for ``min_jerk``): what each costs and whether it gives the same answer.
+"""The ``optimal`` back-end's NLP under other solvers than the ones it ships with (for ``min_jerk``
+its active-set SQP, then Ipopt with a limited-memory Hessian): what each costs and whether it
+gives the same answer.
 
 Run: ``python bench/bench_optimal_solvers.py [--repeats 5] [--objectives min_jerk min_time]``.
 Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40, one core (as ``bench_optimal.py``).
@@ -7,7 +8,8 @@ Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40, one core (as ``bench_o
 The back-end's own NLP is built as usual; this script intercepts ``casadi.nlpsol`` and hands
 the same functions to another plugin:
 
-- ``ipopt`` — as shipped; ``ipopt-exact`` — exact Hessian of the Lagrangian;
+- ``active-set`` — as shipped: ``min_jerk``'s active-set SQP first (other objectives: Ipopt);
+- ``ipopt`` — Ipopt alone, as shipped after the active set; ``ipopt-exact`` — exact Hessian;
 - ``sqpmethod-qrqp`` — CasADi's SQP with its active-set QP solver, exact Hessian;
 - ``fatrop`` — the structure-exploiting interior-point solver: the variables are reordered
   stage-wise (y_k, u_k) and the rows as (dynamics k, path constraints k), which its
@@ -18,7 +20,7 @@ Per solver: the cold first request (NLP build included), warm back-end time p50 
 the same structure, the tightening rounds included), the time inside the solver and the share
 of it spent evaluating derivatives (the solver's own timers, last solve), iterations, the
 objective value and the largest joint-angle difference from the shipped solver's plan on the
-verifier's grid.
+verifier's grid. Every variant but ``active-set`` runs with the active-set path switched off.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from planners.backends import optimal
 from planners.planning import PlanningProblem, get_backend, verification_grid
 
 _REAL_NLPSOL = ca.nlpsol
+_REAL_ACTIVE_SET = optimal._active_set
 
 
 class _Reordered:
@@ -93,7 +96,7 @@ def _stage_order(nlp: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, list[bool
 def _nlpsol_for(variant: str) -> Any:
     def nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
         base = {k: v for k, v in opts.items() if not k.startswith("ipopt.")}
-        if variant == "ipopt":
+        if variant in ("ipopt", "active-set"):
             return _REAL_NLPSOL(name, plugin, nlp, opts)
         if variant == "ipopt-exact":
             o = {k: v for k, v in opts.items() if k != "ipopt.hessian_approximation"}
@@ -121,7 +124,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--objectives", nargs="*", default=["min_jerk", "min_time"])
     ap.add_argument("--solvers", nargs="*",
-                    default=["ipopt", "ipopt-exact", "sqpmethod-qrqp", "fatrop"])  # fmt: skip
+                    default=["active-set", "ipopt", "ipopt-exact", "sqpmethod-qrqp",
+                             "fatrop"])  # fmt: skip
     args = ap.parse_args()
     _common.pin_one_core()
     robot = get_preset("phantomx")
@@ -137,6 +141,8 @@ def main() -> None:
                 continue
             optimal._CACHE.clear()
             ca.nlpsol = _nlpsol_for(variant)
+            if variant != "active-set":
+                optimal._active_set = lambda *a, **k: None
             try:
                 t0 = time.perf_counter()
                 out = backend.solve(pr, time.perf_counter() + 300.0)
@@ -147,16 +153,19 @@ def main() -> None:
                 out = backend.solve(pr, time.perf_counter() + 300.0)
             finally:
                 ca.nlpsol = _REAL_NLPSOL
+                optimal._active_set = _REAL_ACTIVE_SET
             log = out.details.get("round_log", [])
-            solver = next(iter(optimal._CACHE.values())).solver
-            st = (solver.solver if isinstance(solver, _Reordered) else solver).stats()
-            deriv = sum(v for k, v in st.items() if k.startswith(("t_wall_nlp_jac",
-                        "t_wall_nlp_hess", "t_wall_nlp_grad")))  # fmt: skip
+            deriv = None
+            if log and log[-1]["solver"] == "ipopt":
+                solver = next(iter(optimal._CACHE.values())).solver
+                st = (solver.solver if isinstance(solver, _Reordered) else solver).stats()
+                deriv = sum(v for k, v in st.items() if k.startswith(("t_wall_nlp_jac",
+                            "t_wall_nlp_hess", "t_wall_nlp_grad")))  # fmt: skip
             row: dict[str, Any] = {
                 "objective": objective, "solver": variant, "status": out.status.value,
                 "cold s": cold, "warm p50 ms": p50 * 1e3,
                 "in solver ms": sum(r["solve_s"] for r in log) * 1e3,
-                "derivatives %": 100 * deriv / log[-1]["solve_s"] if log else None,
+                "derivatives %": None if deriv is None else 100 * deriv / log[-1]["solve_s"],
                 "iterations": sum(r["iterations"] for r in log), "rounds": len(log),
                 "objective value": out.details.get("objective_value"), "T s": out.duration,
             }  # fmt: skip
