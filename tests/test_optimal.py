@@ -293,8 +293,8 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
     assert [r["solver"] for r in res.details["round_log"]] == ["ipopt"]
     assert res.details["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     monkeypatch.setattr(optimal, "ACTIVE_SET_ITERATIONS", 20)
-    nlp = next(v for k, v in optimal._CACHE.items() if k[3] == "min_jerk" and k[1] == 3)
     d = 3
+    nlp = optimal._get_nlp(pr, d, d, "min_jerk")
     scale = dict.fromkeys(optimal.SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
     args = (np.zeros(3 * d), G, rq.duration)
