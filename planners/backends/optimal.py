@@ -744,13 +744,14 @@ def _active_set(
     jerks U (N, dy), with the goal state linear in U and the node rows nonlinear. Its relaxation
     (no node rows) is one linear solve; a relaxation's optimum that satisfies every row is the
     NLP's optimum (the cost is convex and the dynamics linear, so the global one). Otherwise the
-    violated rows join the active set, held at their bound by their linearisation (each row's
-    gradient from its node's Jacobian), rows whose multiplier has the wrong sign leave, and the
-    equality-constrained QP is solved again: a fixed point (feasible, multipliers of the right
-    sign, step ≈ 0) satisfies the NLP's KKT conditions; ignoring the rows' curvature only slows
-    convergence. Returns ``(w, objective, iterations)``, or None for Ipopt to decide: not
-    ``min_jerk`` with jerk controls, no convergence in ``ACTIVE_SET_ITERATIONS`` or by the
-    deadline, or a degenerate active set.
+    violated rows join the active set, held ``ACTIVE_SET_BACKOFF`` inside their bound by their
+    linearisation (each row's gradient from its node's Jacobian), rows whose multiplier has the
+    wrong sign leave, and the equality-constrained QP is solved again: a fixed point (feasible,
+    multipliers of the right sign, step ≈ 0) satisfies the KKT conditions of the NLP with its
+    active bounds moved in by the back-off (as an interior point's answer lies inside them);
+    ignoring the rows' curvature only slows convergence. Returns ``(w, objective,
+    iterations)``, or None for Ipopt to decide: not ``min_jerk`` with jerk controls, no
+    convergence in ``ACTIVE_SET_ITERATIONS`` or by the deadline, or a degenerate active set.
     """
     if nlp.g_fn is None:
         return None
@@ -784,7 +785,7 @@ def _active_set(
     for it in range(1, ACTIVE_SET_ITERATIONS + 1):
         if time.perf_counter() > deadline:
             return None
-        # the QP: rows in ``active`` linearised at u and held at their bound
+        # the QP: the rows in ``active`` linearised at u and held at their targets
         rows = np.array(sorted(active), dtype=int)
         A_rows = np.zeros((len(rows), N * dy))
         g_rows = np.zeros(len(rows))
