@@ -101,6 +101,19 @@ def test_min_energy_uses_less_copper_than_the_quintic_and_its_forces_pass(quinti
     mine = trajectory_metrics(PHX, pr.stance, _dense(res), pr.limits).copper_loss
     theirs = trajectory_metrics(PHX, prq.stance, _dense(rq), prq.limits).copper_loss
     assert mine < theirs, (mine, theirs)
+    # the internal forces (the null-space part of f, Nᵀ f for N orthonormal) are the NLP's z at
+    # the nodes and linear between them
+    from planners.statics import equilibrium_basis
+
+    _, _, Nmat = equilibrium_basis(pr.stance.feet_world)
+    z = res.motion.z  # (N + 1, 3m − 6)
+    h = T / pr.options.nodes
+    t = h * np.array([3.0, 3.25, 3.5, 17.0, 17.75])
+    f = res.motion(t).foot_forces.reshape(len(t), -1)
+    want = np.array([z[3], 0.75 * z[3] + 0.25 * z[4], (z[3] + z[4]) / 2, z[17],
+                     0.25 * z[17] + 0.75 * z[18]])  # fmt: skip
+    np.testing.assert_allclose(f @ Nmat, want, atol=1e-9 * np.abs(z).max())
+    assert np.abs(z[4] - z[3]).max() > 1e-3 * np.abs(z).max()  # z varies: the test can fail
 
 
 def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quintic) -> None:
@@ -160,6 +173,15 @@ def test_a_moving_start(quintic) -> None:
     np.testing.assert_allclose(s0.omega[0], start.omega, atol=1e-7)
     np.testing.assert_allclose(s0.omega_dot[0], start.omega_dot, atol=1e-6)
     np.testing.assert_allclose(res.motion(np.array([0.6])).euler[0], goal, atol=1e-9)
+
+
+def test_the_nlp_cache_says_built_then_hit() -> None:
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=7, duration=0.8)
+    backend = get_backend("optimal")
+    first = backend.solve(pr, time.perf_counter() + 60.0)
+    again = backend.solve(pr, time.perf_counter() + 60.0)
+    assert first.details["cache"] == "built" and first.details["build_s"] > 1e-3
+    assert again.details["cache"] == "hit" and again.details["build_s"] < 1e-3
 
 
 def test_a_goal_outside_the_workspace_is_infeasible_with_what_fails() -> None:

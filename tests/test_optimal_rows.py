@@ -207,3 +207,23 @@ def test_the_acceleration_warm_start_is_the_quintic_with_mean_accelerations() ->
     U = w[2 * (N + 1) : 2 * (N + 1) + N]
     np.testing.assert_allclose(U, np.diff(yd[:, 0]) / (T / N), rtol=1e-12)
     assert w[2 * (N + 1) + N] == T and len(w) == 2 * (N + 1) + N + 1
+
+
+def test_jerk_weights_of_translation_are_one_over_the_feet_radius() -> None:
+    """Translation's jerk is weighted by 1/ℓ, ℓ the feet's mean distance from their centroid
+    (independent of where the stance is); J_ref is the quintic's weighted jerk cost."""
+    support = ("RF", "RM", "RR", "LR", "LF")
+    feet = Stance.default(PHX, support).feet_world + OFFSET
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N,
+                                stance=Stance(support, feet))  # fmt: skip
+    nlp = ob._get_nlp(pr, 6, 6, "min_jerk")
+    ell = np.mean([np.linalg.norm(f - feet.mean(axis=0)) for f in feet])
+    dx = np.array([0.05, -0.02, 0.1, 0.01, 0.02, -0.005])
+    scale = dict.fromkeys(ob.SCALES, 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    T = 0.7
+    p = ob._params(pr, nlp, np.zeros(6), np.eye(6), np.zeros(18), dx, T, scale, extra)
+    wts = p[nlp.layout.slices["weights"]]
+    np.testing.assert_allclose(wts, [1, 1, 1, 1 / ell, 1 / ell, 1 / ell], rtol=1e-12)
+    J_ref = p[nlp.layout.slices["J_ref"]][0]
+    assert J_ref == pytest.approx(720.0 * np.sum((wts * dx) ** 2) / T**5, rel=1e-12)
