@@ -272,6 +272,8 @@ def _ipopt_only(monkeypatch):
         "slack",  # longer: the relaxation, one linear solve
         "moving",  # from a moving start (the start state's drift)
         "path",  # follow_path: one coordinate, B a column
+        "tight",  # T = 0.40 s: rows at many nodes bind, two tightening rounds
+        "jerk",  # a jerk limit: rows at the start node depend on u_0 alone (> 3 dependent)
     ],
 )
 def test_the_active_set_path_is_ipopts_optimum(quintic, monkeypatch, case) -> None:
@@ -287,11 +289,17 @@ def test_the_active_set_path_is_ipopts_optimum(quintic, monkeypatch, case) -> No
         goal = np.radians([-2.0, 4.0, 3.0])
     elif case == "path":
         kw["follow_path"] = True
+    elif case == "tight":
+        kw["duration"] = 0.40
+    elif case == "jerk":
+        kw.update(duration=1.05 * T, limits=Limits.from_robot(PHX, jerk=np.full(3, 300.0)))
     pr = PlanningProblem.create(PHX, goal, **kw)
     fast = plan(pr, "optimal")
     _passes_verifier(fast, pr)
     assert {r["solver"] for r in fast.details["round_log"]} == {"active_set"}
     assert (fast.details["iterations"] == 1) == (case == "slack"), fast.details["round_log"]
+    if case == "jerk":
+        assert fast.report["joint_jerk"].worst.ratio > 0.99  # the jerk limit binds
     _ipopt_only(monkeypatch)
     ref = plan(pr, "optimal")
     assert ref.details["round_log"][0]["solver"] == "ipopt"
@@ -333,3 +341,20 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
     lo, hi = nlp.lbg[nlp.lbg != nlp.ubg], nlp.ubg[nlp.lbg != nlp.ubg]
     gap = np.min(np.minimum(inner - lo, hi - inner))
     assert gap == pytest.approx(optimal.ACTIVE_SET_BACKOFF, rel=1e-3), gap
+
+
+def test_independent_rows_are_kept_in_order() -> None:
+    from planners.backends.optimal import _independent
+
+    rng = np.random.default_rng(3)
+    A_fixed = rng.normal(size=(3, 8))
+    a, b = rng.normal(size=8), rng.normal(size=8)
+    c = a + 1e-3 * rng.normal(size=8)  # close to a, but independent
+    rows = np.array([a, A_fixed[0] - 2 * A_fixed[2], b, 2 * a - 0.5 * b, c, 3 * a])
+    assert _independent(A_fixed, rows).tolist() == [True, False, True, False, True, False]
+    # the first of two dependent rows is kept, whichever it is
+    assert _independent(A_fixed, rows[[3, 0, 2]]).tolist() == [True, True, False]
+    # a row within 1e-8 (relative) of the span is dependent; 1e-6 is not
+    near = A_fixed[1] + 1e-10 * b
+    assert _independent(A_fixed, np.array([near])).tolist() == [False]
+    assert _independent(A_fixed, np.array([A_fixed[1] + 1e-6 * b])).tolist() == [True]

@@ -786,7 +786,7 @@ def _active_set(
         if time.perf_counter() > deadline:
             return None
         # the QP: the rows in ``active`` linearised at u and held at their targets
-        rows = np.array(sorted(active), dtype=int)
+        rows = np.array(list(active), dtype=int)  # in the order they joined
         A_rows = np.zeros((len(rows), N * dy))
         g_rows = np.zeros(len(rows))
         for node in np.unique(rows // nlp.n_rows).tolist():
@@ -799,6 +799,12 @@ def _active_set(
             grad[:, kk, :] += Jr[:, 3]
             A_rows[sel] = grad.reshape(-1, N * dy)
             g_rows[sel] = g[rows[sel]]
+        # a row dependent on the goal and the rows before it is not held: at the start node
+        # only u_0 moves the rows, at the last the goal fixes the state
+        keep = _independent(A_goal, A_rows)
+        for i in rows[~keep].tolist():
+            del active[i]
+        rows, A_rows, g_rows = rows[keep], A_rows[keep], g_rows[keep]
         A = np.vstack([A_goal, A_rows])
         b = np.concatenate([(goal - np.einsum("lj,jc->lc", S[:, -1, :], u)).ravel(),
                             np.array([active[i][0] for i in rows]) - g_rows])  # fmt: skip
@@ -826,11 +832,31 @@ def _active_set(
             return w, float(f), it
         for i in wrong:
             del active[i]
-        for r in violated.tolist():
+        # joining: the most violated row of each node, most violated first
+        excess = np.maximum(lo - g, g - hi)[violated]
+        order = np.argsort(-excess, kind="stable")
+        _, first = np.unique(violated[order] // nlp.n_rows, return_index=True)
+        for r in violated[order][np.sort(first)].tolist():
             upper = bool(g[r] > hi[r])
             active[r] = (hi[r] - ACTIVE_SET_BACKOFF if upper else lo[r] + ACTIVE_SET_BACKOFF,
                          upper)  # fmt: skip
     return None
+
+
+def _independent(A_fixed: np.ndarray, A_rows: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
+    """Which rows of ``A_rows (r, n)``, taken in order, are linearly independent of
+    ``A_fixed (f, n)`` (full row rank) and of the rows kept before them: (r,) bool, by
+    Gram–Schmidt (twice, for orthogonality in floating point)."""
+    Q = np.linalg.qr(A_fixed.T)[0].T  # (f, n) orthonormal rows spanning A_fixed
+    keep = np.zeros(len(A_rows), dtype=bool)
+    for i, a in enumerate(A_rows):
+        r = a - Q.T @ (Q @ a)
+        r = r - Q.T @ (Q @ r)
+        nr = float(np.linalg.norm(r))
+        if nr > rtol * float(np.linalg.norm(a)):
+            keep[i] = True
+            Q = np.vstack([Q, r / nr])
+    return keep
 
 
 class _Motion:
