@@ -74,5 +74,5 @@ def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
             "from app.jobs import warm_up; assert warm_up(); "
             "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules)")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, check=True)  # fmt: skip
+                         cwd=ROOT, timeout=120, check=True)  # fmt: skip
     assert out.stdout.split() == ["[]", "True", "True"], out.stdout + out.stderr
