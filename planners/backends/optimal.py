@@ -192,7 +192,8 @@ class OptimalBackend:
                                      {**details, "round_log": rounds})  # fmt: skip
             p = _params(problem, nlp, x0, B, y_start, y_goal, T_ref, scale, extra)
             t0 = time.perf_counter()
-            fast = _active_set(nlp, p, y_start, y_goal, T_ref, deadline)
+            with _LOCK:  # the NLP's CasADi functions: one solve per process at a time
+                fast = _active_set(nlp, p, y_start, y_goal, T_ref, deadline)
             if fast is not None:  # a KKT point of the NLP: Ipopt not needed
                 w, f_opt, its = fast
                 ipopt = "not_run"
