@@ -726,8 +726,14 @@ def _warm_start(nlp: _Nlp, y_start: np.ndarray, y_goal: np.ndarray, T: float) ->
     else:
         Y = np.concatenate([y, yd], axis=1)
         U = np.diff(yd, axis=0) / (T / N)  # each interval's mean acceleration
+    return _pack(nlp, Y, U, T)
+
+
+def _pack(nlp: _Nlp, Y: np.ndarray, U: np.ndarray, T: float) -> np.ndarray:
+    """The NLP's variables w from the node states ``Y (N+1, order·dy)`` (rows: y, ẏ[, ÿ]) and
+    the controls ``U (N, dy)``: vec Y, vec U, [T], [internal forces, zero]."""
     parts = [Y.ravel(), U.ravel()] + ([np.array([T])] if nlp.free_time else [])
-    parts += [np.zeros(nlp.n_z * (N + 1))]
+    parts += [np.zeros(nlp.n_z * (nlp.N + 1))]
     return np.concatenate(parts)
 
 
@@ -822,8 +828,7 @@ def _active_set(
         u = u + du
         step = float(np.max(np.abs(du))) / max(float(np.max(np.abs(u))), 1e-300)
         states = drift + S @ u
-        w = np.concatenate([states.transpose(1, 0, 2).reshape(N + 1, 3 * dy).ravel(),
-                            u.ravel()])  # fmt: skip
+        w = _pack(nlp, states.transpose(1, 0, 2).reshape(N + 1, 3 * dy), u, T)
         g_all, f = nlp.g_fn(w, p)
         g = np.asarray(g_all).ravel()[n_dyn:]
         violated = np.flatnonzero((g < lo) | (g > hi))
