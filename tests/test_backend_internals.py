@@ -161,10 +161,9 @@ def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> N
     s = np.linspace(0.0, 1.0, rb.N_REGION)[:, None]
     Jx = np.abs(rb._unit_rates(pr, x0 + (x1 - x0) * s, 6))  # (k, d, dof)
     m = pr.stance.n
-    v_joint = np.minimum(np.tile(pr.limits.velocity, m), np.inf)
     tau = rb._region_torques(pr, x0, x1, 6)
     w0, stall = np.tile(pr.limits.omega_no_load, m), np.tile(pr.limits.tau_stall, m)
-    v_joint = np.minimum(v_joint, w0 * (1.0 - tau / stall))
+    v_joint = np.minimum(np.tile(pr.limits.velocity, m), w0 * (1.0 - tau / stall))
     use_v = np.nanmax(np.einsum("kdj,d->kj", Jx, lims["velocity"]) / v_joint)
     assert use_v == pytest.approx(1.0, rel=1e-12)
     a_joint = np.tile(pr.limits.acceleration, m)
