@@ -56,7 +56,7 @@ def clearance_fails(
     """True where a leg hits the body. All arrays broadcast together: ``u`` the unit leg
     direction in the body XY plane, ``d_near, d_far`` the radial extent of femur and tibia (m),
     ``hip_x, hip_y`` the hip mount (m); ``edges`` the outline's inward edge lines (see
-    :func:`planners.stance.edge_lines`). NaN inputs give False (IK flags them already)."""
+    :func:`planners.geometry.edge_lines`). NaN inputs give False (IK flags them already)."""
     shape = np.broadcast_shapes(np.shape(ux), np.shape(hip_x))
     a = np.stack([np.broadcast_to(nx * hip_x + ny * hip_y + c, shape) for nx, ny, c in edges])
     b = np.stack([np.broadcast_to(nx * ux + ny * uy, shape) for nx, ny, _ in edges])
@@ -95,6 +95,13 @@ class BodyClearance:
             ux, uy = x / r, y / r
         d_near, d_far = leg_extent(r, c2, lengths)
         return clearance_fails(
-            ux, uy, d_near, d_far, self.hip_x, self.hip_y, self.edges, self.radius,
+            ux,
+            uy,
+            d_near,
+            d_far,
+            self.hip_x,
+            self.hip_y,
+            self.edges,
+            self.radius,
             float(lengths[0]),
-        )  # fmt: skip
+        )

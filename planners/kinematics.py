@@ -137,8 +137,8 @@ def fk_bias_acceleration(
     ``trig`` (from :func:`ik` or :func:`leg_trig`) saves recomputing the trigonometry of q.
     """
     _, l2, l3 = lengths
-    if trig is None:
-        assert q is not None, "give q or trig"
+    if trig is None and q is None:
+        raise TypeError("give q or trig")
     g = trig if trig is not None else leg_trig(q, lengths)  # type: ignore[arg-type]
     w1, w2 = qd[..., 0], qd[..., 1]
     w23 = w2 + qd[..., 2]

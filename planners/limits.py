@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import FieldError
 from .robot import JOINT_NAMES, LEG_NAMES, Robot
 
 
@@ -50,28 +51,30 @@ class Limits:
                 object.__setattr__(self, f.name, arr)
                 if f.name in ("q_min", "q_max"):
                     if not np.all(np.isfinite(arr)):
-                        raise ValueError(f"limits.{f.name} must be finite")
+                        raise FieldError(("limits", f.name), "must be finite")
                     continue
                 if arr.shape != (3,):
-                    raise ValueError(
-                        f"limits.{f.name} needs one value per joint type (coxa, femur, tibia), "
-                        f"got shape {arr.shape}"
+                    raise FieldError(
+                        ("limits", f.name),
+                        "needs one value per joint type (coxa, femur, tibia), "
+                        f"got shape {arr.shape}",
                     )
                 for j, name in enumerate(JOINT_NAMES):
                     if not arr[j] > 0 or math.isnan(arr[j]):
-                        raise ValueError(
-                            f"limits.{f.name}.{name} must be > 0, got {float(arr[j])!r}"
+                        raise FieldError(
+                            ("limits", f.name, name), f"must be > 0, got {float(arr[j])!r}"
                         )
             elif not math.isfinite(v):
-                raise ValueError(f"limits.{f.name} must be finite, got {float(v)!r}")
+                raise FieldError(("limits", f.name), f"must be finite, got {float(v)!r}")
         if not self.friction > 0:
-            raise ValueError(f"limits.friction must be > 0, got {self.friction!r}")
+            raise FieldError(("limits", "friction"), f"must be > 0, got {self.friction!r}")
         bad = np.argwhere(self.q_min >= self.q_max)
         if len(bad):
             i, j = bad[0]
-            raise ValueError(
-                f"limits: q_min >= q_max for leg {LEG_NAMES[i]}, joint {JOINT_NAMES[j]} "
-                f"({float(self.q_min[i, j]):.4g} rad >= {float(self.q_max[i, j]):.4g} rad)"
+            raise FieldError(
+                ("limits", "q_min"),
+                f"q_min >= q_max for leg {LEG_NAMES[i]}, joint {JOINT_NAMES[j]} "
+                f"({float(self.q_min[i, j]):.4g} rad >= {float(self.q_max[i, j]):.4g} rad)",
             )
 
     @classmethod

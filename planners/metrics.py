@@ -51,8 +51,15 @@ def trajectory_torques(robot: Robot, stance: Stance, traj: Trajectory) -> np.nda
     R = traj.R
     forces = traj.foot_forces
     if forces is None:
-        forces = support_forces(robot, stance.feet_world, traj.position, R, traj.acceleration,
-                                traj.omega, traj.omega_dot)  # fmt: skip
+        forces = support_forces(
+            robot,
+            stance.feet_world,
+            traj.position,
+            R,
+            traj.acceleration,
+            traj.omega,
+            traj.omega_dot,
+        )
     return joint_torques(jacobian(traj.q, robot.link_lengths, robot.eta[idx]), R, forces)
 
 

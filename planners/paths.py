@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .errors import FieldError
 from .rotations import (
     euler_accels_to_omega_dot,
     euler_rates_to_omega,
@@ -76,7 +77,9 @@ class PosturePath:
             omega, omega_dot = axis_world * sd, axis_world * sdd
             E = self.continuous_euler(R, s[:, 0])
         else:
-            raise ValueError(f"path kind must be 'euler' or 'geodesic', got {self.kind!r}")
+            raise FieldError(
+                ("options", "path"), f"must be 'euler' or 'geodesic', got {self.kind!r}"
+            )
         return BodyMotion(position, velocity, acceleration, R, omega, omega_dot, E)
 
     def continuous_euler(self, R: np.ndarray, s: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import FieldError
 from .limits import Limits
 from .robot import JOINT_NAMES, LEG_NAMES
 from .workspace import CATEGORIES, WorkspaceMap
@@ -54,7 +55,7 @@ def workspace_slice_png(
     _, _, _, yaw, pitch, roll = ws.grid.axes
     k = len(yaw) // 2 if yaw_index is None else yaw_index
     if not 0 <= k < len(yaw):
-        raise ValueError(f"yaw_index {k} outside 0..{len(yaw) - 1}")
+        raise FieldError(("png_yaw_index",), f"{k} is outside 0..{len(yaw) - 1}")
     cat = ws.binding()[translation_index][k]  # (n_pitch, n_roll)
     cmap = ListedColormap([_COLOURS[c] for c in CATEGORIES])
     fig, ax = plt.subplots(figsize=(6.8, 5.4), dpi=100)
@@ -65,22 +66,31 @@ def workspace_slice_png(
 
     extent = (*span(roll), *span(pitch))
     ax.imshow(
-        cat, origin="lower", extent=extent, cmap=cmap, vmin=-0.5, vmax=len(CATEGORIES) - 0.5,
-        aspect="auto", interpolation="nearest", alpha=0.85,
-    )  # fmt: skip
+        cat,
+        origin="lower",
+        extent=extent,
+        cmap=cmap,
+        vmin=-0.5,
+        vmax=len(CATEGORIES) - 0.5,
+        aspect="auto",
+        interpolation="nearest",
+        alpha=0.85,
+    )
     handles: list[Any] = []
     feasible = (cat == 0).astype(float)
     if len(pitch) > 1 and len(roll) > 1 and 0 < feasible.mean() < 1:
-        ax.contour(np.degrees(roll), np.degrees(pitch), feasible, levels=[0.5], colors="k",
-                   linewidths=1.6)  # fmt: skip
+        ax.contour(
+            np.degrees(roll), np.degrees(pitch), feasible, levels=[0.5], colors="k", linewidths=1.6
+        )
         handles.append(Line2D([], [], color="k", lw=1.6, label="boundary of Q_N"))
     ax.plot(0.0, 0.0, "x", color="white", mew=2.5, ms=11)
     ax.plot(0.0, 0.0, "x", color="k", mew=1.2, ms=10)
     handles.append(Line2D([], [], marker="x", color="k", ls="", label="level (nominal) pose"))
     if goal is not None:
         ax.plot(np.degrees(goal[1]), np.degrees(goal[0]), "*", color="yellow", mec="k", ms=16)
-        handles.append(Line2D([], [], marker="*", color="yellow", mec="k", ls="", ms=12,
-                              label="goal"))  # fmt: skip
+        handles.append(
+            Line2D([], [], marker="*", color="yellow", mec="k", ls="", ms=12, label="goal")
+        )
     ax.set_xlabel("roll φ (about X, nose up/down), deg")
     ax.set_ylabel("pitch θ (about Y, sideways), deg")
     frac = float((cat == 0).mean())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import FieldError
 from .kinematics import Factor3, LegTrig, cross3, fk_bias_acceleration, leg_trig, solve3
 
 
@@ -106,7 +107,8 @@ def joint_rates_and_accelerations(
     lin = a_b - cross3(w_b, v_b)  # (..., 3)
     c_ddot = -(lin[..., None, :] + cross3(wd_b[..., None, :], c) + cross3(w_b[..., None, :], c_dot))
     if trig is None:
-        assert q is not None, "give q or trig"
+        if q is None:
+            raise TypeError("give q or trig")
         trig = leg_trig(q, lengths)
     bias = fk_bias_acceleration(q, qd_out if qd is None else qd, lengths, eta, trig)
     return qd_out, F.solve(c_ddot - bias)
@@ -124,18 +126,19 @@ def estimate_pose(
     W = np.asarray(feet_world, dtype=float)
     B = np.asarray(feet_body, dtype=float)
     if W.shape != B.shape or W.ndim != 2 or W.shape[1] != 3:
-        raise ValueError(
-            f"feet_world and feet_body must both be (N, 3); got {W.shape} and {B.shape}"
+        raise FieldError(
+            ("feet_world",),
+            f"feet_world and feet_body must both be (N, 3); got {W.shape} and {B.shape}",
         )
     if W.shape[0] < 3:
-        raise ValueError(f"estimate_pose needs at least 3 feet, got {W.shape[0]}")
+        raise FieldError(("feet_world",), f"estimate_pose needs at least 3 feet, got {W.shape[0]}")
     w = np.ones(len(W)) if weights is None else np.asarray(weights, dtype=float)
     w = w / w.sum()
     cw, cb = w @ W, w @ B
     H = ((B - cb) * w[:, None]).T @ (W - cw)  # Σ w b̃ w̃ᵀ
     U, S, Vt = np.linalg.svd(H)
     if S[1] < 1e-12 * max(S[0], 1e-300):
-        raise ValueError("estimate_pose: the feet are collinear; the rotation is not determined")
+        raise FieldError(("feet_world",), "the feet are collinear; the rotation is not determined")
     d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
     R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
     p = cw - R @ cb

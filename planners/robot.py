@@ -27,6 +27,8 @@ from pydantic import (
     model_validator,
 )
 
+from .geometry import convex_hull_ccw, edge_lines, signed_margin
+
 LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 TRIPODS: tuple[tuple[str, ...], tuple[str, ...]] = (("RF", "RR", "LM"), ("LF", "LR", "RM"))
@@ -191,8 +193,6 @@ class Robot(_Frozen):
         return self
 
     def _check_outline(self) -> None:
-        from .stance import signed_margin
-
         hull = self.outline_hull
         if len(hull) < 3:
             raise ValueError("body_outline: the points are collinear; no outline")
@@ -325,15 +325,12 @@ class Robot(_Frozen):
     @cached_property
     def outline_hull(self) -> np.ndarray:
         """(k, 2) the body outline as a counter-clockwise convex polygon, m."""
-        from .stance import convex_hull_ccw
-
         pts = self.hip_body[:, :2] if self.body_outline is None else np.array(self.body_outline)
         return _ro(convex_hull_ccw(pts))
 
     def clearance(self, leg_index: Any) -> BodyClearance:
         """The body clearance test for the legs ``leg_index`` (canonical indices)."""
         from .clearance import BodyClearance
-        from .stance import edge_lines
 
         idx = list(leg_index)
         return BodyClearance(

@@ -12,83 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import FieldError
+from .geometry import convex_hull_ccw, signed_margin
 from .robot import LEG_NAMES, Robot
-
-
-def convex_hull_ccw(points_xy: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (Andrew's monotone chain). ``(n, 2)`` → ``(h, 2)``.
-
-    Collinear points on edges are dropped. Degenerate inputs give h < 3 (a segment or a point).
-    """
-    pts = sorted(map(tuple, np.asarray(points_xy, dtype=float)))
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
-
-    def cross(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list[tuple[float, ...]] = []
-    for pt in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 1e-15:
-            lower.pop()
-        lower.append(pt)
-    upper: list[tuple[float, ...]] = []
-    for pt in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 1e-15:
-            upper.pop()
-        upper.append(pt)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
-
-
-def edge_lines(hull_ccw: np.ndarray) -> list[tuple[float, float, float]]:
-    """Inward unit normals and offsets ``(nx, ny, c)`` of a CCW polygon's edges (h ≥ 3): the
-    signed distance of (x, y) to edge k's line is ``x nx + y ny + c``."""
-    edge = np.roll(hull_ccw, -1, axis=0) - hull_ccw
-    length = np.linalg.norm(edge, axis=1)
-    nx, ny = -edge[:, 1] / length, edge[:, 0] / length
-    c = -(nx * hull_ccw[:, 0] + ny * hull_ccw[:, 1])
-    return [(float(a), float(b), float(d)) for a, b, d in zip(nx, ny, c, strict=True)]
-
-
-def inside_distance(
-    x: np.ndarray, y: np.ndarray, edges: list[tuple[float, float, float]]
-) -> np.ndarray:
-    """Smallest signed distance to the edge lines: the exact margin wherever it is ≥ 0."""
-    nx, ny, c = edges[0]
-    d = x * nx + y * ny + c
-    for nx, ny, c in edges[1:]:
-        np.minimum(d, x * nx + y * ny + c, out=d)
-    return d
-
-
-def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
-    """Signed distance of ``points_xy (..., 2)`` to a CCW convex polygon ``(h, 2)`` → ``(...)``.
-
-    Inside: the smallest distance to an edge line (exact for convex polygons). Outside, or for a
-    degenerate polygon (h < 3): minus the distance to the nearest boundary segment (computed only
-    for those points).
-    """
-    P = np.asarray(points_xy, dtype=float)
-    shape = P.shape[:-1]
-    P = P.reshape(-1, 2)
-    a = hull_ccw
-    h = len(a)
-    edge = (np.roll(a, -1, axis=0) - a) if h > 1 else np.zeros_like(a)
-    out = np.empty(len(P))
-    if h >= 3:
-        out[:] = inside_distance(P[:, 0], P[:, 1], edge_lines(a))
-        outside = out < 0.0
-    else:
-        outside = np.ones(len(P), dtype=bool)
-    if outside.any():
-        Q = P[outside]
-        rel = Q[:, None, :] - a  # (k, h, 2)
-        len2 = np.sum(edge * edge, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.clip(np.einsum("khd,hd->kh", rel, edge) / len2, 0.0, 1.0)
-        t = np.nan_to_num(t)
-        out[outside] = -np.linalg.norm(rel - t[..., None] * edge, axis=-1).min(axis=-1)
-    return out.reshape(shape)
 
 
 @dataclass(frozen=True)
@@ -106,21 +32,25 @@ class Stance:
     def __post_init__(self) -> None:
         feet = np.array(self.feet_world, dtype=float)
         if feet.shape != (len(self.support), 3):
-            raise ValueError(
-                f"stance.feet_world must be shaped ({len(self.support)}, 3) for support "
-                f"{list(self.support)}, got {feet.shape}"
+            raise FieldError(
+                ("stance", "feet_world"),
+                f"must be shaped ({len(self.support)}, 3) for support {list(self.support)}, "
+                f"got {feet.shape}",
             )
         if not np.all(np.isfinite(feet)):
             bad = [self.support[i] for i in np.nonzero(~np.isfinite(feet).all(axis=1))[0]]
-            raise ValueError(f"stance.feet_world: non-finite foot position for legs {bad}")
+            raise FieldError(("stance", "feet_world"), f"non-finite foot position for legs {bad}")
         unknown = [n for n in self.support if n not in LEG_NAMES]
         if unknown:
-            raise ValueError(f"stance.support: unknown legs {unknown}; legs are {list(LEG_NAMES)}")
+            raise FieldError(
+                ("stance", "support"), f"unknown legs {unknown}; legs are {list(LEG_NAMES)}"
+            )
         if len(set(self.support)) != len(self.support):
-            raise ValueError(f"stance.support: duplicate legs in {list(self.support)}")
+            raise FieldError(("stance", "support"), f"duplicate legs in {list(self.support)}")
         if len(self.support) < 3:
-            raise ValueError(
-                f"stance.support: at least 3 support legs are needed, got {list(self.support)}"
+            raise FieldError(
+                ("stance", "support"),
+                f"at least 3 support legs are needed, got {list(self.support)}",
             )
         order = np.argsort([LEG_NAMES.index(n) for n in self.support], kind="stable")
         object.__setattr__(self, "support", tuple(self.support[i] for i in order))
@@ -134,7 +64,9 @@ class Stance:
         names = tuple(LEG_NAMES if support is None else support)
         unknown = [n for n in names if n not in LEG_NAMES]
         if unknown:
-            raise ValueError(f"stance.support: unknown legs {unknown}; legs are {list(LEG_NAMES)}")
+            raise FieldError(
+                ("stance", "support"), f"unknown legs {unknown}; legs are {list(LEG_NAMES)}"
+            )
         idx = [LEG_NAMES.index(n) for n in names]
         return cls(names, robot.default_feet_world[idx])
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import FieldError
 from .kinematics import ik, leg_trig
 from .pose import feet_hip_from_pose, joint_rates_and_accelerations
 from .robot import JOINT_NAMES, Robot
@@ -67,17 +68,17 @@ class Trajectory:
         ):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != shape:
-                raise ValueError(f"trajectory.{name} must be shaped {shape}, got {arr.shape}")
+                raise FieldError(("trajectory", name), f"must be shaped {shape}, got {arr.shape}")
             object.__setattr__(self, name, arr)
         if self.foot_forces is not None:
             f = np.asarray(self.foot_forces, dtype=float)
             if f.shape != (n, m, 3):
-                raise ValueError(
-                    f"trajectory.foot_forces must be shaped {(n, m, 3)}, got {f.shape}"
+                raise FieldError(
+                    ("trajectory", "foot_forces"), f"must be shaped {(n, m, 3)}, got {f.shape}"
                 )
             object.__setattr__(self, "foot_forces", f)
         if n < 1 or np.any(np.diff(self.t) <= 0):
-            raise ValueError("trajectory.t must be non-empty and strictly increasing")
+            raise FieldError(("trajectory", "t"), "must be non-empty and strictly increasing")
 
     @property
     def n(self) -> int:
@@ -132,7 +133,8 @@ def map_body_motion(
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
     # no clearance test here: the verifier's reachability check makes it on every trajectory
     sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True)
-    assert sol.jacobian is not None and sol.trig is not None
+    if sol.jacobian is None or sol.trig is None:
+        raise RuntimeError("ik(with_trig=True) returned no Jacobian")
     ok = sol.reachable
     if ok.all():
         J, trig = sol.jacobian, sol.trig
@@ -140,9 +142,18 @@ def map_body_motion(
         J = np.where(ok[..., None, None], sol.jacobian, np.eye(3))
         trig = leg_trig(np.nan_to_num(sol.q), robot.link_lengths)
     qd, qdd = joint_rates_and_accelerations(
-        J, R, omega, omega_dot, velocity, acceleration, position, stance.feet_world,
-        robot.link_lengths, eta, trig=trig,
-    )  # fmt: skip
+        J,
+        R,
+        omega,
+        omega_dot,
+        velocity,
+        acceleration,
+        position,
+        stance.feet_world,
+        robot.link_lengths,
+        eta,
+        trig=trig,
+    )
     if not ok.all():
         qd = np.where(ok[..., None], qd, np.nan)
         qdd = np.where(ok[..., None], qdd, np.nan)
@@ -175,6 +186,14 @@ def map_euler_motion(
 ) -> MappedMotion:
     """:func:`map_body_motion` for a posture given as Euler angles and their rates ``(n, 3)``."""
     return map_body_motion(
-        robot, stance, t, position, velocity, acceleration,
-        euler_to_matrix(E), euler_rates_to_omega(E, Ed), euler_accels_to_omega_dot(E, Ed, Edd), E,
-    )  # fmt: skip
+        robot,
+        stance,
+        t,
+        position,
+        velocity,
+        acceleration,
+        euler_to_matrix(E),
+        euler_rates_to_omega(E, Ed),
+        euler_accels_to_omega_dot(E, Ed, Edd),
+        E,
+    )

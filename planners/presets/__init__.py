@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable
 from functools import cache
 
+from ..errors import UnknownNameError
 from ..robot import Robot
 
 deg = math.radians
@@ -201,5 +202,7 @@ def get_preset(name: str) -> Robot:
     try:
         factory = PRESETS[name]
     except KeyError:
-        raise KeyError(f"unknown robot preset {name!r}; presets are {sorted(PRESETS)}") from None
+        raise UnknownNameError(
+            ("robot",), f"unknown robot preset {name!r}; presets are {sorted(PRESETS)}"
+        ) from None
     return factory()

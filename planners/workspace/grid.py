@@ -1,38 +1,20 @@
-"""The posture workspace Q_N: the poses feasible for every support leg (docs/planning.md).
-
-Q_N is computed **directly**: a pose is feasible when every support foot is reachable, inside its
-joint limits and away from singularity, and the CoM projection lies inside the support polygon
-with at least the minimum margin. Vectorised over a grid of (ψ, θ, φ) and body translations.
-
-The paper writes ``Q_N = ∩ Q_T`` over stable tripods T ⊂ S. The two agree whenever every support
-leg belongs to some stable tripod (tested). When a grounded leg is in no stable tripod (for example
-a 4-leg stance whose CoM sits in only one of its triangles, or a CoM offset), the literal
-intersection never looks at that leg's joint limits and would call poses feasible that the leg
-cannot reach; hexapose therefore uses the direct definition and provides the tripod form only for
-comparison (:func:`tripod_intersection`).
-
-Failures are a bitmask per pose (uint64): for canonical leg index i (0..5, order RF RM RR LR LM
-LF), bit ``6 i + k`` with k = 0 reach, 1 coxa, 2 femur, 3 tibia limit, 4 body clearance,
-5 singularity; bit 36 stability; bit 63 marks cells left unevaluated.
-"""
+"""The grid kernel of the posture workspace Q_N: failure codes of many poses at once, and maps over
+grids of poses (the package docstring says what Q_N is and how failures are coded)."""
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .clearance import clearance_fails, leg_extent
-from .kinematics import IKReason, ik, normalised_manipulability
-from .limits import Limits
-from .paths import PathKind, PosturePath
-from .pose import feet_hip_from_pose
-from .robot import JOINT_NAMES, LEG_NAMES, Robot
-from .rotations import euler_grid_to_matrix, euler_to_matrix
-from .stance import Stance, convex_hull_ccw, edge_lines, inside_distance, signed_margin
+from ..clearance import clearance_fails, leg_extent
+from ..geometry import edge_lines, inside_distance, signed_margin
+from ..limits import Limits
+from ..robot import LEG_NAMES, Robot
+from ..rotations import euler_grid_to_matrix
+from ..stance import Stance
 
 LEG_BITS = ("reach", "coxa", "femur", "tibia", "clearance", "singularity")
 BITS_PER_LEG = len(LEG_BITS)
@@ -166,9 +148,16 @@ class PoseChecker:
             c2 = (xp * BD - z * sbD) / D2  # cos θ2 = (x' D cos β − z D sin β) / D²
             d_near, d_far = leg_extent(r, c2, self.robot.link_lengths)
             bad_clear = clearance_fails(
-                x * inv_r, y * inv_r, d_near, d_far, self.hip_col[0], self.hip_col[1], cl.edges,
-                cl.radius, l1,
-            )  # fmt: skip
+                x * inv_r,
+                y * inv_r,
+                d_near,
+                d_far,
+                self.hip_col[0],
+                self.hip_col[1],
+                cl.edges,
+                cl.radius,
+                l1,
+            )
         A = (l2 * l2 + l3 * l3 - D2) * (0.5 / (l2 * l3))
         bad_sing = r2 * (1.0 - A * A) < self.sing2
         leg_code = (
@@ -291,198 +280,3 @@ def map_workspace(
     p, R = grid_poses(robot, grid)
     codes = PoseChecker(robot, stance, limits).codes(p, R, deadline)
     return WorkspaceMap(grid, codes.reshape(grid.shape))
-
-
-@dataclass(frozen=True)
-class TripodComparison:
-    """Paper's ``∩ Q_T`` next to the direct Q_N on one set of poses (all arrays ``(N,)``)."""
-
-    direct: np.ndarray  # feasible by the direct definition
-    tripod: np.ndarray  # feasible by the intersection over stable tripods
-    covered: np.ndarray  # every support leg belongs to some stable tripod
-    any_stable_tripod: np.ndarray
-
-
-def tripod_intersection(
-    robot: Robot, stance: Stance, p: np.ndarray, R: np.ndarray, limits: Limits | None = None
-) -> TripodComparison:
-    """Evaluate the paper's tripod formulation for poses ``p (N, 3)``, ``R (N, 3, 3)``.
-
-    A tripod T ⊂ S is stable at a pose when the CoM margin in T's triangle is ≥ the minimum; then
-    ``Q_T`` requires T's three legs to be feasible. With no stable tripod the intersection is
-    vacuous (every pose passes), one more reason the direct definition is used.
-    """
-    checker = PoseChecker(robot, stance, limits)
-    lim = checker.limits
-    codes = checker.codes(p, R)
-    com_xy = (p + R @ robot.com)[:, :2]
-    leg_ok = {
-        name: (
-            (codes >> np.uint64(BITS_PER_LEG * LEG_NAMES.index(name)))
-            & np.uint64((1 << BITS_PER_LEG) - 1)
-        )
-        == 0
-        for name in stance.support
-    }
-    tripod_ok = np.ones(len(p), dtype=bool)
-    covered = {name: np.zeros(len(p), dtype=bool) for name in stance.support}
-    any_stable = np.zeros(len(p), dtype=bool)
-    for T in itertools.combinations(range(stance.n), 3):
-        names = [stance.support[i] for i in T]
-        hull = convex_hull_ccw(stance.feet_world[list(T), :2])
-        stable = signed_margin(com_xy, hull) >= lim.min_stability_margin
-        any_stable |= stable
-        legs = np.logical_and.reduce([leg_ok[n] for n in names])
-        tripod_ok &= ~stable | legs
-        for n in names:
-            covered[n] |= stable
-    all_covered = np.logical_and.reduce(list(covered.values()))
-    return TripodComparison(codes == 0, tripod_ok, all_covered, any_stable)
-
-
-@dataclass(frozen=True)
-class PoseFeasibility:
-    """Pointwise feasibility of one pose, from IK angles (independent of :class:`PoseChecker`).
-
-    ``q (m, 3)`` joint angles (NaN where unreachable), ``manipulability (m,)`` normalised,
-    ``margin`` the signed stability margin (m), ``failures`` names as in :func:`failure_names`.
-    """
-
-    feasible: bool
-    failures: tuple[str, ...]
-    q: np.ndarray = field(repr=False)
-    manipulability: np.ndarray = field(repr=False)
-    margin: float = 0.0
-
-
-def check_pose(
-    robot: Robot,
-    stance: Stance,
-    position: np.ndarray,
-    euler: np.ndarray,
-    limits: Limits | None = None,
-) -> PoseFeasibility:
-    """Is the body pose (p, E) feasible for every support leg? Angle-based, with values."""
-    lim = limits or Limits.from_robot(robot)
-    idx = stance.leg_index
-    R = euler_to_matrix(np.asarray(euler, float))
-    p = np.asarray(position, float)
-    feet_hip = feet_hip_from_pose(p, R, stance.feet_world, robot.hip_body[idx])
-    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx])  # angles even where links collide
-    hit = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx)).reason
-    q = sol.q
-    w = normalised_manipulability(q, robot.link_lengths)
-    failures: list[str] = []
-    for k, leg in enumerate(stance.support):
-        i = LEG_NAMES.index(leg)
-        if not sol.reachable[k]:
-            failures.append(f"{leg}.reach")
-            continue
-        for j, joint in enumerate(JOINT_NAMES):
-            if not lim.q_min[i, j] <= q[k, j] <= lim.q_max[i, j]:
-                failures.append(f"{leg}.{joint}")
-        if hit[k] == IKReason.BODY_CLEARANCE:
-            failures.append(f"{leg}.clearance")
-        if w[k] < lim.manipulability_floor:
-            failures.append(f"{leg}.singularity")
-    margin = float(stance.stability_margin(p + R @ robot.com))
-    if margin < lim.min_stability_margin:
-        failures.append("stability")
-    return PoseFeasibility(not failures, tuple(failures), q, w, margin)
-
-
-@dataclass(frozen=True)
-class PathLimit:
-    """How far a straight posture path stays feasible.
-
-    ``fraction`` ∈ [0, 1] of the path before the first violation (1.0: the whole path is
-    feasible); ``failures`` names what fails just past it (empty when fraction is 1).
-    """
-
-    fraction: float
-    failures: tuple[str, ...]
-    start_feasible: bool
-
-
-def path_limit(
-    robot: Robot,
-    stance: Stance,
-    start: tuple[np.ndarray, np.ndarray],
-    goal: tuple[np.ndarray, np.ndarray],
-    *,
-    kind: PathKind = "euler",
-    limits: Limits | None = None,
-    samples: int = 1001,
-    tol: float = 1e-9,
-) -> PathLimit:
-    """First violation along the straight path from ``start = (p0, E0)`` to ``goal = (p1, E1)``.
-
-    The path is sampled at ``samples`` points, then the first transition is refined by bisection
-    to ``tol`` in path fraction.
-    """
-    checker = PoseChecker(robot, stance, limits)
-    path = PosturePath(
-        np.asarray(start[0], float), np.asarray(start[1], float),
-        np.asarray(goal[0], float), np.asarray(goal[1], float), kind,
-    )  # fmt: skip
-
-    def codes_at(s: np.ndarray) -> np.ndarray:
-        p, R = path.poses(s)
-        return checker.codes(p, R)
-
-    s = np.linspace(0.0, 1.0, samples)
-    c = codes_at(s)
-    if c[0] != 0:
-        return PathLimit(0.0, tuple(failure_names(int(c[0]))), False)
-    bad = np.nonzero(c)[0]
-    if len(bad) == 0:
-        return PathLimit(1.0, (), True)
-    lo, hi = s[bad[0] - 1], s[bad[0]]
-    code_hi = int(c[bad[0]])
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        cm = int(codes_at(np.array([mid]))[0])
-        if cm == 0:
-            lo = mid
-        else:
-            hi, code_hi = mid, cm
-    return PathLimit(float(lo), tuple(failure_names(code_hi)), True)
-
-
-def max_tilt(
-    robot: Robot,
-    stance: Stance,
-    direction: float,
-    *,
-    yaw: float = 0.0,
-    position: np.ndarray | None = None,
-    limits: Limits | None = None,
-    max_angle: float = math.radians(89.0),
-) -> tuple[float, tuple[str, ...]]:
-    """Largest feasible tilt from level in direction ``direction`` of the (θ, φ) plane.
-
-    The tilt of magnitude a is E = (yaw, a cos(direction), a sin(direction)); direction 0 tilts
-    about Y (the paper's "pitch", sideways), π/2 about X (its "roll", nose up/down). Returns the
-    angle (rad) reached before the first violation and what fails there.
-    """
-    p = robot.default_body_position if position is None else np.asarray(position, float)
-    E0 = np.array([yaw, 0.0, 0.0])
-    E1 = np.array([yaw, max_angle * math.cos(direction), max_angle * math.sin(direction)])
-    res = path_limit(robot, stance, (p, E0), (p, E1), limits=limits)
-    return res.fraction * max_angle, res.failures
-
-
-__all__ = [
-    "CATEGORIES",
-    "GridSpec",
-    "PathLimit",
-    "PoseChecker",
-    "PoseFeasibility",
-    "WorkspaceMap",
-    "check_pose",
-    "failure_names",
-    "map_workspace",
-    "max_tilt",
-    "path_limit",
-    "tripod_intersection",
-]

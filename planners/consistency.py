@@ -1,0 +1,121 @@
+"""The verifier's consistency check: q̇ and q̈ must belong to q (docs/verifier.md).
+
+A velocity that does not belong to its positions (a wrong sign, a copy from elsewhere) leaves a
+residual of the order of q̇ itself; a smooth plan leaves one of O(h⁴). Piecewise-smooth motion
+declares its acceleration steps (``breaks``) and is checked with the exact rules for a step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .limits import Limits
+from .report import Check, CheckResult, ReportBuilder
+
+
+@dataclass(frozen=True)
+class VerifyOptions:
+    """``consistency_rtol``: allowed disagreement between q̇ (q̈) and the numerical derivative of
+    q (q̇), as a fraction of the velocity (acceleration) limit of the joint."""
+
+    consistency_rtol: float = 0.02
+    balance_rtol: float = 1e-6  # planned foot forces: wrench residual over m g (and m g ℓ)
+
+
+def consistency(
+    ctx: ReportBuilder,
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    lim: Limits,
+    opt: VerifyOptions,
+    breaks: np.ndarray | None = None,
+) -> CheckResult:
+    """q̇ and q̈ against numerical derivatives of q (and q̇), relative to the joint's limits.
+
+    - velocity level, per interval h: the corrected trapezoid rule (Euler–Maclaurin)
+      ``Δq/h − (q̇0 + q̇1)/2 + h (q̈1 − q̈0)/12``, O(h⁴) for smooth motion;
+    - acceleration level, on uniform grids: ``q̈_k − [2 (q₊ − 2 q + q₋)/h² − (q̇₊ − q̇₋)/(2h)]``,
+      O(h⁴) (error −h⁴ q⁽⁶⁾/360); on non-uniform grids the trapezoid rule for q̇ against q̈.
+
+    Piecewise-smooth motion (``breaks``: times where q̈ may step, q̇ having a kink there): on an
+    interval holding one break at fraction α of it, both levels use the exact rules for a step
+    there — ``Δq̇/h = α q̈₀ + (1 − α) q̈₁`` and ``Δq/h − (q̇₀ + q̇₁)/2 = (q̈₀ − q̈₁) h α (1 − α)/2``,
+    each to O(h²) — with the one-sided accelerations taken from the interval's end samples.
+    An interval holding two or more breaks is checked as if smooth (it fails when the steps
+    matter: sample more densely). Samples whose stencil holds no break are checked as for smooth
+    motion, so declaring breaks loosens nothing elsewhere.
+
+    A velocity that does not belong to its positions (a wrong sign, a copy from elsewhere) leaves
+    a residual of the order of q̇ itself; a smooth plan leaves a residual of O(h⁴).
+    """
+    n = len(t)
+    if n < 2:
+        return CheckResult(Check.CONSISTENCY, "skipped", n_samples=n, detail="a single sample")
+    h = np.diff(t)[:, None, None]
+    step, alpha = _break_intervals(t, breaks)  # (n - 1,): one break inside, at fraction α
+    a3 = alpha[:, None, None]
+    corr = np.where(
+        step[:, None, None],
+        -(qdd[:-1] - qdd[1:]) * h * a3 * (1.0 - a3) / 2.0,
+        h * (qdd[1:] - qdd[:-1]) / 12.0,
+    )
+    res_v = np.diff(q, axis=0) / h - 0.5 * (qd[1:] + qd[:-1]) + corr
+    res_v = np.concatenate([res_v, np.zeros_like(q[:1])])  # interval k reported at sample k
+    slope = np.diff(qd, axis=0) / h  # mean q̈ over each interval
+    mean_qdd = np.where(
+        step[:, None, None], a3 * qdd[:-1] + (1.0 - a3) * qdd[1:], 0.5 * (qdd[1:] + qdd[:-1])
+    )
+    res_int = slope - mean_qdd  # per interval
+    uniform = n >= 3 and np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0.0)
+    if uniform:
+        h0 = t[1] - t[0]
+        est = 2.0 * (q[2:] - 2.0 * q[1:-1] + q[:-2]) / h0**2 - (qd[2:] - qd[:-2]) / (2.0 * h0)
+        res_a = np.concatenate([np.zeros_like(q[:1]), qdd[1:-1] - est, np.zeros_like(q[:1])])
+        if step.any():  # a stencil across a step: the per-interval test of its two intervals
+            near = np.zeros(n, dtype=bool)
+            near[1:-1] = step[:-1] | step[1:]
+            left = np.concatenate([np.zeros_like(q[:1]), res_int])
+            right = np.concatenate([res_int, np.zeros_like(q[:1])])
+            worse = np.where(np.abs(left) >= np.abs(right), left, right)
+            res_a = np.where(near[:, None, None], worse, res_a)
+    else:
+        res_a = np.concatenate([res_int, np.zeros_like(q[:1])])
+    tol_v = opt.consistency_rtol * np.where(np.isfinite(lim.velocity), lim.velocity, 1.0)
+    tol_a = opt.consistency_rtol * np.where(np.isfinite(lim.acceleration), lim.acceleration, 1.0)
+    rv, ra = np.abs(res_v) / tol_v, np.abs(res_a) / tol_a
+    use_v = rv >= ra
+    value = np.where(use_v, res_v, res_a)
+    limit = np.broadcast_to(np.where(use_v, tol_v, tol_a), value.shape)
+    detail = (
+        f"q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {opt.consistency_rtol:g} of "
+        "the limit"
+    )
+    if step.any():
+        detail += f" ({int(step.sum())} intervals hold a declared acceleration step)"
+    return ctx.from_ratio(
+        Check.CONSISTENCY, np.maximum(rv, ra), value, limit, limit - np.abs(value), detail
+    )
+
+
+def _break_intervals(t: np.ndarray, breaks: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Per interval [t_k, t_k+1] (``(n − 1,)`` each): True where it holds exactly one break,
+    and the break's fraction α of the interval (a break at a sample is the end of the interval
+    before it, α = 1, and the start of the one after, α = 0)."""
+    m = max(len(t) - 1, 0)
+    step, alpha = np.zeros(m, dtype=bool), np.zeros(m)
+    if breaks is None or len(breaks) == 0 or m == 0:
+        return step, alpha
+    b = np.asarray(breaks, dtype=float)
+    b = b[(b > t[0]) & (b < t[-1])]
+    k = np.searchsorted(t, b, side="right") - 1  # t[k] ≤ b < t[k + 1]
+    count = np.bincount(k, minlength=m)
+    at = t[k] == b
+    count[k[at] - 1] += 1  # a break at sample k also ends interval k − 1
+    one = count == 1
+    alpha[k] = (b - t[k]) / (t[k + 1] - t[k])
+    alpha[k[at] - 1] = 1.0
+    return one, alpha

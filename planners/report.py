@@ -1,0 +1,180 @@
+"""The verifier's vocabulary: check names, outcomes, worst cases and the report (docs/verifier.md).
+
+Shared by the verifier, the back-ends (which read reports to tighten their limits), the service
+and the CLI, so a check is named the same way everywhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Literal
+
+import numpy as np
+
+from .errors import UnknownNameError
+from .robot import JOINT_NAMES
+
+
+class Check(StrEnum):
+    """The verifier's checks, in report order (a member equals its string name)."""
+
+    REACHABILITY = "reachability"
+    JOINT_POSITION = "joint_position"
+    JOINT_VELOCITY = "joint_velocity"
+    JOINT_ACCELERATION = "joint_acceleration"
+    JOINT_JERK = "joint_jerk"
+    JOINT_TORQUE = "joint_torque"
+    TORQUE_SPEED = "torque_speed"
+    SINGULARITY = "singularity"
+    STABILITY = "stability"
+    FOOT_DRIFT = "foot_drift"
+    CONSISTENCY = "consistency"
+    FORCE_BALANCE = "force_balance"
+    FRICTION_CONE = "friction_cone"
+
+
+CHECKS: tuple[Check, ...] = tuple(Check)
+# checks of joint rates and torques: what a longer duration (or a slower time law) relieves
+RATE_CHECKS: tuple[Check, ...] = (
+    Check.JOINT_VELOCITY,
+    Check.JOINT_ACCELERATION,
+    Check.JOINT_JERK,
+    Check.JOINT_TORQUE,
+    Check.TORQUE_SPEED,
+)
+TORQUE_MODELS = {
+    "min_norm": "Newton–Euler wrench, minimum-norm foot forces",
+    "foot_forces": "Newton–Euler wrench, the plan's foot forces",
+}
+CheckOutcome = Literal["passed", "failed", "skipped"]
+
+
+@dataclass(frozen=True)
+class WorstCase:
+    """Where a check is closest to (or furthest past) its limit.
+
+    ``margin`` is the slack (limit side minus value; negative = violated) and ``ratio`` how much of
+    the limit is used (> 1 = violated); for two-sided position limits, the ratio is the distance
+    from the range's centre over its half width.
+    """
+
+    time: float
+    sample: int
+    value: float
+    limit: float
+    margin: float
+    ratio: float
+    leg: str | None = None
+    joint: str | None = None  # full name, e.g. "RF.femur"
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    name: Check
+    status: CheckOutcome
+    worst: WorstCase | None = None
+    n_failed: int = 0  # samples with at least one failure
+    n_samples: int = 0
+    first_failure_time: float | None = None
+    detail: str = ""
+
+    @property
+    def passed(self) -> bool:
+        return self.status != "failed"
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    feasible: bool
+    checks: tuple[CheckResult, ...]
+    min_normal_force: float = field(default=float("nan"))  # N, smallest foot normal force
+    torque_model: str = "min_norm"  # which foot forces gave the torques (TORQUE_MODELS)
+
+    def __getitem__(self, name: str) -> CheckResult:
+        for c in self.checks:
+            if c.name == name:
+                return c
+        raise UnknownNameError(("check",), f"no check named {name!r}; checks are {list(CHECKS)}")
+
+    def __iter__(self) -> Iterator[CheckResult]:
+        return iter(self.checks)
+
+    @property
+    def failed(self) -> tuple[CheckResult, ...]:
+        return tuple(c for c in self.checks if c.status == "failed")
+
+    @property
+    def first_failure(self) -> CheckResult | None:
+        """The failed check whose first failing sample is earliest (ties: check order)."""
+        failed = self.failed
+        if not failed:
+            return None
+        return min(failed, key=lambda c: (c.first_failure_time or 0.0, CHECKS.index(c.name)))
+
+    def summary(self) -> str:
+        if self.feasible:
+            return "feasible"
+        parts = []
+        for c in self.failed:
+            w = c.worst
+            where = f" at {w.joint or w.leg or '-'}, t = {w.time:.4f} s" if w else ""
+            parts.append(f"{c.name}{where}: {c.detail}")
+        return "infeasible: " + "; ".join(parts)
+
+
+def joint_names(support: tuple[str, ...]) -> np.ndarray:
+    return np.array([[f"{leg}.{j}" for j in JOINT_NAMES] for leg in support])
+
+
+class ReportBuilder:
+    """Builds each check's :class:`CheckResult` on one trajectory's samples."""
+
+    def __init__(self, t: np.ndarray, support: tuple[str, ...]) -> None:
+        self.t = t  # (n,) s
+        self.support = support
+        self.joint_names = joint_names(support)
+
+    def from_ratio(
+        self,
+        name: Check,
+        ratio: np.ndarray,
+        value: np.ndarray,
+        limit: np.ndarray,
+        margin: np.ndarray,
+        detail: str,
+    ) -> CheckResult:
+        """A check from a ``(n, m, 3)`` or ``(n, m)`` or ``(n,)`` ratio array (> 1 fails)."""
+        r = np.where(np.isnan(ratio), np.inf, ratio)
+        n = len(self.t)
+        flat = r.reshape(n, -1)
+        fail = (flat > 1.0).any(axis=1)
+        k, col = np.unravel_index(int(np.argmax(flat)), flat.shape)
+        leg = joint = None
+        if r.ndim >= 2:
+            li = col // 3 if r.ndim == 3 else col
+            leg = self.support[li]
+            if r.ndim == 3:
+                joint = str(self.joint_names[li, col % 3])
+
+        where = np.unravel_index(int(k) * flat.shape[1] + int(col), r.shape)
+
+        def pick(a: np.ndarray) -> float:
+            return float(np.broadcast_to(a, r.shape)[where])  # no copy of the broadcast
+
+        worst = WorstCase(
+            time=float(self.t[k]),
+            sample=int(k),
+            value=pick(value),
+            limit=pick(limit),
+            margin=pick(margin),
+            ratio=float(flat[k, col]),
+            leg=leg,
+            joint=joint,
+        )
+        n_failed = int(fail.sum())
+        first = float(self.t[np.argmax(fail)]) if n_failed else None
+        return CheckResult(
+            name, "failed" if n_failed else "passed", worst, n_failed, n, first, detail
+        )
