@@ -12,10 +12,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..options import BackendOptions
 from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
 from ..planning import output_grid as time_grid
 from ..trajectory import Trajectory
-from ._common import check_straight_path, map_path, path_derivatives, straight_path
+from .kit import check_straight_path, map_path, path_derivatives, straight_path
 
 
 def _jumps(traj: Trajectory) -> dict[str, Any]:
@@ -40,6 +41,7 @@ class StepBackend:
         baseline=True,
         minimal_duration=False,
     )
+    options: ClassVar[type[BackendOptions]] = BackendOptions  # none of its own
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         opt = problem.options
@@ -64,6 +66,7 @@ class LinearBackend:
         summary="baseline: linear interpolation, T from the velocity limits (rates jump at ends)",
         baseline=True,
     )
+    options: ClassVar[type[BackendOptions]] = BackendOptions  # none of its own
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         violation = check_straight_path(problem)

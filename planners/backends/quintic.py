@@ -24,17 +24,22 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from functools import partial
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
+from ..errors import FieldError
+from ..options import BackendOptions, option
 from ..paths import PosturePath, quintic_s
 from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
+from ..report import RATE_CHECKS
 from ..robot import JOINT_NAMES
 from ..trajectory import Trajectory, map_euler_motion
 from ..verify import verify
-from ._common import (
+from .kit import (
+    MIN_T,
     check_straight_path,
     map_path,
     path_derivatives,
@@ -43,10 +48,20 @@ from ._common import (
     violation_message,
 )
 
-MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
 DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
 SAFETY = 1e-7  # relative: T* (1 + SAFETY) covers the O(h³) peak refinement; ratio 1 − 1e-7
-RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "joint_torque", "torque_speed")
+
+
+@dataclass(frozen=True)
+class QuinticOptions(BackendOptions):
+    t_search: Literal["closed_form", "iterative"] = option(
+        "closed_form",
+        help="quintic: how the minimal T is found: closed_form (time scaling, exact) or "
+        "iterative (the paper: T += iterative_step until the check passes)",
+    )
+    iterative_step: float = option(
+        0.01, ge=1e-4, le=10, help="quintic: step of the iterative T search (s)"
+    )
 
 
 def _time_law(tau: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,6 +75,7 @@ class QuinticBackend:
         summary="the paper's quintic time law; exact minimal T in closed form (time scaling)",
         moving_start=True,
     )
+    options: ClassVar[type[BackendOptions]] = QuinticOptions
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         if not problem.start.at_rest:
@@ -83,19 +99,19 @@ class QuinticBackend:
                 f"{r['limit_nm']:.3f} N·m limit even at rest",
                 details,
             )
-        opt = problem.options
+        opt, own = problem.options, problem.options.of(QuinticOptions)
         if opt.duration is not None:
             T = opt.duration
             details["t_search"] = "fixed"
             details["min_feasible_T"] = T_min
-        elif opt.t_search == "iterative":
+        elif own.t_search == "iterative":
             found = iterative_search(problem, path, deadline)
             if found is None:
                 return BackendOutput(
                     Status.BUDGET_EXCEEDED, None, "iterative T search ran out of budget", details
                 )
             T, n_iter = found
-            details.update(t_search="iterative", iterations=n_iter, step=opt.iterative_step)
+            details.update(t_search="iterative", iterations=n_iter, step=own.iterative_step)
         else:
             T = T_min
             details["t_search"] = "closed_form"
@@ -107,8 +123,10 @@ class QuinticBackend:
                 Status.INFEASIBLE,
                 message=f"T = {T:.4f} s is shorter than the minimum feasible {T_min:.4f} s "
                 f"(set by {_binding_text(b)})",
-                details=details, motion=motion, duration=T,
-            )  # fmt: skip
+                details=details,
+                motion=motion,
+                duration=T,
+            )
         return BackendOutput(Status.OK, details=details, motion=motion, duration=T)
 
 
@@ -166,12 +184,13 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
             "T_min": math.inf,
             "binding": {"limit": "torque", "joint": joint(leg, j), "tau": float(tau[k])},
             "torque_at_rest": {
-                "joint": joint(leg, j), "tau": float(tau[k]),
+                "joint": joint(leg, j),
+                "tau": float(tau[k]),
                 "value_nm": float(pd.tau[k, leg, j]),
                 "limit_nm": float(min(lim.torque[j], lim.tau_stall[j])),
             },
             "null_move": False,
-        }  # fmt: skip
+        }
 
     V = pd.d1 * s1  # q̇ · T
     series: dict[str, np.ndarray] = {
@@ -179,8 +198,8 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
         "acceleration": np.sqrt(np.abs(pd.d2 * s1**2 + pd.d1 * s2) / lim.acceleration),
     }
     if jerk_on:
-        assert pd.d3 is not None
-        Jk = pd.d3 * s1**3 + 3.0 * pd.d2 * s1 * s2 + pd.d1 * s3
+        d3 = pd.d3 if pd.d3 is not None else np.zeros_like(pd.d2)  # asked for above
+        Jk = d3 * s1**3 + 3.0 * pd.d2 * s1 * s2 + pd.d1 * s3
         series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
     tau0 = pd.tau
     tau2 = pd.torques(s1[:, 0, 0], s2[:, 0, 0]) - tau0  # the dynamic part at T = 1
@@ -202,7 +221,7 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
     if T_best > 0:  # a tiny motion still takes the shortest duration a servo can follow
         T_best = max(T_best, MIN_T)
     if T_best <= 0:  # start equals goal: nothing moves, any duration is feasible
-        hold = max(problem.options.dt, problem.options.min_duration)
+        hold = max(problem.options.dt, problem.options.min_duration)  # any T would do
         return {**bounds, "T_min": hold, "binding": binding, "null_move": True}
     return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding, "null_move": False}
 
@@ -236,7 +255,7 @@ def iterative_search(
     trajectory sampled at the dense τ grid. Returns (T, iterations), or None when the deadline
     passes first."""
     opt = problem.options
-    step = opt.iterative_step
+    step = opt.of(QuinticOptions).iterative_step
     T = max(step, math.ceil(opt.min_duration / step - 1e-12) * step)
     n = 0
     tau = np.linspace(0.0, 1.0, DENSE)  # checked densely: the output grid may be too coarse
@@ -281,7 +300,9 @@ def _retarget_trajectory(problem: PlanningProblem, T: float, t: np.ndarray) -> T
 def _retarget(problem: PlanningProblem, deadline: float) -> BackendOutput:
     opt = problem.options
     if opt.path != "euler":
-        raise ValueError("options.path: retargeting from a moving start supports 'euler' only")
+        raise FieldError(
+            ("options", "path"), "retargeting from a moving start supports 'euler' only"
+        )
     details: dict[str, Any] = {"retarget": True}
 
     def feasible(T: float) -> bool:
@@ -306,9 +327,11 @@ def _retarget(problem: PlanningProblem, deadline: float) -> BackendOutput:
             prev, T_try = T_try, T_try * 1.25
         if T_hi is None:
             return BackendOutput(
-                Status.INFEASIBLE, None, "no T up to 60 s gives a feasible retargeting quintic",
+                Status.INFEASIBLE,
+                None,
+                "no T up to 60 s gives a feasible retargeting quintic",
                 details,
-            )  # fmt: skip
+            )
         lo = prev if prev is not None else T_hi
         while prev is not None and T_hi - lo > 1e-4 * T_hi:
             if time.perf_counter() > deadline:

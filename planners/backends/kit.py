@@ -1,4 +1,14 @@
-"""Pieces shared by back-ends: sampling grids, unit-speed path derivatives, path feasibility."""
+"""The back-end kit: what every back-end uses, written once (docs/architecture.md).
+
+- the straight posture path, its joint motion and unit-speed derivatives, and its feasibility
+  (the first violation, in words and numbers);
+- :func:`hold`: the plan of a null move (start = goal, at rest);
+- :data:`MIN_T`: the shortest transition any back-end plans;
+- :data:`INF`: the finite stand-in for an infinite limit or ratio where a solver needs a number;
+- :func:`rescale`: the one tighten-and-retry rule for limits measured over after a round;
+- :func:`rate_ratios`: the share of each rate limit a motion uses, computed by the verifier's own
+  check functions, so a back-end reads its rates exactly as the verifier will.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import FieldError
+from ..limits import Limits
 from ..paths import PosturePath
-from ..planning import FieldError, PlanningProblem
+from ..planning import BackendOutput, PlanningProblem, Status
+from ..report import Check, ReportBuilder
 from ..robot import JOINT_NAMES, LEG_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
@@ -18,8 +31,13 @@ from ..rotations import (
     matrix_to_euler,
 )
 from ..statics import foot_forces_min_norm, joint_torques, support_forces
-from ..trajectory import MappedMotion, map_body_motion
+from ..trajectory import MappedMotion, Trajectory, map_body_motion
+from ..verify import rate_check, torque_speed_check
 from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
+
+MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
+INF = 1e9  # stands for an infinite limit or ratio where a solver or a scale needs a number
+TIGHTEN_MARGIN = 1e-3  # relative, added to each measured overshoot by :func:`rescale`
 
 
 def straight_path(problem: PlanningProblem) -> PosturePath:
@@ -38,9 +56,17 @@ def map_path(
     """Joint motion along ``path`` for the path parameter s(t) and its derivatives ``(n,)``."""
     m = path.motion(s, sd, sdd)
     return map_body_motion(
-        problem.robot, problem.stance, t, m.position, m.velocity, m.acceleration, m.R,
-        m.omega, m.omega_dot, m.euler,
-    )  # fmt: skip
+        problem.robot,
+        problem.stance,
+        t,
+        m.position,
+        m.velocity,
+        m.acceleration,
+        m.R,
+        m.omega,
+        m.omega_dot,
+        m.euler,
+    )
 
 
 @dataclass(frozen=True)
@@ -63,7 +89,8 @@ class PathDerivatives:
 
     def torques(self, sd: np.ndarray, sdd: np.ndarray) -> np.ndarray:
         """τ ``(k, m, 3)`` for path rates ṡ, s̈ ``(k,)`` (or broadcastable)."""
-        assert self.tau_sdd is not None and self.tau_sd2 is not None
+        if self.tau_sdd is None or self.tau_sd2 is None:
+            raise TypeError("these path derivatives were made without their torque terms")
         sd, sdd = (np.asarray(a, dtype=float)[..., None, None] for a in (sd, sdd))
         return self.tau + self.tau_sdd * sdd + self.tau_sd2 * sd * sd
 
@@ -86,10 +113,14 @@ def path_derivatives(
     z3 = np.zeros_like(p)
     b = path.motion(s, one, zero)  # ṡ = 1: the ṡ² part of the wrench
     a = path.motion(s, zero, one)  # s̈ = 1: the s̈ part
-    tau_sd2 = joint_torques(J, R, support_forces(robot, feet, p, R, b.acceleration, b.omega,
-                                                 b.omega_dot)) - tau  # fmt: skip
-    tau_sdd = joint_torques(J, R, support_forces(robot, feet, p, R, a.acceleration, z3,
-                                                 a.omega_dot)) - tau  # fmt: skip
+    tau_sd2 = (
+        joint_torques(J, R, support_forces(robot, feet, p, R, b.acceleration, b.omega, b.omega_dot))
+        - tau
+    )
+    tau_sdd = (
+        joint_torques(J, R, support_forces(robot, feet, p, R, a.acceleration, z3, a.omega_dot))
+        - tau
+    )
     d3 = None
     if third:
         h = 1e-4
@@ -103,18 +134,19 @@ def describe_failures(res: PathLimit) -> dict[str, Any]:
     """The first violation along a path as ``{constraint, leg, joint, fraction, failures}``."""
     first = res.failures[0] if res.failures else ""
     leg, _, what = first.partition(".")
+    constraint: str
     if first == "stability":
-        constraint, leg_name, joint = "stability", None, None
+        constraint, leg_name, joint = Check.STABILITY, None, None
     elif what in ("reach", "clearance"):
-        constraint, leg_name, joint = "reachability", leg, None
+        constraint, leg_name, joint = Check.REACHABILITY, leg, None
     elif what == "singularity":
-        constraint, leg_name, joint = "singularity", leg, None
+        constraint, leg_name, joint = Check.SINGULARITY, leg, None
     elif what in JOINT_NAMES:
-        constraint, leg_name, joint = "joint_position", leg, first
+        constraint, leg_name, joint = Check.JOINT_POSITION, leg, first
     else:
         constraint, leg_name, joint = "unknown", None, None
     return {
-        "constraint": constraint,
+        "constraint": str(constraint),
         "leg": leg_name,
         "joint": joint,
         "fraction": res.fraction,
@@ -128,9 +160,14 @@ def check_straight_path(problem: PlanningProblem) -> dict[str, Any] | None:
     s, g = problem.start, problem.goal
     # sampled like the quintic's dense pass (401 in s); a violation found is then bisected
     res = path_limit(
-        problem.robot, problem.stance, (s.position, s.euler), (g.position, g.euler),
-        kind=problem.options.path, limits=problem.limits, samples=401,
-    )  # fmt: skip
+        problem.robot,
+        problem.stance,
+        (s.position, s.euler),
+        (g.position, g.euler),
+        kind=problem.options.path,
+        limits=problem.limits,
+        samples=401,
+    )
     if res.fraction >= 1.0:
         return None
     out = describe_failures(res)
@@ -188,9 +225,12 @@ def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
     if st.at_rest:
         return 0.0
     if np.any(st.acceleration) or np.any(st.omega_dot):
-        raise FieldError(("start",), "this back-end starts on the path with zero path "
-                         "acceleration: start.acceleration and start.omega_dot must be 0; "
-                         "use backend 'ruckig' for any moving start")  # fmt: skip
+        raise FieldError(
+            ("start",),
+            "this back-end starts on the path with zero path "
+            "acceleration: start.acceleration and start.omega_dot must be 0; "
+            "use backend 'ruckig' for any moving start",
+        )
     R0 = euler_to_matrix(path.E0)
     if path.kind == "euler":
         W = euler_rate_matrix(path.E0)
@@ -205,9 +245,12 @@ def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
     dd = float(d @ d)
     sd0 = float(v @ d) / dd if dd > 0 else 0.0
     if dd == 0 or sd0 < 0 or np.linalg.norm(v - sd0 * d) > 1e-9 * (1.0 + np.linalg.norm(v)):
-        raise FieldError(("start",), "the start rates are not along the straight path to the "
-                         "goal (this back-end can only continue along it); use backend "
-                         "'ruckig' for any moving start")  # fmt: skip
+        raise FieldError(
+            ("start",),
+            "the start rates are not along the straight path to the "
+            "goal (this back-end can only continue along it); use backend "
+            "'ruckig' for any moving start",
+        )
     return sd0
 
 
@@ -215,10 +258,86 @@ def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]
     """Ė0 = W⁻¹ ω0 and Ë0 = W⁻¹ (ω̇0 − Ẇ Ė0) at the start pose."""
     st = problem.start
     if abs(math.cos(st.euler[1])) < 1e-6:
-        raise FieldError(("start", "euler"), "pitch at ±90° is an Euler singularity; rates "
-                         "are undefined there")  # fmt: skip
+        raise FieldError(
+            ("start", "euler"), "pitch at ±90° is an Euler singularity; rates are undefined there"
+        )
     W = euler_rate_matrix(st.euler)
     Ed = np.linalg.solve(W, st.omega)
     Wd_Ed = euler_accels_to_omega_dot(st.euler, Ed, np.zeros(3))
     Edd = np.linalg.solve(W, st.omega_dot - Wd_Ed)
     return Ed, Edd
+
+
+def hold_duration(problem: PlanningProblem) -> float:
+    """T of a null move: the requested duration, else max(dt, min_duration)."""
+    opt = problem.options
+    return opt.duration if opt.duration is not None else max(opt.dt, opt.min_duration)
+
+
+def is_null_move(problem: PlanningProblem) -> bool:
+    """The start is at rest and equals the goal: nothing moves."""
+    st, g = problem.start, problem.goal
+    return bool(
+        st.at_rest and np.array_equal(st.position, g.position) and np.array_equal(st.euler, g.euler)
+    )
+
+
+def hold(problem: PlanningProblem, details: dict[str, Any] | None = None) -> BackendOutput:
+    """The plan of a null move: the start held at rest for :func:`hold_duration`."""
+    T = hold_duration(problem)
+    path = straight_path(problem)
+
+    def motion(t: np.ndarray) -> Trajectory:
+        z = np.zeros_like(t)
+        return map_path(problem, path, t, z, z, z).trajectory
+
+    info = {**(details or {}), "T": T, "null_move": True, "t_search": "hold"}
+    return BackendOutput(Status.OK, details=info, motion=motion, duration=T)
+
+
+def rescale(
+    scale: dict[str, float], ratios: dict[str, float], *, relax: bool = False
+) -> dict[str, float]:
+    """The one tighten-and-retry rule. Each limit class whose measured ratio r (share of the
+    limit used, > 1 over) is over 1 has its scale divided by r (1 + :data:`TIGHTEN_MARGIN`),
+    so the next round lands just inside it. With ``relax`` (every ratio ≤ 1), every class is
+    moved the same way towards its own limit (r floored at 1e-3). Returns what was over."""
+    over = {k: r for k, r in ratios.items() if r > 1.0}
+    for name, r in ratios.items():
+        if r > 1.0 or relax:
+            scale[name] /= max(r, 1e-3) * (1.0 + TIGHTEN_MARGIN)
+    return over
+
+
+def rate_ratios(
+    t: np.ndarray,
+    support: tuple[str, ...],
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    tau: np.ndarray | None,
+    lim: Limits,
+    *,
+    jerk_limit: np.ndarray | None = None,
+) -> dict[str, float]:
+    """Worst share used of each rate limit over samples ``t (n,)`` of joint rates ``qd, qdd``
+    and torques ``tau`` (``(n, m, 3)``), by the verifier's own checks: ``velocity``,
+    ``acceleration``, ``jerk`` (numerical from q̈, with ``jerk_limit`` or the limits' own),
+    ``torque`` and ``torque_speed``; a class without a finite limit is left out. A NaN sample
+    counts as :data:`INF`."""
+    ctx = ReportBuilder(t, support)
+    checks = {
+        "velocity": rate_check(ctx, Check.JOINT_VELOCITY, qd, lim.velocity, ""),
+        "acceleration": rate_check(ctx, Check.JOINT_ACCELERATION, qdd, lim.acceleration, ""),
+    }
+    jl = lim.jerk if jerk_limit is None else jerk_limit
+    if np.isfinite(jl).any() and len(t) >= 3:
+        jerk = np.gradient(qdd, t, axis=0, edge_order=2)  # as the verifier
+        checks["jerk"] = rate_check(ctx, Check.JOINT_JERK, jerk, jl, "")
+    if tau is not None:
+        checks["torque"] = rate_check(ctx, Check.JOINT_TORQUE, tau, lim.torque, "")
+        checks["torque_speed"] = torque_speed_check(ctx, tau, qd, lim)
+    return {
+        k: min(c.worst.ratio, INF)
+        for k, c in checks.items()
+        if c.worst is not None and c.status != "skipped"
+    }

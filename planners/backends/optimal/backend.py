@@ -1,0 +1,344 @@
+"""The ``optimal`` back-end's orchestration: set-up, the solve-and-tighten rounds, statuses."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ...errors import FieldError
+from ...options import BackendOptions
+from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
+from ...report import Check, FeasibilityReport
+from ...verify import verify
+from ...workspace import check_pose
+from ..kit import TIGHTEN_MARGIN, failure_values, hold, is_null_move, start_euler_rates
+from . import solvers
+from .cache import CACHE
+from .layout import params, var_bounds, warm_start
+from .options import OptimalOptions
+from .sampler import Motion
+from .transcription import Nlp, build, casadi, finite_limits
+
+MAX_ROUNDS = 4
+SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
+_CHECK_SCALE = {
+    Check.JOINT_VELOCITY: "velocity",
+    Check.JOINT_ACCELERATION: "acceleration",
+    Check.JOINT_JERK: "jerk",
+    Check.JOINT_TORQUE: "torque",
+    Check.TORQUE_SPEED: "torque_speed",
+}
+
+
+class OptimalBackend:
+    info: ClassVar[BackendInfo] = BackendInfo(
+        name="optimal",
+        summary="direct optimal control (CasADi/Ipopt): min_jerk, min_energy (foot forces "
+        "chosen) or min_time, the pose free between start and goal",
+        moving_start=True,
+        paths=("euler",),
+    )
+    options: ClassVar[type[BackendOptions]] = OptimalOptions
+
+    def warm_up(self) -> None:
+        casadi()  # its import (0.16 s); NLPs are built by the first request of a structure
+
+    def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
+        own = problem.options.of(OptimalOptions)
+        if problem.options.duration is not None and own.objective == "min_time":
+            raise FieldError(
+                ("options", "duration"),
+                "min_time chooses T; leave duration out or use min_jerk or min_energy",
+            )
+        solvers.check_solver(own.solver, own.objective)
+        ends = _check_ends(problem)
+        if ends is not None:
+            return ends
+        if is_null_move(problem):
+            return hold(problem, {"objective": own.objective})
+        setup = Setup.of(problem, own)
+        ref = _reference(problem, setup, own.objective, deadline)
+        if isinstance(ref, BackendOutput):
+            return ref
+        nlp, hit = nlp_for(problem, setup.d, setup.dy, own)
+        return _rounds(problem, own, setup, nlp, hit, ref, deadline)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """The pose coordinates x = (ψ, θ, φ[, x, y, z]) (``d`` of them) at start and goal, their
+    start rates, and the map x = x0 + B y (B = I, or the straight path with follow_path)."""
+
+    x0: np.ndarray
+    x1: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    B: np.ndarray
+
+    @property
+    def d(self) -> int:
+        return len(self.x0)
+
+    @property
+    def dy(self) -> int:
+        return int(self.B.shape[1])
+
+    @classmethod
+    def of(cls, problem: PlanningProblem, own: OptimalOptions) -> Setup:
+        st, g = problem.start, problem.goal
+        translate = bool(
+            np.any(g.position != st.position) or np.any(st.velocity) or np.any(st.acceleration)
+        )
+        d = 6 if translate else 3
+        Ed0, Edd0 = start_euler_rates(problem)
+        x0 = np.concatenate([st.euler, st.position])[:d]
+        x1 = np.concatenate([g.euler, g.position])[:d]
+        v0 = np.concatenate([Ed0, st.velocity])[:d]
+        a0 = np.concatenate([Edd0, st.acceleration])[:d]
+        if own.follow_path and not st.at_rest:
+            raise FieldError(
+                ("options", "follow_path"),
+                "follow_path starts at rest; a moving "
+                "start needs the free pose (follow_path false)",
+            )
+        B = (x1 - x0)[:, None] if own.follow_path else np.eye(d)
+        return cls(x0, x1, v0, a0, B)
+
+    @property
+    def y_start(self) -> np.ndarray:
+        """(y, ẏ, ÿ) at the start, ``(3 dy,)``."""
+        lsq = np.linalg.lstsq
+        return np.concatenate(
+            [
+                np.zeros(self.dy),
+                lsq(self.B, self.v0, rcond=None)[0],
+                lsq(self.B, self.a0, rcond=None)[0],
+            ]
+        )
+
+    @property
+    def y_goal(self) -> np.ndarray:
+        return np.ones(1) if self.dy == 1 else self.x1 - self.x0  # dy = 1: follow_path
+
+
+def structure_key(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> tuple:
+    """What an NLP depends on beyond its parameters."""
+    return (
+        own.nodes,
+        d,
+        dy,
+        own.objective,
+        own.solver,
+        problem.stance.support,
+        problem.robot.model_dump_json(),
+        finite_limits(problem.limits),
+    )
+
+
+def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> tuple[Nlp, bool]:
+    """The NLP (with its solver) of this structure from the cache, built on a miss: (nlp, hit)."""
+
+    def make() -> Nlp:
+        nlp = build(problem, d, dy, own.objective, own.nodes)
+        return solvers.attach(nlp, own.solver, own.objective)
+
+    return CACHE.get(structure_key(problem, d, dy, own), make)
+
+
+def _rounds(
+    problem: PlanningProblem,
+    own: OptimalOptions,
+    setup: Setup,
+    nlp: Nlp,
+    hit: bool,
+    T_ref: float,
+    deadline: float,
+) -> BackendOutput:
+    """Solve, verify densely, tighten what is over between nodes, solve again (≤ MAX_ROUNDS)."""
+    scale = dict.fromkeys(SCALES, 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    y_start, y_goal = setup.y_start, setup.y_goal
+    w0 = warm_start(nlp, y_start, y_goal, T_ref)  # the general quintic to the goal at T_ref
+    lam: tuple[np.ndarray, np.ndarray] | None = None
+    details: dict[str, Any] = {
+        "objective": own.objective,
+        "nodes": own.nodes,
+        "pose_dimension": setup.d,
+        "follow_path": own.follow_path,
+        "solver": own.solver,
+        "T_reference": T_ref,
+        "cache": "hit" if hit else "built",
+        "build_s": 0.0 if hit else nlp.build_s,
+        "controls": "jerk" if nlp.order == 3 else "acceleration",
+    }
+    rounds: list[dict[str, Any]] = []
+    while True:
+        if deadline - time.perf_counter() <= 0.01:
+            return BackendOutput(
+                Status.BUDGET_EXCEEDED,
+                None,
+                f"budget ran out after {len(rounds)} solves",
+                {**details, "round_log": rounds},
+            )
+        p = params(problem, nlp, setup.x0, setup.B, y_goal, T_ref, scale, extra)
+        out = _solve_once(nlp, own, p, (y_start, y_goal, T_ref, w0, lam), deadline)
+        w, f_opt, status, log, lam = out
+        rounds.append({**log, "scale": dict(scale), "extra": dict(extra)})
+        bad = solver_status(status, nlp, lam[1] if lam else np.zeros(0), details, rounds)
+        if bad is not None:
+            return bad
+        motion = Motion(problem, nlp, w, setup.x0, setup.B, T_ref)
+        dense = motion(verification_grid(motion.T, motion.n_breaks))
+        rep = verify(problem.robot, problem.stance, dense, problem.limits)
+        over = tighten(rep, scale, extra)
+        rounds[-1].update(T=motion.T, overshoot=over)
+        if not over or len(rounds) >= MAX_ROUNDS:
+            break
+        w0 = w
+    details.update(
+        T=motion.T,
+        rounds=len(rounds),
+        round_log=rounds,
+        ipopt_status=status,
+        iterations=sum(r["iterations"] for r in rounds),
+        objective_value=f_opt,
+        copper_loss_nodes=float(nlp.energy_fn(w, p)),
+    )
+    message = ""
+    if not rep.feasible:  # plan() reports it infeasible, with the verifier's reasons
+        message = f"a limit was still exceeded after {len(rounds)} tightening rounds"
+    return BackendOutput(
+        Status.OK,
+        message=message,
+        details=details,
+        motion=motion,
+        duration=motion.T,
+        n_breaks=motion.n_breaks,
+    )
+
+
+def _solve_once(
+    nlp: Nlp, own: OptimalOptions, p: np.ndarray, state: tuple[Any, ...], deadline: float
+) -> tuple[np.ndarray, float, str, dict[str, Any], tuple[np.ndarray, np.ndarray] | None]:
+    """One solve of the NLP: the active set (``auto``, min_jerk), else the chosen solver.
+    Returns (w, objective, status, round log, multipliers for the next warm start)."""
+    y_start, y_goal, T_ref, w0, lam = state
+    if own.solver == "auto":
+        t0 = time.perf_counter()
+        with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
+            fast = solvers.active_set(nlp, p, y_start, y_goal, T_ref, deadline)
+        if fast is not None:  # a KKT point of the NLP: Ipopt not needed
+            w, f_opt, its = fast
+            log = {
+                "solver": "active_set",
+                "ipopt": "not_run",
+                "iterations": its,
+                "solve_s": time.perf_counter() - t0,
+            }
+            return w, f_opt, "not_run", log, lam
+    lbx, ubx = var_bounds(nlp, y_start, y_goal)
+    args: dict[str, Any] = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    if lam is not None:
+        args.update(lam_x0=lam[0], lam_g0=lam[1])
+    w, f_opt, status, its, solve_s, lam_x, lam_g = solvers.run_nlp_solver(nlp, args, deadline)
+    name = "ipopt" if own.solver in ("auto", "ipopt", "ipopt_exact") else own.solver
+    log = {"solver": name, "ipopt": status, "iterations": its, "solve_s": solve_s}
+    return w, f_opt, status, log, (lam_x, lam_g)
+
+
+def _check_ends(problem: PlanningProblem) -> BackendOutput | None:
+    """A start or goal pose outside the workspace is ``infeasible`` with what fails there."""
+    for name, s in (("start", problem.start), ("goal", problem.goal)):
+        pf = check_pose(problem.robot, problem.stance, s.position, s.euler, problem.limits)
+        if pf.failures:
+            values = failure_values(problem, pf)
+            return BackendOutput(
+                Status.INFEASIBLE,
+                None,
+                f"the {name} pose is outside the workspace: " + "; ".join(values),
+                {"violation": {"at": name, "failures": list(pf.failures), "values": values}},
+            )
+    return None
+
+
+def _reference(
+    problem: PlanningProblem, setup: Setup, objective: str, deadline: float
+) -> float | BackendOutput:
+    """T for min_jerk / min_energy (the request's, else the quintic's minimum) and the warm
+    start's T for min_time."""
+    from ..quintic import QuinticBackend
+
+    opt = problem.options
+    if opt.duration is not None and objective != "min_time":
+        return float(opt.duration)
+    q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
+    if q.duration is not None and q.status == Status.OK:
+        return max(float(q.duration), opt.min_duration)
+    if objective == "min_time":
+        return 1.0  # a start for the search; the quintic found none along the straight path
+    raise FieldError(
+        ("options", "duration"),
+        f"{objective} needs a duration: the quintic "
+        f"found no reference T ({q.message}); give options.duration",
+    )
+
+
+def solver_status(
+    status: str,
+    nlp: Nlp,
+    lam_g: np.ndarray,
+    details: dict[str, Any],
+    rounds: list[dict[str, Any]],
+) -> BackendOutput | None:
+    """A solver's word as a status: converged (or not run) → None, the verifier decides;
+    infeasible → ``infeasible`` naming the row with the largest multiplier; out of time →
+    ``budget_exceeded``; anything else → ``solver_failed``."""
+    info = {**details, "ipopt_status": status, "round_log": rounds}
+    if status in (*solvers.CONVERGED, "not_run"):
+        return None
+    if status in ("Infeasible_Problem_Detected", "Restoration_Failed"):
+        k = int(np.argmax(np.abs(lam_g))) if len(lam_g) else -1
+        binding = nlp.labels[k] if k >= 0 else "unknown"
+        info["binding"] = binding
+        return BackendOutput(
+            Status.INFEASIBLE,
+            None,
+            f"Ipopt: {status}; the constraint with the largest multiplier is {binding}",
+            info,
+        )
+    if status in ("Maximum_CpuTime_Exceeded", "User_Requested_Stop"):
+        return BackendOutput(
+            Status.BUDGET_EXCEEDED, None, "Ipopt ran out of the budget's CPU time", info
+        )
+    return BackendOutput(Status.SOLVER_FAILED, None, f"Ipopt: {status}", info)
+
+
+def tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, float]) -> dict:
+    """Tighten each limit a check exceeds between nodes by its overshoot, by the kit's one rule
+    (ratio × (1 + TIGHTEN_MARGIN)); position and stability margins move in by the overshoot
+    (plus 1 µ), the singularity floor rises by its ratio (at most twofold), friction's μ falls
+    by its ratio. Returns what was over (empty: nothing to do, or nothing tightening can fix)."""
+    over: dict[str, float] = {}
+    grow = 1.0 + TIGHTEN_MARGIN
+    for c in rep.failed:
+        w = c.worst
+        if w is None:
+            continue
+        if c.name in _CHECK_SCALE:
+            scale[_CHECK_SCALE[c.name]] /= w.ratio * grow
+        elif c.name == Check.JOINT_POSITION:
+            extra["q_margin"] += -w.margin * grow + 1e-6
+        elif c.name == Check.STABILITY:
+            extra["stability"] += -w.margin * grow + 1e-6
+        elif c.name == Check.SINGULARITY:
+            extra["floor"] *= min(w.ratio, 2.0) * grow
+        elif c.name == Check.FRICTION_CONE and math.isfinite(w.ratio):
+            extra["friction"] /= w.ratio * grow
+        else:
+            continue
+        over[c.name] = w.ratio
+    return over

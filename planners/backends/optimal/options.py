@@ -1,0 +1,32 @@
+"""The ``optimal`` back-end's options, declared once (:mod:`planners.options`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from ...options import BackendOptions, option
+
+OBJECTIVES = ("min_jerk", "min_energy", "min_time")
+SOLVERS = ("auto", "ipopt", "ipopt_exact", "sqpmethod", "fatrop")
+
+
+@dataclass(frozen=True)
+class OptimalOptions(BackendOptions):
+    objective: Literal["min_jerk", "min_energy", "min_time"] = option(
+        "min_jerk",
+        help="optimal: what to minimise (min_jerk and min_energy at the given duration or the "
+        "quintic's minimal T; min_time chooses T)",
+    )
+    nodes: int = option(40, ge=4, le=200, help="optimal: intervals of constant jerk")
+    follow_path: bool = option(
+        False,
+        help="optimal: keep the body on the straight Euler-linear path (only the time law is "
+        "optimised); false: the pose is free between start and goal",
+    )
+    solver: Literal["auto", "ipopt", "ipopt_exact", "sqpmethod", "fatrop"] = option(
+        "auto",
+        help="optimal: auto (min_jerk's active-set SQP first, then Ipopt with a limited-memory "
+        "Hessian), ipopt (Ipopt alone), ipopt_exact (exact Hessian), sqpmethod (CasADi's SQP "
+        "with qrqp) or fatrop (structure-exploiting; min_jerk only)",
+    )

@@ -1,0 +1,319 @@
+"""The ``optimal`` back-end's NLP: variables, node rows, dynamics, objective and parameters.
+
+x = x0 + B y with y a triple integrator (jerk controls, exact per interval) on N + 1 nodes, or
+a double integrator (acceleration controls, :func:`control_order`); every joint, torque,
+stability, reach and singularity row is imposed at the nodes (acceleration controls: at both
+ends of each interval). Start, goal, feet, limits and T are parameters (:class:`Layout`), so
+one NLP serves every request of the same structure (:mod:`.cache`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ...limits import Limits
+from ...planning import PlanningProblem
+from ...robot import JOINT_NAMES
+from . import model
+from .layout import Layout
+
+REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
+REG_TIME = 1e-4  # … and in min_time
+LIMIT_FLAGS = ("jerk", "torque", "omega_no_load")  # which limits are finite: part of the structure
+
+
+def casadi() -> Any:
+    import casadi  # heavy: imported only by this back-end
+
+    return casadi
+
+
+@dataclass
+class Nlp:
+    """One built NLP: its symbolic problem, the solver over it, and what reading it needs."""
+
+    problem: dict[str, Any]  # {"x", "p", "f", "g"}: what a solver is built from
+    labels: list[str]  # one per constraint row
+    lbg: np.ndarray
+    ubg: np.ndarray
+    n_y: int  # d' (dimension of y)
+    n_z: int  # internal-force coordinates per node (0 unless min_energy)
+    N: int
+    free_time: bool
+    energy_fn: Any  # (w, p) → ∫ Σ τ² dt
+    layout: Layout
+    order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
+    g_fn: Any = None  # (w, p) → (g, J): every row and the objective (active-set path)
+    node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
+    n_rows: int = 0  # constraint rows per node
+    solver: Any = None  # set by solvers.attach
+    stop: Any = None  # the iteration callback that ends a solve at the deadline
+    build_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def control_order(objective: str, jerk_limited: bool, dy: int) -> int:
+    """The integrator's order: acceleration controls (2, the steps of a bang-bang profile, as in
+    time-optimal path parameterisation) for ``min_time`` on the straight path (``dy`` = 1)
+    without a jerk limit, else jerk (3). The free pose keeps jerk controls: acceleration
+    controls check every interval at both ends, twice the constraint rows of 3–6 coordinates,
+    too slow for a request's budget there."""
+    return 2 if objective == "min_time" and not jerk_limited and dy == 1 else 3
+
+
+def finite_limits(lim: Limits) -> tuple[bool, ...]:
+    return tuple(bool(np.isfinite(getattr(lim, n)).any()) for n in LIMIT_FLAGS)
+
+
+@dataclass
+class _Rows:
+    exprs: list[Any] = field(default_factory=list)
+    lo: list[float] = field(default_factory=list)
+    hi: list[float] = field(default_factory=list)
+    labels: list[str] = field(default_factory=list)
+
+    def add(self, expr: Any, lb: float, ub: float, label: str) -> None:
+        self.exprs.append(expr)
+        self.lo.append(lb)
+        self.hi.append(ub)
+        self.labels.append(label)
+
+
+def _node_rows(
+    ca: Any,
+    problem: PlanningProblem,
+    d: int,
+    dy: int,
+    energy: bool,
+    P: Layout,
+    p: Any,
+    s: dict[str, Any],
+) -> tuple[_Rows, Any]:
+    """One node's constraint rows (and Σ τ²) from its state ``s`` (symbols y, yd, ydd, u, z):
+    reach and singularity per leg, every joint's position, rate and torque limits, the static
+    stability margin, and with ``energy`` the feet's normal force and friction cone."""
+    robot, stance = problem.robot, problem.stance
+    m, idx = stance.n, stance.leg_index
+    L, hips, eta = robot.link_lengths, robot.hip_body[idx], robot.eta[idx]
+    l1, l2, l3 = (float(v) for v in L)
+    jerk_on, torque_on, ts_on = finite_limits(problem.limits)
+    x0, B = P.get(p, "x0"), ca.reshape(P.get(p, "B"), d, dy)
+    feet = ca.reshape(P.get(p, "feet"), 3, m)  # columns: feet, world
+    floor, m_min, mu, q_margin = (P.get(p, n) for n in ("floor", "m_min", "mu", "q_margin"))
+    x, xdd = x0 + B @ s["y"], B @ s["ydd"]
+    pos = x[3:6] if d == 6 else ca.DM(problem.start.position)
+    R = model.rotation(ca, x[:3])
+    rows, q_legs = _Rows(), []
+    for i, leg in enumerate(stance.support):
+        q_i, D2, r, cos_knee = model.leg_ik(ca, R, pos, feet[:, i], hips[i], eta[i], L)
+        q_legs.append(q_i)
+        rows.add(D2, (l2 - l3) ** 2 * (1 + 1e-6), (l2 + l3) ** 2 * (1 - 1e-6), f"{leg} reach")
+        rows.add(
+            r * r * (1 - cos_knee * cos_knee) - (floor * (l1 + l2 + l3)) ** 2,
+            0.0,
+            ca.inf,
+            f"{leg} singularity floor",
+        )
+    q = ca.vertcat(*q_legs)  # (3m,)
+    y, yd, ydd = s["y"], s["yd"], s["ydd"]
+    qd = ca.jtimes(q, y, yd)
+    qdd = ca.jtimes(qd, y, yd) + ca.jtimes(qd, yd, ydd)
+    om, om_d = model.body_rates(ca, R, y, yd, ydd)
+    acc = xdd[3:6] if d == 6 else ca.DM.zeros(3)
+    wrench, com = model.support_wrench(ca, robot, R, pos, acc, om, om_d, feet, m)
+    A_pinv = ca.reshape(P.get(p, "A_pinv"), 3 * m, 6)
+    Nmat = ca.reshape(P.get(p, "Nmat"), 3 * m, 3 * m - 6)
+    f = A_pinv @ wrench + (Nmat @ s["z"] if energy else 0)  # (3m,) world
+    tau = model.joint_torques(ca, q, R, f, eta, L)
+    qddd = None
+    if jerk_on:
+        qddd = ca.jtimes(qdd, y, yd) + ca.jtimes(qdd, yd, ydd) + ca.jtimes(qdd, ydd, s["u"])
+    _joint_rows(
+        ca, rows, P, p, stance.support, (q, qd, qdd, qddd, tau), q_margin, (torque_on, ts_on)
+    )
+    edges = ca.reshape(P.get(p, "edges"), m, 3)  # (nx, ny, c) padded to m rows
+    for e in range(m):
+        rows.add(
+            edges[e, 0] * com[0] + edges[e, 1] * com[1] + edges[e, 2] - m_min,
+            0.0,
+            ca.inf,
+            "static stability margin",
+        )
+    if energy:
+        for i, leg in enumerate(stance.support):
+            fi = f[3 * i : 3 * i + 3]
+            rows.add(fi[2], 0.0, ca.inf, f"{leg} foot normal force")
+            rows.add(
+                (mu * fi[2]) ** 2 - fi[0] ** 2 - fi[1] ** 2, 0.0, ca.inf, f"{leg} friction cone"
+            )
+    return rows, ca.sumsqr(tau)
+
+
+def _joint_rows(
+    ca: Any,
+    rows: _Rows,
+    P: Layout,
+    p: Any,
+    support: tuple[str, ...],
+    joint: tuple[Any, ...],
+    q_margin: Any,
+    flags: tuple[bool, bool],
+) -> None:
+    """Every joint's position, velocity, acceleration, [jerk], [torque] and [torque-speed line,
+    |τ| + τ_stall |q̇| / ω0 ≤ τ_stall as two two-sided rows] limits, scaled to ±1."""
+    q, qd, qdd, qddd, tau = joint
+    torque_on, ts_on = flags
+    qmin, qmax = (
+        ca.reshape(P.get(p, "qmin"), 3, len(support)),
+        ca.reshape(P.get(p, "qmax"), 3, len(support)),
+    )
+    v, a, j = P.get(p, "v"), P.get(p, "a"), P.get(p, "j")
+    tq, stall, w0 = P.get(p, "tq"), P.get(p, "stall"), P.get(p, "w0")
+    for i, leg in enumerate(support):
+        for jj in range(3):
+            k = 3 * i + jj
+            name = f"{leg}.{JOINT_NAMES[jj]}"
+            mid, half = (qmax[jj, i] + qmin[jj, i]) / 2, (qmax[jj, i] - qmin[jj, i]) / 2
+            rows.add((q[k] - mid) / (half - q_margin), -1.0, 1.0, f"{name} position limit")
+            rows.add(qd[k] / v[jj], -1.0, 1.0, f"{name} velocity limit")
+            rows.add(qdd[k] / a[jj], -1.0, 1.0, f"{name} acceleration limit")
+            if qddd is not None:
+                rows.add(qddd[k] / j[jj], -1.0, 1.0, f"{name} jerk limit")
+            if torque_on:
+                rows.add(tau[k] / tq[jj], -1.0, 1.0, f"{name} torque limit")
+            if ts_on:
+                for s_v in (1.0, -1.0):
+                    rows.add(
+                        (tau[k] + s_v * stall[jj] * qd[k] / w0[jj]) / stall[jj],
+                        -1.0,
+                        1.0,
+                        f"{name} torque-speed line",
+                    )
+
+
+def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> Nlp:
+    """The NLP of this structure (no solver yet: :func:`planners.backends.optimal.solvers
+    .attach`). Variables: Y (order·dy × N+1), U (dy × N), [T], [Z (nz × N+1)]."""
+    ca = casadi()
+    t0 = time.perf_counter()
+    m = problem.stance.n
+    energy = objective == "min_energy"
+    nz = 3 * m - 6 if energy else 0
+    SX = ca.SX
+    P = Layout(m, d, dy)
+    p = SX.sym("p", P.size)
+    s = {
+        "y": SX.sym("y", dy),
+        "yd": SX.sym("yd", dy),
+        "ydd": SX.sym("ydd", dy),
+        "u": SX.sym("u", dy),
+        "z": SX.sym("z", max(nz, 1)),
+    }
+    rows, tau2_node = _node_rows(ca, problem, d, dy, energy, P, p, s)
+    node = ca.Function(
+        "node", [s["y"], s["yd"], s["ydd"], s["u"], s["z"], p], [ca.vertcat(*rows.exprs), tau2_node]
+    )
+    order = control_order(objective, finite_limits(problem.limits)[0], dy)
+    Y, U = SX.sym("Y", order * dy, N + 1), SX.sym("U", dy, N)
+    T = SX.sym("T") if objective == "min_time" else P.get(p, "T")
+    Z = SX.sym("Z", max(nz, 1), N + 1)
+    g, J, labels, lbg, ubg, copper = _transcribe(
+        ca, node, rows, P, p, (Y, U, T, Z), objective, order, dy, N, d
+    )
+    parts = [ca.vec(Y), ca.vec(U)] + ([T] if objective == "min_time" else [])
+    parts += [ca.vec(Z)] if energy else []
+    w = ca.vertcat(*parts)
+    nlp = Nlp(
+        {"x": w, "p": p, "f": J, "g": g},
+        labels,
+        lbg,
+        ubg,
+        dy,
+        nz,
+        N,
+        objective == "min_time",
+        ca.Function("energy", [w, p], [copper]),
+        P,
+        order,
+        n_rows=len(rows.exprs),
+    )
+    if objective == "min_jerk" and order == 3:
+        nlp.g_fn = ca.Function("g", [w, p], [g, J])
+        state = [s["y"], s["yd"], s["ydd"], s["u"]]
+        nlp.node_jac = ca.Function(
+            "node_jac", [*state, p], [ca.jacobian(ca.vertcat(*rows.exprs), ca.vertcat(*state))]
+        )
+    nlp.build_s = time.perf_counter() - t0
+    return nlp
+
+
+def _transcribe(
+    ca: Any,
+    node: Any,
+    rows: _Rows,
+    P: Layout,
+    p: Any,
+    var: tuple[Any, ...],
+    objective: str,
+    order: int,
+    dy: int,
+    N: int,
+    d: int,
+) -> tuple[Any, Any, list[str], np.ndarray, np.ndarray, Any]:
+    """Exact integration between nodes, the node rows mapped over the nodes, and the objective:
+    (g, J, row labels, lbg, ubg, copper loss)."""
+    Y, U, T, Z = var
+    h = T / N
+    nz = Z.shape[0]
+    dyn = []
+    for k in range(N):
+        y, yd, u = Y[:dy, k], Y[dy : 2 * dy, k], U[:, k]
+        if order == 3:
+            ydd = Y[2 * dy :, k]
+            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * ydd + h**3 / 6 * u))
+            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * ydd + h**2 / 2 * u))
+            dyn.append(Y[2 * dy :, k + 1] - (ydd + h * u))
+        else:  # u is the acceleration
+            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * u))
+            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * u))
+    B = ca.reshape(P.get(p, "B"), d, dy)
+    wts = P.get(p, "weights")  # (d,) jerk weights
+    if order == 3:
+        U_ext = ca.horzcat(U, U[:, -1])  # the last node's jerk: the last interval's
+        g_nodes, tau2 = node.map(N + 1)(Y[:dy, :], Y[dy : 2 * dy, :], Y[2 * dy :, :], U_ext, Z, p)
+        jerk_cost = h * ca.sumsqr(ca.diag(wts) @ (B @ U))
+        wq = np.ones(N + 1)
+        wq[[0, -1]] = 0.5
+        copper = h * ca.dot(ca.DM(wq), tau2.T)
+        labels = [f"{lab} at node {k}" for k in range(N + 1) for lab in rows.labels]
+    else:  # every interval's constant acceleration checked at both of its ends
+        g_nodes, tau2 = node.map(2 * N)(
+            ca.horzcat(Y[:dy, :-1], Y[:dy, 1:]),
+            ca.horzcat(Y[dy:, :-1], Y[dy:, 1:]),
+            ca.horzcat(U, U),
+            ca.DM.zeros(dy, 2 * N),
+            ca.DM.zeros(nz, 2 * N),
+            p,
+        )
+        jerk_cost = ca.sumsqr(ca.diag(wts) @ (B @ ca.diff(U, 1, 1))) / h
+        copper = h / 2 * ca.sum2(tau2)
+        labels = [f"{lab} at the start of interval {k}" for k in range(N) for lab in rows.labels]
+        labels += [f"{lab} at the end of interval {k}" for k in range(N) for lab in rows.labels]
+    T_ref, J_ref, E_ref = (P.get(p, n) for n in ("T_ref", "J_ref", "E_ref"))
+    if objective == "min_jerk":
+        J = jerk_cost / J_ref
+    elif objective == "min_energy":
+        J = copper / E_ref + REG_ENERGY * jerk_cost / J_ref
+    else:
+        J = T / T_ref + REG_TIME * jerk_cost / J_ref
+    n_eval = N + 1 if order == 3 else 2 * N
+    n_dyn = order * dy * N
+    lbg = np.concatenate([np.zeros(n_dyn), np.tile(rows.lo, n_eval)])
+    ubg = np.concatenate([np.zeros(n_dyn), np.tile(rows.hi, n_eval)])
+    if not len(labels) == len(rows.exprs) * n_eval:
+        raise RuntimeError("optimal: the row labels do not match the rows")
+    return ca.vertcat(*dyn, ca.vec(g_nodes)), J, ["dynamics"] * n_dyn + labels, lbg, ubg, copper

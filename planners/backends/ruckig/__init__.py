@@ -1,0 +1,53 @@
+"""Back-end ``ruckig``: jerk-limited, time-optimal posture transitions from any start state.
+
+Ruckig plans in posture space: x = (ψ, θ, φ), plus (x, y, z) of the body when it translates
+(the goal moves it or the start has a translational rate), from the request's start state —
+pose, rates, accelerations (ω and ω̇ become Euler rates Ė, Ë) — to the goal **at rest** (the
+API's goal is a pose; goal rates are not taken). A start at rest uses phase synchronisation,
+so every posture coordinate moves in proportion and the body follows the same straight
+(Euler-linear) path as the other back-ends; a moving start uses time synchronisation, so the
+path may curve or overshoot — the shared verifier checks every sample, and a plan that leaves
+the workspace is reported with the leg, joint and instant.
+
+**Posture-space limits from the joint limits.** With the straight segment from start to goal
+sampled at 11 poses, J_x = ∂q/∂x (the joint rates of unit posture rates, from the analytic
+differential mapping), and weights w_i = |x_goal,i − x_start,i| + 0.6 s · |ẋ_start,i| (floored at
+1e-6 of the largest): each coordinate's velocity, acceleration and jerk limit is c · w_i with
+
+    c_v = min_j v_j / S_j,   c_a = 0.8 · min_j a_j / S_j,   c_j = 0.7 · min_j j_j / S_j,
+    S_j = max over the samples of Σ_i |J_x,ji| w_i
+
+(v_j from the velocity limit and the torque-speed line at the largest quasi-static torque on
+the segment; the 20 % and 30 % reserves leave room for the velocity-product terms of q̈ and q⃛).
+The result is then checked in joint space on the verifier's grid and each posture limit scaled
+by the share of its joint limit used — down past a limit, up while every limit has room — until
+the binding joint limit is used to 98 % (at most 8 rounds; the fastest plan within every limit is
+kept; ``details`` gives the scale and rounds). A joint jerk limit applies where the request or
+robot gives one; without one the default is a_max / 0.05 s per joint (the acceleration limit
+reached in 50 ms), stated in ``details.jerk_limit``.
+
+Ruckig's intermediate-waypoint feature is never used: in the community build it sends the
+waypoints to a remote service. Only ``Ruckig.calculate`` for one target state runs, offline.
+The profile is evaluated in closed form (7 constant-jerk phases per coordinate, after its
+brake pre-phase when the start exceeds the limits), vectorised over samples.
+"""
+
+from .backend import DEFAULT_JERK_RAMP_S, MAX_ROUNDS, USE_TARGET, RuckigBackend, _rate_ratios
+from .limits import N_REGION, RESERVE, START_WEIGHT_S, posture_limits, region_torques, unit_rates
+from .profile import Motion, Profile
+
+__all__ = [
+    "DEFAULT_JERK_RAMP_S",
+    "MAX_ROUNDS",
+    "N_REGION",
+    "RESERVE",
+    "START_WEIGHT_S",
+    "USE_TARGET",
+    "Motion",
+    "Profile",
+    "RuckigBackend",
+    "_rate_ratios",
+    "posture_limits",
+    "region_torques",
+    "unit_rates",
+]

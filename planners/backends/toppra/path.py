@@ -1,0 +1,214 @@
+"""The straight posture path as toppra sees it: the exact joint path (:class:`JointPath`, a
+geometric path of toppra's), its torque constraint, the limits' velocity bounds, and the
+gridpoint profile toppra returns (:class:`Profile`), evaluated in closed form."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from ...limits import Limits
+from ...paths import PosturePath
+from ...planning import PlanningProblem
+from ..kit import INF, path_derivatives
+
+X_REF_FLOOR = 1e-8  # (1/s²) the smallest ṡ² the torque-speed line is linearised at
+
+
+def load_toppra() -> Any:
+    import toppra  # heavy (imports matplotlib): only here, loaded at worker warm-up
+    import toppra.algorithm
+    import toppra.constraint
+
+    return toppra
+
+
+class JointPath:
+    """The exact joint path of the support legs, σ ∈ [0, 1] → ``(dof,)`` (dof = 3 m), as a
+    toppra geometric path (:func:`joint_path` makes it a subclass of toppra's
+    ``AbstractGeometricPath``). Evaluations are cached per σ array: toppra asks for orders 0, 1
+    and 2 at the same gridpoints."""
+
+    def __init__(self, problem: PlanningProblem, path: PosturePath) -> None:
+        self.problem, self.path = problem, path
+        self.m = problem.stance.n
+        self._key: np.ndarray | None = None
+        self._val: tuple[np.ndarray, ...] = ()
+        self.tau: np.ndarray | None = None
+
+    def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q, q', q'', τ0) at ``s (k,)``, each ``(k, dof)`` (τ0: torques at rest)."""
+        q, d1, d2, tau, _, _ = self._evaluate(s)
+        return q, d1, d2, tau
+
+    def torque_terms(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """τ0, τ_s̈, τ_ṡ² ``(k, dof)``: τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ²."""
+        _, _, _, tau0, tau_a, tau_b = self._evaluate(s)
+        return tau0, tau_a, tau_b
+
+    def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
+        if self._key is None or self._key.shape != s.shape or not np.array_equal(self._key, s):
+            pd = path_derivatives(self.problem, self.path, s)
+            if pd.q is None or pd.tau_sdd is None or pd.tau_sd2 is None:
+                raise RuntimeError("path_derivatives gave no joint path or torque terms")
+            k = len(s)
+            self._key = s.copy()
+            self._val = tuple(
+                a.reshape(k, -1) for a in (pd.q, pd.d1, pd.d2, pd.tau, pd.tau_sdd, pd.tau_sd2)
+            )
+        return self._val
+
+    def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
+        s = np.asarray(path_positions, dtype=float)
+        out = self.evaluate(np.atleast_1d(s))[order]
+        return out[0] if s.ndim == 0 else out
+
+    @property
+    def dof(self) -> int:
+        return 3 * self.m
+
+    @property
+    def path_interval(self) -> np.ndarray:
+        return np.array([0.0, 1.0])
+
+
+@cache
+def torque_constraint_class() -> type:
+    """toppra's canonical linear constraint for |τ0 + τ_s̈ u + τ_ṡ² x| ≤ τ_max (u = s̈, x = ṡ²)."""
+    base = load_toppra().constraint.linear_constraint.LinearConstraint
+
+    class TorqueConstraint(base):  # type: ignore[misc, valid-type]
+        """Rows ±τ ≤ τ_max and ±τ + κ (x + x_r) / (2 √x_r) ≤ τ_stall (module docstring);
+        ``kappa`` and ``x_ref`` per gridpoint, None without a torque-speed line."""
+
+        def __init__(
+            self,
+            jp: JointPath,
+            cap: np.ndarray,
+            stall: np.ndarray | None,
+            kappa: np.ndarray | None,
+            x_ref: np.ndarray | None,
+        ) -> None:
+            super().__init__()
+            self.dof = jp.dof
+            self.jp, self.cap, self.stall, self.kappa, self.x_ref = jp, cap, stall, kappa, x_ref
+            self.identical = True
+
+        def compute_constraint_params(self, path: Any, gridpoints: np.ndarray) -> tuple[Any, ...]:
+            tau0, tau_a, tau_b = self.jp.torque_terms(np.asarray(gridpoints, dtype=float))
+            a, b, c, g = [tau_a, -tau_a], [tau_b, -tau_b], [tau0, -tau0], [self.cap, self.cap]
+            if self.kappa is not None and self.x_ref is not None and self.stall is not None:
+                r = np.sqrt(self.x_ref)[:, None]
+                for sign in (1.0, -1.0):
+                    a.append(sign * tau_a)
+                    b.append(sign * tau_b + self.kappa / (2.0 * r))
+                    c.append(sign * tau0 + self.kappa * r / 2.0)
+                    g.append(self.stall)
+            A, B, C = (np.concatenate(v, axis=1) for v in (a, b, c))
+            return A, B, C, np.eye(A.shape[1]), np.concatenate(g), None, None
+
+    return TorqueConstraint
+
+
+@cache
+def joint_path_class() -> type:
+    return type("JointPath", (JointPath, load_toppra().interpolator.AbstractGeometricPath), {})
+
+
+def joint_path(problem: PlanningProblem, path: PosturePath) -> JointPath:
+    """A :class:`JointPath` that toppra accepts as its geometric path."""
+    cls: type[JointPath] = joint_path_class()
+    return cls(problem, path)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """TOPP-RA's gridpoint profile: ṡ at gridpoints ``s (N+1,)``, constant s̈ per segment."""
+
+    s: np.ndarray
+    sd: np.ndarray
+    t: np.ndarray  # (N+1,) time at each gridpoint
+    u: np.ndarray  # (N,) path acceleration per segment
+
+    @classmethod
+    def of(cls, s: np.ndarray, sd: np.ndarray) -> Profile:
+        ds = np.diff(s)
+        sd = np.maximum(sd, 0.0)
+        u = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)
+        with np.errstate(divide="ignore"):
+            dt = 2.0 * ds / (sd[1:] + sd[:-1])
+        return cls(s, sd, np.concatenate([[0.0], np.cumsum(dt)]), u)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """s, ṡ, s̈ at times ``t (n,)`` in closed form per segment (vectorised)."""
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.u) - 1)
+        tau = np.clip(t - self.t[i], 0.0, None)
+        sd0, u = self.sd[i], self.u[i]
+        s = np.clip(self.s[i] + sd0 * tau + 0.5 * u * tau * tau, 0.0, 1.0)
+        sd = np.maximum(sd0 + u * tau, 0.0)
+        return s, sd, u.copy()
+
+    def scaled(self, k: float) -> Profile:
+        """The same path in k times the time: ṡ / k, s̈ / k² (every rate limit still holds)."""
+        return Profile(self.s, self.sd / k, self.t * k, self.u / k**2)
+
+
+def velocity_bounds(
+    lim: Limits, m: int, tau: np.ndarray, scale: dict[str, float], with_speed_line: bool = True
+) -> np.ndarray:
+    """(N+1, dof) the velocity limit at each gridpoint: min(v_max, ω0 (1 − |τ0(σ)| / τ_stall))
+    (with the torque-speed line at rest), or v_max alone."""
+    v = np.tile(lim.velocity, m) * scale["velocity"]
+    if not with_speed_line or not np.isfinite(lim.omega_no_load).any():
+        return np.broadcast_to(v, tau.shape)
+    w0, stall = np.tile(lim.omega_no_load, m), np.tile(lim.tau_stall, m)
+    return np.minimum(v, w0 * (1.0 - np.abs(tau) / stall) * scale["torque_speed"])
+
+
+def constraints(
+    toppra: Any,
+    jp: JointPath,
+    lim: Limits,
+    grid: np.ndarray,
+    tau: np.ndarray,
+    scale: dict[str, float],
+    x_ref: np.ndarray | None = None,
+) -> list[Any]:
+    """``x_ref (N+1,)``: where the torque-speed line is linearised (ṡ², floored > 0)."""
+    m = jp.m
+    v_grid = velocity_bounds(lim, m, tau, scale, with_speed_line=False)
+    bounds = np.stack([-v_grid, v_grid], axis=-1)  # (N+1, dof, 2)
+
+    index = {float(s): i for i, s in enumerate(grid)}
+
+    def vlim(s: float) -> np.ndarray:  # toppra asks at the gridpoints, one at a time
+        i = index.get(float(s))
+        if i is None:  # not a gridpoint (toppra asks vlim(0) to learn the dof)
+            i = min(int(np.searchsorted(grid, s - 1e-12)), len(grid) - 1)
+        return bounds[i]
+
+    a = np.tile(lim.acceleration, m) * scale["acceleration"]
+    out = [
+        toppra.constraint.JointVelocityConstraintVarying(vlim),
+        toppra.constraint.JointAccelerationConstraint(
+            np.stack([-a, a], axis=-1),
+            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation,
+        ),
+    ]
+    speed_line = np.isfinite(lim.omega_no_load).any()
+    if np.isfinite(lim.torque).any() or speed_line:
+        cap = np.tile(np.where(np.isfinite(lim.torque), lim.torque, INF), m) * scale["torque"]
+        stall = kappa = None
+        if speed_line:
+            _, d1, _, _ = jp.evaluate(grid)
+            stall = np.tile(lim.tau_stall, m) * scale["torque_speed"]
+            kappa = np.abs(d1) * np.tile(lim.tau_stall / lim.omega_no_load, m)
+        out.append(torque_constraint_class()(jp, cap, stall, kappa, x_ref))
+    return out
