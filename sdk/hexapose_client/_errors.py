@@ -64,9 +64,9 @@ class UnprocessableEntityError(APIStatusError):
     def __init__(self, message: str, *, response: httpx.Response, body: Any) -> None:
         super().__init__(message, response=response, body=body)
         detail = body.get("detail") if isinstance(body, dict) else None
-        self.errors: list[dict[str, Any]] = [e for e in detail if isinstance(e, dict)] if (
-            isinstance(detail, list)
-        ) else []  # fmt: skip
+        self.errors: list[dict[str, Any]] = (
+            [e for e in detail if isinstance(e, dict)] if (isinstance(detail, list)) else []
+        )
         first = self.errors[0] if self.errors else {}
         loc = [str(x) for x in first.get("loc", [])]
         self.field: str | None = ".".join(loc[1:] if loc[:1] == ["body"] else loc) or None

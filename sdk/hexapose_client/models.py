@@ -85,35 +85,61 @@ class LimitsOverride(_Model):
     )
 
 
-class PlanOptions(_Model):
+class PlanOptionsBase(_Model):
+    """The options every back-end shares."""
+
     path: Literal["euler", "geodesic"] = "euler"
     duration: PositiveSeconds | None = Field(None, description="fixed T (s); null = minimal")
     min_duration: float = Field(0.0, ge=0, le=3600)
     dt: float = Field(0.01, ge=1e-4, le=1.0, description="output sample period (s)")
     budget_s: float | None = Field(None, gt=0, description="compute budget; default from server")
-    t_search: Literal["closed_form", "iterative"] = "closed_form"
-    iterative_step: float = Field(0.01, ge=1e-4, le=10)
-    gridpoints: int | None = Field(
-        None, ge=10, le=5000, description="toppra: path stages (default 200, uniform in σ)"
-    )
+
+
+class PlanOptions(PlanOptionsBase):
+    """Shared options and each built-in back-end's own (named after the back-end in their
+    descriptions). The server derives this schema from the back-ends' declarations (a test keeps
+    the two equal); options of a back-end registered on the server only are accepted here too
+    and validated by the server."""
+
+    model_config = ConfigDict(extra="allow", allow_inf_nan=False, strict=True)
+
     objective: Literal["min_jerk", "min_energy", "min_time"] = Field(
         "min_jerk",
-        description="optimal: what to minimise (min_jerk and min_energy at the given "
-        "duration or the quintic's minimal T; min_time chooses T)",
+        description="optimal: what to minimise (min_jerk and min_energy at the given duration or "
+        "the quintic's minimal T; min_time chooses T)",
     )
     nodes: int = Field(40, ge=4, le=200, description="optimal: intervals of constant jerk")
     follow_path: bool = Field(
         False,
-        description="optimal: keep the body on the straight Euler-linear path (only the "
-        "time law is optimised); false: the pose is free between start and goal",
+        description="optimal: keep the body on the straight Euler-linear path (only the time law "
+        "is optimised); false: the pose is free between start and goal",
+    )
+    solver: Literal["auto", "ipopt", "ipopt_exact", "sqpmethod", "fatrop"] = Field(
+        "auto",
+        description="optimal: auto (min_jerk's active-set SQP first, then Ipopt with a "
+        "limited-memory Hessian), ipopt (Ipopt alone), ipopt_exact (exact Hessian), sqpmethod "
+        "(CasADi's SQP with qrqp) or fatrop (structure-exploiting; min_jerk only)",
+    )
+    t_search: Literal["closed_form", "iterative"] = Field(
+        "closed_form",
+        description="quintic: how the minimal T is found: closed_form (time scaling, exact) or "
+        "iterative (the paper: T += iterative_step until the check passes)",
+    )
+    iterative_step: float = Field(
+        0.01, ge=1e-4, le=10, description="quintic: step of the iterative T search (s)"
+    )
+    gridpoints: int | None = Field(
+        None, ge=10, le=5000, description="toppra: path stages (default 200, uniform in σ)"
     )
 
 
 RobotRef = Annotated[
     str | dict[str, Any],
-    Field(description="a preset name (GET /v1/robots) or a full description (as returned by "
-          "GET /v1/robots/{name})"),
-]  # fmt: skip
+    Field(
+        description="a preset name (GET /v1/robots) or a full description (as returned by "
+        "GET /v1/robots/{name})"
+    ),
+]
 
 
 class PlanRequest(_Model):
@@ -247,26 +273,31 @@ class PlanResponse(_Model):
         between them (error O(dt²)); past the end, the last sample at rest."""
         tr = self.trajectory
         if tr is None or tr.body.velocity is None:
-            raise ValueError("state_at needs the trajectory columns: plan with output "
-                             "'columns' or 'both'")  # fmt: skip
+            raise ValueError(
+                "state_at needs the trajectory columns: plan with output 'columns' or 'both'"
+            )
         times = tr.times
         if not times or not t >= 0:
             raise ValueError(f"t must be a time >= 0 s within the plan, got {t!r}")
         body = tr.body
         if t >= times[-1]:
-            return StartState(position=_lerp_rows(body.position, len(times) - 1, 0.0),
-                              euler=_lerp_rows(body.euler, len(times) - 1, 0.0))  # fmt: skip
+            return StartState(
+                position=_lerp_rows(body.position, len(times) - 1, 0.0),
+                euler=_lerp_rows(body.euler, len(times) - 1, 0.0),
+            )
         k = max(i for i, ti in enumerate(times) if ti <= t + 1e-9)
         span = times[k + 1] - times[k] if k + 1 < len(times) else 1.0
         w = 0.0 if abs(t - times[k]) <= 1e-9 else (t - times[k]) / span
-        assert body.velocity is not None and body.acceleration is not None
-        assert body.omega_dot is not None
+        if body.velocity is None or body.acceleration is None or body.omega_dot is None:
+            raise ValueError("this response's body trajectory has no rates to start from")
         return StartState(
-            position=_lerp_rows(body.position, k, w), euler=_lerp_rows(body.euler, k, w),
+            position=_lerp_rows(body.position, k, w),
+            euler=_lerp_rows(body.euler, k, w),
             velocity=_lerp_rows(body.velocity, k, w),
             acceleration=_lerp_rows(body.acceleration, k, w),
-            omega=_lerp_rows(body.omega, k, w), omega_dot=_lerp_rows(body.omega_dot, k, w),
-        )  # fmt: skip
+            omega=_lerp_rows(body.omega, k, w),
+            omega_dot=_lerp_rows(body.omega_dot, k, w),
+        )
 
 
 def _lerp_rows(rows: list[Row], k: int, w: float) -> list[float]:
@@ -361,9 +392,11 @@ class IKRequest(_Model):
     ``stance`` at that body pose)."""
 
     model_config = ConfigDict(
-        extra="forbid", allow_inf_nan=False, strict=True,
+        extra="forbid",
+        allow_inf_nan=False,
+        strict=True,
         json_schema_extra={"oneOf": [{"required": ["feet_hip"]}, {"required": ["pose"]}]},
-    )  # fmt: skip
+    )
 
     robot: RobotRef = "phantomx"
     feet_hip: dict[LegName, Vec3] | None = Field(
@@ -411,6 +444,19 @@ class RobotSummary(_Model):
     mass_kg: float
 
 
+class OptionInfo(_Model):
+    """One option a back-end declares (a field of ``options`` in a plan request)."""
+
+    name: str
+    kind: Literal["float", "int", "bool", "choice"]
+    default: Any
+    help: str
+    ge: float | None = None
+    le: float | None = None
+    choices: list[str] = Field(default_factory=list)
+    nullable: bool = False
+
+
 class BackendInfo(_Model):
     name: str
     summary: str
@@ -420,6 +466,9 @@ class BackendInfo(_Model):
     moving_start: bool
     paths: list[str]
     jerk_limits: bool = Field(description="honours a joint jerk limit (else such a request is 422)")
+    options: list[OptionInfo] = Field(
+        default_factory=list, description="the back-end's own options (fields of options)"
+    )
 
 
 class ErrorResponse(_Model):
