@@ -16,10 +16,12 @@ from planners.limits import Limits
 from planners.metrics import trajectory_torques
 from planners.planning import (
     BodyState,
+    FieldError,
     PlanningProblem,
     PlanOptions,
     PlanResult,
     SampleCapError,
+    option_specs,
     output_sample_count,
 )
 from planners.trajectory import Trajectory
@@ -50,6 +52,10 @@ class CapExceededError(RequestError):
     """A request over one of the server's caps (grid points, samples, backends)."""
 
 
+class NotFoundError(Exception):
+    """A named resource that does not exist (answered with 404)."""
+
+
 def resolve_robot(ref: str | dict[str, Any]) -> Robot:
     if isinstance(ref, str):
         try:
@@ -59,10 +65,12 @@ def resolve_robot(ref: str | dict[str, Any]) -> Robot:
     try:
         return Robot.model_validate(ref)
     except ValidationError as e:
-        raise RequestError.many([
-            (["robot", *[str(x) for x in err["loc"]]], err["msg"], err.get("input"))
-            for err in e.errors()
-        ]) from None  # fmt: skip
+        raise RequestError.many(
+            [
+                (["robot", *[str(x) for x in err["loc"]]], err["msg"], err.get("input"))
+                for err in e.errors()
+            ]
+        ) from None
     except RecursionError:  # a description nested past what can be validated
         raise RequestError(["robot"], "the robot description is nested too deeply", None) from None
 
@@ -158,10 +166,13 @@ def sample_cap_error(e: SampleCapError, settings: Settings | None = None) -> Cap
     decided before any sample exists."""
     msg = str(e)
     if settings is not None and e.cap < settings.max_samples:
-        msg += (f" (max_response_bytes = {settings.max_response_bytes} allows {e.cap} samples of "
-                "this output)")  # fmt: skip
-    return CapExceededError(["options", "dt"], msg, {"dt": e.dt, "samples": e.n_samples,
-                            "max_samples": e.cap, "T": e.T})  # fmt: skip
+        msg += (
+            f" (max_response_bytes = {settings.max_response_bytes} allows {e.cap} samples of "
+            "this output)"
+        )
+    return CapExceededError(
+        ["options", "dt"], msg, {"dt": e.dt, "samples": e.n_samples, "max_samples": e.cap, "T": e.T}
+    )
 
 
 def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
@@ -174,16 +185,21 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
         n = output_sample_count(o.duration, o.dt)
         if n > cap:
             raise sample_cap_error(SampleCapError(n, cap, o.duration, o.dt), settings)
+    values = o.model_dump()
+    declared = option_specs()  # every back-end's own options, each declared once
     try:
         options = PlanOptions(
-            path=o.path, duration=o.duration, min_duration=o.min_duration, dt=o.dt,
-            budget_s=budget(o.budget_s, settings), t_search=o.t_search,
-            iterative_step=o.iterative_step, max_samples=cap,
-            sample_output=sample_output, gridpoints=o.gridpoints, objective=o.objective,
-            nodes=o.nodes, follow_path=o.follow_path,
-        )  # fmt: skip
-    except ValueError as e:
-        raise RequestError(["options"], str(e), o.model_dump()) from None
+            path=o.path,
+            duration=o.duration,
+            min_duration=o.min_duration,
+            dt=o.dt,
+            budget_s=budget(o.budget_s, settings),
+            max_samples=cap,
+            sample_output=sample_output,
+            backend={k: v for k, v in values.items() if k in declared},
+        )
+    except FieldError as e:
+        raise RequestError(list(e.loc), e.msg, values.get(e.loc[-1])) from None
     return PlanningProblem(
         robot=robot,
         stance=stance,
@@ -240,12 +256,24 @@ def report_model(rep: FeasibilityReport) -> m.Report:
         w = None
         if c.worst is not None:
             w = m.WorstCase.model_validate(jsonable(c.worst.__dict__))
-        checks.append(m.Check(name=c.name, status=c.status, worst=w, n_failed=c.n_failed,
-                              n_samples=c.n_samples, first_failure_time=c.first_failure_time,
-                              detail=c.detail))  # fmt: skip
-    return m.Report(feasible=rep.feasible, summary=rep.summary(), checks=checks,
-                    min_normal_force=jsonable(rep.min_normal_force),
-                    torque_model=rep.torque_model)  # type: ignore[arg-type]  # fmt: skip
+        checks.append(
+            m.Check(
+                name=c.name,
+                status=c.status,
+                worst=w,
+                n_failed=c.n_failed,
+                n_samples=c.n_samples,
+                first_failure_time=c.first_failure_time,
+                detail=c.detail,
+            )
+        )
+    return m.Report(
+        feasible=rep.feasible,
+        summary=rep.summary(),
+        checks=checks,
+        min_normal_force=jsonable(rep.min_normal_force),
+        torque_model=rep.torque_model,  # type: ignore[arg-type]
+    )
 
 
 def columns(traj: Trajectory) -> m.TrajectoryColumns:
@@ -276,18 +304,25 @@ def ros_trajectory(
     points = []
     for k, t in enumerate(traj.t.tolist()):
         ns_total = round(t * 1e9)
-        points.append(m.JointTrajectoryPoint.model_construct(
-            positions=q[k], velocities=qd[k], accelerations=qdd[k], effort=tau[k],
-            time_from_start=m.Duration.model_construct(sec=ns_total // 10**9,
-                                                       nanosec=ns_total % 10**9),
-        ))  # fmt: skip
+        points.append(
+            m.JointTrajectoryPoint.model_construct(
+                positions=q[k],
+                velocities=qd[k],
+                accelerations=qdd[k],
+                effort=tau[k],
+                time_from_start=m.Duration.model_construct(
+                    sec=ns_total // 10**9, nanosec=ns_total % 10**9
+                ),
+            )
+        )
     joint_names = [names.get(n, n) for n in traj.joint_names] if names else traj.joint_names
     return m.JointTrajectory.model_construct(
         header=m.Header.model_construct(
             frame_id=ROS_FRAME_ID, stamp=m.Duration.model_construct(sec=0, nanosec=0)
         ),
-        joint_names=joint_names, points=points,
-    )  # fmt: skip
+        joint_names=joint_names,
+        points=points,
+    )
 
 
 ROS_FRAME_ID = "base_link"

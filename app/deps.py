@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import hmac
 from typing import Annotated
 
-from fastapi import Depends, Header, HTTPException, Request
+from fastapi import Depends, Header, Request
 
 from .compute import ComputeGate
 from .metrics import Metrics
@@ -32,17 +31,10 @@ GateDep = Annotated[ComputeGate, Depends(get_gate)]
 MetricsDep = Annotated[Metrics, Depends(get_metrics)]
 
 
-async def require_api_key(
-    settings: SettingsDep,
+async def api_key_header(
     x_api_key: Annotated[
-        str | None, Header(description="required when the server sets one")
+        str | None, Header(description="required on /v1 when the server sets HEXAPOSE_API_KEY")
     ] = None,
 ) -> None:
-    """Constant-time comparison against the configured key; no key configured = open."""
-    if settings.api_key is None:
-        return
-    expected = settings.api_key.get_secret_value().encode()
-    if x_api_key is None or not hmac.compare_digest(x_api_key.encode(), expected):
-        raise HTTPException(
-            401, "missing or wrong X-API-Key", headers={"WWW-Authenticate": "ApiKey"}
-        )
+    """Documents the optional ``X-API-Key`` header on every /v1 operation. It checks nothing:
+    the key is checked in one place, before the body is read (app.main.Guard)."""

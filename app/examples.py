@@ -15,27 +15,39 @@ def _ex(summary: str, value: dict[str, Any]) -> dict[str, Any]:
 
 
 PLAN = {
-    "tilt": _ex("tilt the body (minimal T), report only",
-                {"goal": {"euler": [0.05, 0.07, -0.1]}, "output": "none"}),
-    "columns": _ex("tilt and lift, trajectory as columns at 20 ms",
-                   {"goal": {"euler": [0.0, 0.05, 0.0], "position": [0.0, 0.0, 0.1]},
-                    "options": {"dt": 0.02}}),
-    "infeasible": _ex("too far: 200 with status infeasible and the cause",
-                      {"goal": {"euler": [0.0, 0.7, 0.0]}}),
-}  # fmt: skip
+    "tilt": _ex(
+        "tilt the body (minimal T), report only",
+        {"goal": {"euler": [0.05, 0.07, -0.1]}, "output": "none"},
+    ),
+    "columns": _ex(
+        "tilt and lift, trajectory as columns at 20 ms",
+        {"goal": {"euler": [0.0, 0.05, 0.0], "position": [0.0, 0.0, 0.1]}, "options": {"dt": 0.02}},
+    ),
+    "infeasible": _ex(
+        "too far: 200 with status infeasible and the cause", {"goal": {"euler": [0.0, 0.7, 0.0]}}
+    ),
+}
 COMPARE = {
-    "default": _ex("the default back-ends on one tilt",
-                   {"goal": {"euler": [0.05, 0.07, -0.1]}}),
-}  # fmt: skip
+    "default": _ex("the default back-ends on one tilt", {"goal": {"euler": [0.05, 0.07, -0.1]}}),
+}
 WORKSPACE = {
-    "slice": _ex("θ–φ slice at level yaw, with a PNG",
-                 {"grid": {"pitch": {"min": -0.3, "max": 0.3, "num": 31},
-                           "roll": {"min": -0.3, "max": 0.3, "num": 31}}, "png": True}),
-}  # fmt: skip
+    "slice": _ex(
+        "θ–φ slice at level yaw, with a PNG",
+        {
+            "grid": {
+                "pitch": {"min": -0.3, "max": 0.3, "num": 31},
+                "roll": {"min": -0.3, "max": 0.3, "num": 31},
+            },
+            "png": True,
+        },
+    ),
+}
 FK = {
-    "one_leg": _ex("RF at its standing angles, feet also in the world",
-                   {"q": {"RF": {**_Q, "coxa": 0.7854}}, "pose": {"euler": [0, 0, 0]}}),
-}  # fmt: skip
+    "one_leg": _ex(
+        "RF at its standing angles, feet also in the world",
+        {"q": {"RF": {**_Q, "coxa": 0.7854}}, "pose": {"euler": [0, 0, 0]}},
+    ),
+}
 IK = {
     "foot": _ex("a foot point in RF's hip frame", {"feet_hip": {"RF": [0.12, 0.0, -0.09]}}),
     "pose": _ex("every support leg at a body pose", {"pose": {"euler": [0.03, 0.04, -0.05]}}),
@@ -46,12 +58,14 @@ POSE_ESTIMATE = {
         {
             "q": {"RF": {**_Q, "coxa": 0.7854}, "RM": _Q, "LM": _Q, "LF": {**_Q, "coxa": 0.7854}},
             "feet_world": {
-                "RF": [0.1449, 0.2049, 0.0], "RM": [0.22, 0.0, 0.0],
-                "LM": [-0.22, 0.0, 0.0], "LF": [-0.1449, 0.2049, 0.0],
+                "RF": [0.1449, 0.2049, 0.0],
+                "RM": [0.22, 0.0, 0.0],
+                "LM": [-0.22, 0.0, 0.0],
+                "LF": [-0.1449, 0.2049, 0.0],
             },
         },
     ),
-}  # fmt: skip
+}
 
 
 def body(examples: dict[str, dict[str, Any]]) -> Any:

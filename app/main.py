@@ -21,11 +21,12 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import planners
 
+from .api_models import build_models
 from .compute import ComputeGate, SaturatedError
-from .convert import RequestError, clean_errors, jsonable
+from .convert import NotFoundError, RequestError, clean_errors, jsonable
 from .metrics import Metrics
 from .responses import SafeJSONResponse
-from .routes import health, kinematics, meta, plan, workspace
+from .routes import routers
 from .settings import Settings, get_settings
 
 
@@ -111,8 +112,11 @@ class Guard:
         if api and self.api_key is not None:
             given = dict(scope["headers"]).get(b"x-api-key", b"")
             if not hmac.compare_digest(given, self.api_key):
-                resp = SafeJSONResponse({"detail": "missing or wrong X-API-Key"}, 401,
-                                        headers={"WWW-Authenticate": "ApiKey"})  # fmt: skip
+                resp = SafeJSONResponse(
+                    {"detail": "missing or wrong X-API-Key"},
+                    401,
+                    headers={"WWW-Authenticate": "ApiKey"},
+                )
                 await resp(scope, receive, self._headers(send, api, path))
                 return
         await self.app(scope, receive, self._headers(send, api, path))
@@ -167,10 +171,6 @@ class Observe:
             route = getattr(scope.get("route"), "path", "unmatched")
             self.metrics.requests.labels(scope["method"], route, str(status)).inc()
             self.metrics.latency.labels(route).observe(time.perf_counter() - t0)
-
-
-class _TooLargeError(Exception):
-    pass
 
 
 async def _too_large(limit: int, scope: Scope, receive: Receive, send: Send) -> None:
@@ -244,24 +244,29 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def saturated(request: Request, exc: SaturatedError) -> SafeJSONResponse:
         metrics.rejected.labels("saturated").inc()
         return SafeJSONResponse(
-            {"detail": str(exc)}, 503,
+            {"detail": str(exc)},
+            503,
             headers={"Retry-After": str(exc.retry_after)},
-        )  # fmt: skip
+        )
 
-    for module in (plan, workspace, kinematics, meta, health):
-        app.include_router(module.router)
+    @app.exception_handler(NotFoundError)
+    async def not_found(request: Request, exc: NotFoundError) -> SafeJSONResponse:
+        return SafeJSONResponse({"detail": str(exc)}, 404)
+
+    post_paths = set()
+    for router in routers(build_models()):
+        app.include_router(router)
+        post_paths |= {
+            r.path for r in router.routes if isinstance(r, APIRoute) and "POST" in (r.methods or ())
+        }
     if settings.cors_origins:
         app.add_middleware(
-            CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"],
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
             allow_headers=["content-type", "x-api-key"],
-        )  # fmt: skip
-    post_paths = frozenset(
-        r.path
-        for module in (plan, workspace, kinematics, meta, health)
-        for r in module.router.routes
-        if isinstance(r, APIRoute) and "POST" in (r.methods or ())
-    )
-    app.add_middleware(JsonOnly, post_paths=post_paths)
+        )
+    app.add_middleware(JsonOnly, post_paths=frozenset(post_paths))
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     key = settings.api_key.get_secret_value().encode() if settings.api_key is not None else None
     app.add_middleware(Guard, api_key=key)

@@ -9,14 +9,18 @@ class Metrics:
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
         self.requests = Counter(
-            "hexapose_http_requests_total", "HTTP requests", ["method", "route", "status"],
+            "hexapose_http_requests_total",
+            "HTTP requests",
+            ["method", "route", "status"],
             registry=self.registry,
-        )  # fmt: skip
+        )
         self.latency = Histogram(
-            "hexapose_http_request_duration_seconds", "HTTP request latency", ["route"],
+            "hexapose_http_request_duration_seconds",
+            "HTTP request latency",
+            ["route"],
             buckets=(0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 30),
             registry=self.registry,
-        )  # fmt: skip
+        )
         self.in_flight = Gauge(
             "hexapose_compute_in_flight", "compute jobs admitted", registry=self.registry
         )
@@ -24,6 +28,8 @@ class Metrics:
             "hexapose_rejected_total", "requests refused", ["reason"], registry=self.registry
         )
         self.plans = Counter(
-            "hexapose_plans_total", "plans by back-end and status", ["backend", "status"],
+            "hexapose_plans_total",
+            "plans by back-end and status",
+            ["backend", "status"],
             registry=self.registry,
-        )  # fmt: skip
+        )

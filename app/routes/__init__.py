@@ -1,1 +1,17 @@
-"""One router per resource."""
+"""HTTP routes: one router per resource, all under the one ``/v1`` prefix of
+:func:`app.routes.base.v1_router`; the probes at the root."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from ..api_models import ApiModels
+from . import health, kinematics, meta, plan, workspace
+
+
+def routers(models: ApiModels) -> list[APIRouter]:
+    """Every router of the service, for the request models of the registered back-ends."""
+    return [plan.router(models), workspace.router, kinematics.router, meta.router, health.router]
+
+
+__all__ = ["routers"]

@@ -32,9 +32,13 @@ async def readyz(gate: GateDep) -> Response:
         return SafeJSONResponse({"status": f"not ready: {e}", "version": planners.__version__}, 503)
     if gate.full:  # a load balancer should send elsewhere until there is room
         return SafeJSONResponse(
-            {"status": "not ready: every compute slot and queue place is taken",
-             "version": planners.__version__}, 503, headers={"Retry-After": "1"},
-        )  # fmt: skip
+            {
+                "status": "not ready: every compute slot and queue place is taken",
+                "version": planners.__version__,
+            },
+            503,
+            headers={"Retry-After": "1"},
+        )
     return SafeJSONResponse({"status": "ok", "version": planners.__version__})
 
 

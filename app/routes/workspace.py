@@ -4,21 +4,17 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, Request, Response
+from fastapi import Request, Response
 from hexapose_client import models as m
 
 from .. import examples
-from ..deps import GateDep, SettingsDep, require_api_key
+from ..deps import GateDep, SettingsDep
 from ..jobs import workspace_job
 from ..responses import POST_COMPUTE
-from .plan import run_job
+from .base import v1_router
+from .running import run_job
 
-router = APIRouter(
-    prefix="/v1",
-    tags=["workspace"],
-    dependencies=[Depends(require_api_key)],
-    responses=POST_COMPUTE,
-)
+router = v1_router(tags=["workspace"], responses=POST_COMPUTE)
 
 
 @router.post("/workspace", response_model=m.WorkspaceResponse, response_model_exclude_none=True)

@@ -1,0 +1,87 @@
+"""Running a job for a request: admission, the client leaving, and holding the admission until
+the response's last byte is sent."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from typing import Any
+
+from fastapi import Request, Response
+from starlette.types import Receive, Scope, Send
+
+from ..compute import ComputeGate, SaturatedError, Ticket
+from ..jobs import JobResult
+from ..responses import SafeJSONResponse
+
+CHUNK = 256 * 1024  # bytes per body message
+
+
+class HeldResponse(Response):
+    """A job's response that keeps the job's admission until its last byte is sent."""
+
+    def __init__(self, result: JobResult, ticket: Ticket) -> None:
+        self.ticket, self.labels = ticket, result.labels
+        if result.errors is not None:
+            body, status = SafeJSONResponse({"detail": result.errors}).body, 422
+        else:
+            body, status = result.body, 200
+        super().__init__(body, status_code=status, media_type="application/json")
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Send the body in chunks: the server waits for the client to read each one (its write
+        flow control applies before every send), so a client that does not read holds this
+        request's place, and the body stays here, not in an unbounded transport buffer."""
+        try:
+            await send(
+                {
+                    "type": "http.response.start",
+                    "status": self.status_code,
+                    "headers": self.raw_headers,
+                }
+            )
+            body = memoryview(self.body)
+            for start in range(0, max(len(body), 1), CHUNK):
+                part = bytes(body[start : start + CHUNK])
+                more = start + CHUNK < len(body)
+                await send({"type": "http.response.body", "body": part, "more_body": more})
+        finally:
+            self.ticket.release()
+
+
+async def _disconnected(request: Request) -> None:
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+
+
+def _retry(request: Request, why: str) -> SafeJSONResponse:
+    retry = str(int(request.app.state.settings.retry_after_s))
+    return SafeJSONResponse({"detail": why}, 503, headers={"Retry-After": retry})
+
+
+async def run_job(request: Request, gate: ComputeGate, fn: Any, *args: Any) -> Response:
+    """Run a job, answer with its body (serialised by pydantic in the worker: FastAPI's generic
+    encoder costs ~20x more on the trajectory's float lists) or its 422. A client that leaves
+    first cancels it: dropped if still queued, ended at its budget if running."""
+    job = asyncio.ensure_future(gate.run_held(fn, *args))
+    gone = asyncio.ensure_future(_disconnected(request))
+    try:
+        done, _ = await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)
+    except asyncio.CancelledError:
+        if not gate.stopping:
+            raise
+        job.cancel()  # the server is being torn down after a forced stop: still answer
+        return _retry(request, "the server is shutting down; retry")
+    if job not in done:
+        job.cancel()
+        with contextlib.suppress(asyncio.CancelledError, SaturatedError):
+            await job
+        # the client left, or the server is stopping (it then ends every connection)
+        return _retry(
+            request,
+            "the request ended before its job: the client left or the server is shutting "
+            "down; retry",
+        )
+    gone.cancel()
+    result, ticket = job.result()
+    return HeldResponse(result, ticket)

@@ -1,0 +1,24 @@
+"""The service layer: plain functions over the API's models, shared by the HTTP routes, the
+worker jobs and the CLI (docs/architecture.md). Each takes a validated request (and the
+settings where caps or budgets apply) and returns the response model; a request the core
+refuses raises :class:`app.convert.RequestError` (a 422), and expected outcomes are statuses.
+"""
+
+from .catalog import backends, robot_description, robots
+from .kinematics import fk, ik, pose_estimate
+from .planning import PlanOutcome, compare, plan, plan_body
+from .workspace import workspace
+
+__all__ = [
+    "PlanOutcome",
+    "backends",
+    "compare",
+    "fk",
+    "ik",
+    "plan",
+    "plan_body",
+    "pose_estimate",
+    "robot_description",
+    "robots",
+    "workspace",
+]

@@ -1,0 +1,116 @@
+"""Planning: one request on one back-end, or on several side by side."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+from hexapose_client import models as m
+
+from planners.metrics import trajectory_metrics
+from planners.planning import (
+    FieldError,
+    PlanningProblem,
+    PlanResult,
+    SampleCapError,
+)
+from planners.planning import plan as plan_problem
+
+from ..convert import RequestError, build_problem, jsonable, plan_response, sample_cap_error
+from ..settings import Settings
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    """The API's answer, with the core's result and problem behind it (for figures and files)."""
+
+    response: m.PlanResponse
+    result: PlanResult
+    problem: PlanningProblem
+
+
+def run(problem: PlanningProblem, backend: str, settings: Settings) -> PlanResult:
+    """The core's :func:`~planners.planning.plan`, its refusals as request errors (422)."""
+    try:
+        return plan_problem(problem, backend)
+    except SampleCapError as e:
+        raise sample_cap_error(e, settings) from None
+    except FieldError as e:  # malformed for this back-end, and the core knows the field
+        raise RequestError(list(e.loc), f"{backend}: {e.msg}", backend) from None
+    except ValueError as e:  # malformed for this back-end, field unknown to the core
+        raise RequestError(["backend"], f"{backend}: {e}", backend) from None
+
+
+def plan(req: m.PlanRequest, settings: Settings) -> PlanOutcome:
+    """Plan one request with its back-end."""
+    problem = build_problem(req, settings)
+    res = run(problem, req.backend, settings)
+    return PlanOutcome(plan_response(res, req.output, problem), res, problem)
+
+
+def plan_body(req: m.PlanRequest, settings: Settings, t0: float) -> tuple[bytes, dict[str, str]]:
+    """The JSON body of :func:`plan` and its metric labels. The budget covers the whole request
+    from ``t0`` (a ``perf_counter`` value), serialisation included: past it, the answer is
+    ``budget_exceeded`` without a trajectory."""
+    out = plan(req, settings)
+    resp = out.response
+    body = resp.model_dump_json(exclude_none=True).encode()
+    spent = time.perf_counter() - t0
+    budget = out.problem.options.budget_s
+    if spent > budget and resp.status != "budget_exceeded":
+        resp = m.PlanResponse(
+            backend=resp.backend,
+            status="budget_exceeded",
+            details=resp.details,
+            message=f"took {spent:.3f} s of a {budget:g} s budget (planning "
+            f"{out.result.compute_time:.3f} s, the rest serialising the output)",
+            compute_time_s=spent,
+        )
+        body = resp.model_dump_json(exclude_none=True).encode()
+    return body, {"backend": resp.backend, "status": resp.status}
+
+
+def _row(problem: PlanningProblem, name: str, res: PlanResult | None) -> m.CompareRow:
+    row: dict[str, Any] = {
+        "backend": name,
+        "status": "budget_exceeded" if res is None else res.status.value,
+        "compute_time_s": 0.0 if res is None else res.compute_time,
+        "message": "the compare's budget was spent before this back-end"
+        if res is None
+        else res.message,
+        "duration_s": None,
+        "peak_velocity_ratio": None,
+        "rms_jerk": None,
+        "energy_j": None,
+        "min_stability_margin_m": None,
+    }
+    if res is not None and res.trajectory is not None:
+        mt = trajectory_metrics(problem.robot, problem.stance, res.trajectory, problem.limits)
+        row.update(
+            duration_s=mt.duration,
+            peak_velocity_ratio=mt.peak_velocity_ratio,
+            rms_jerk=mt.rms_jerk,
+            energy_j=mt.energy,
+            min_stability_margin_m=mt.min_stability_margin,
+        )
+    return m.CompareRow.model_validate(jsonable(row))
+
+
+def compare(
+    req: m.CompareRequest, settings: Settings, t0: float | None = None
+) -> m.CompareResponse:
+    """One request on several back-ends: each gets an equal share of what is left of the
+    budget (counted from ``t0``, default now)."""
+    t0 = time.perf_counter() if t0 is None else t0
+    problem = build_problem(req, settings)
+    deadline = t0 + problem.options.budget_s
+    rows = []
+    for i, name in enumerate(req.backends):
+        share = (deadline - time.perf_counter()) / (len(req.backends) - i)
+        if share <= 0:
+            rows.append(_row(problem, name, None))
+            continue
+        opts = replace(problem.options, budget_s=share)
+        rows.append(_row(problem, name, run(replace(problem, options=opts), name, settings)))
+    return m.CompareResponse(rows=rows)
