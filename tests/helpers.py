@@ -13,9 +13,12 @@ def quintic_trajectory(
 ) -> Trajectory:
     p0 = robot.default_body_position
     path = PosturePath(
-        p0, np.asarray(E0, float), p0 if p1 is None else np.asarray(p1, float),
-        np.asarray(E1, float), kind,
-    )  # fmt: skip
+        p0,
+        np.asarray(E0, float),
+        p0 if p1 is None else np.asarray(p1, float),
+        np.asarray(E1, float),
+        kind,
+    )
     t = np.linspace(0.0, T, round(T / dt) + 1)
     s, s1, s2, _ = quintic_s(t / T)
     m = path.motion(s, s1 / T, s2 / T**2)

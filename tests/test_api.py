@@ -147,9 +147,11 @@ def test_budget_exceeded_returns_in_time(api) -> None:
     r = api.post("/v1/plan", json=req)
     assert r.status_code == 200 and r.json()["status"] == "budget_exceeded"
     assert r.json()["compute_time_s"] < 1.0
-    grid = {"yaw": {"min": -0.3, "max": 0.3, "num": 101},
-            "pitch": {"min": -0.3, "max": 0.3, "num": 101},
-            "roll": {"min": -0.3, "max": 0.3, "num": 101}}  # fmt: skip
+    grid = {
+        "yaw": {"min": -0.3, "max": 0.3, "num": 101},
+        "pitch": {"min": -0.3, "max": 0.3, "num": 101},
+        "roll": {"min": -0.3, "max": 0.3, "num": 101},
+    }
     r = api.post("/v1/workspace", json={"grid": grid, "budget_s": 0.05})  # the map needs ~0.5 s
     body = r.json()
     assert r.status_code == 200 and body["status"] == "budget_exceeded"
@@ -260,8 +262,11 @@ def test_docs_are_served_without_a_cdn(api) -> None:
 
 
 def test_openapi_file_matches_the_code() -> None:
-    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "export_openapi.py"), "--check"],
-                         capture_output=True, text=True)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "export_openapi.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
     assert out.returncode == 0, out.stderr
     spec = json.loads((ROOT / "openapi" / "openapi.json").read_text())
     plan_responses = spec["paths"]["/v1/plan"]["post"]["responses"]
@@ -339,8 +344,12 @@ def test_toppra_through_the_api(api) -> None:
 
 def test_optimal_through_the_api(api) -> None:
     # 12 nodes: the worker's cold NLP build fits the 30 s budget cap even on a loaded machine
-    body = {"goal": GOAL, "backend": "optimal", "output": "none",
-            "options": {"objective": "min_energy", "nodes": 12, "budget_s": 30}}  # fmt: skip
+    body = {
+        "goal": GOAL,
+        "backend": "optimal",
+        "output": "none",
+        "options": {"objective": "min_energy", "nodes": 12, "budget_s": 30},
+    }
     r = api.post("/v1/plan", json=body)
     out = r.json()
     assert r.status_code == 200 and out["status"] == "ok", out

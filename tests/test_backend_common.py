@@ -1,4 +1,4 @@
-"""The helpers every path back-end shares (planners/backends/_common.py): the messages that name
+"""The helpers every path back-end shares (planners/backends/kit.py): the messages that name
 what fails with its numbers, the moving start along the path, the Euler rates of a start, and
 the path derivatives against finite differences."""
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from planners import get_preset
-from planners.backends._common import (
+from planners.backends.kit import (
     check_straight_path,
     describe_failures,
     failure_values,
@@ -71,10 +71,19 @@ def test_failure_values_give_the_numbers() -> None:
     w[k("RR")] = 0.0123
     pf = PoseFeasibility(
         False,
-        ("stability", "RM.femur", "LF.tibia", "LR.coxa", "RF.reach", "LM.clearance",
-         "RR.singularity"),
-        q, w, margin=-0.0042,
-    )  # fmt: skip
+        (
+            "stability",
+            "RM.femur",
+            "LF.tibia",
+            "LR.coxa",
+            "RF.reach",
+            "LM.clearance",
+            "RR.singularity",
+        ),
+        q,
+        w,
+        margin=-0.0042,
+    )
     lines = failure_values(pr, pf)
     assert lines[0].startswith("static stability margin -4.2 mm is below the minimum ")
     assert f"{lim.min_stability_margin * 1e3:.1f} mm" in lines[0]
@@ -124,9 +133,12 @@ def _moving(problem: PlanningProblem, sd0: float, **extra) -> PlanningProblem:
 
     Ed = sd0 * (path.E1 - path.E0)
     st = BodyState(
-        position=path.p0, euler=path.E0, velocity=sd0 * (path.p1 - path.p0),
-        omega=w_of(path.E0, Ed), **extra,
-    )  # fmt: skip
+        position=path.p0,
+        euler=path.E0,
+        velocity=sd0 * (path.p1 - path.p0),
+        omega=w_of(path.E0, Ed),
+        **extra,
+    )
     return replace(problem, start=st)
 
 
@@ -159,8 +171,10 @@ def test_start_path_speed_refuses_what_it_cannot_continue() -> None:
     # a null path cannot be continued at any speed
     still = replace(pr, goal=pr.start)
     with pytest.raises(FieldError):
-        start_path_speed(replace(still, start=replace(pr.start, velocity=np.ones(3) * 1e-3)),
-                         straight_path(still))  # fmt: skip
+        start_path_speed(
+            replace(still, start=replace(pr.start, velocity=np.ones(3) * 1e-3)),
+            straight_path(still),
+        )
 
 
 def test_start_path_speed_on_a_geodesic_path() -> None:

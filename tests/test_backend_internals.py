@@ -9,7 +9,7 @@ import pytest
 
 from planners import get_preset
 from planners.backends import toppra as tb
-from planners.backends._common import path_derivatives, straight_path
+from planners.backends.kit import path_derivatives, straight_path
 from planners.limits import Limits
 from planners.planning import PlanningProblem, Status, get_backend, plan, verification_grid
 from planners.verify import verify
@@ -44,7 +44,7 @@ def test_torque_rows_are_the_torque_on_both_sides(speed_line: bool) -> None:
     stall = np.full(dof, 1.8) if speed_line else None
     kappa = np.full(dof, 0.2) if speed_line else None
     x_ref = np.full(11, 4.0) if speed_line else None
-    cons = tb._torque_constraint_class()(jp, cap, stall, kappa, x_ref)
+    cons = tb.torque_constraint_class()(jp, cap, stall, kappa, x_ref)
     a, b, c, F, g, _, _ = cons.compute_constraint_params(None, grid)
     tau0, tau_a, tau_b = jp.torque_terms(grid)
     u, x = 0.7, 4.0  # at x_ref the tangent is exact
@@ -68,15 +68,18 @@ def _toppra(pr: PlanningProblem):
 
 
 def test_its_own_ratios_are_the_verifiers() -> None:
-    at_rest = path_derivatives(PlanningProblem.create(PHX, E), straight_path(
-        PlanningProblem.create(PHX, E)), np.linspace(0, 1, 401)).tau  # fmt: skip
+    at_rest = path_derivatives(
+        PlanningProblem.create(PHX, E),
+        straight_path(PlanningProblem.create(PHX, E)),
+        np.linspace(0, 1, 401),
+    ).tau
     lim = Limits.from_robot(PHX, torque=1.1 * np.abs(at_rest).max(axis=(0, 1)))
     pr = PlanningProblem.create(PHX, E, limits=lim)
     out = _toppra(pr)
     assert out.status == Status.OK
     profile = out.motion.profile
     jp = tb.joint_path(pr, straight_path(pr))
-    used = tb._ratios(jp, lim, profile)
+    used = tb.profile_ratios(pr, jp, profile)
     t = verification_grid(profile.duration, len(profile.u) - 1)
     rep = verify(PHX, pr.stance, out.motion(t), lim)
     assert used["torque"] == pytest.approx(rep["joint_torque"].worst.ratio, rel=1e-9)
@@ -143,8 +146,10 @@ def test_ruckig_reaches_a_goal_behind_or_below(dp) -> None:
     np.testing.assert_allclose(end.position[0], goal_p, atol=1e-9)
     np.testing.assert_allclose(end.euler[0], E, atol=1e-9)
     mid = res.motion(np.array([0.5 * res.duration]))
-    assert np.all(np.sign(mid.position[0] - PHX.default_body_position)[np.array(dp) != 0]
-                  == np.sign(np.array(dp))[np.array(dp) != 0])  # fmt: skip
+    assert np.all(
+        np.sign(mid.position[0] - PHX.default_body_position)[np.array(dp) != 0]
+        == np.sign(np.array(dp))[np.array(dp) != 0]
+    )
 
 
 def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> None:
@@ -157,11 +162,11 @@ def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> N
     x0 = np.concatenate([np.zeros(3), PHX.default_body_position])
     x1 = np.concatenate([E, pr.goal.position])
     jerk = pr.limits.acceleration / 0.05
-    lims = rb._posture_limits(pr, x0, np.zeros(6), x1, 6, jerk)
+    lims = rb.posture_limits(pr, x0, np.zeros(6), x1, 6, jerk)
     s = np.linspace(0.0, 1.0, rb.N_REGION)[:, None]
-    Jx = np.abs(rb._unit_rates(pr, x0 + (x1 - x0) * s, 6))  # (k, d, dof)
+    Jx = np.abs(rb.unit_rates(pr, x0 + (x1 - x0) * s, 6))  # (k, d, dof)
     m = pr.stance.n
-    tau = rb._region_torques(pr, x0, x1, 6)
+    tau = rb.region_torques(pr, x0, x1, 6)
     w0, stall = np.tile(pr.limits.omega_no_load, m), np.tile(pr.limits.tau_stall, m)
     v_joint = np.minimum(np.tile(pr.limits.velocity, m), w0 * (1.0 - tau / stall))
     use_v = np.nanmax(np.einsum("kdj,d->kj", Jx, lims["velocity"]) / v_joint)
@@ -229,4 +234,4 @@ def test_a_torque_limit_without_a_speed_line_is_a_constraint_from_the_first_roun
     # constrained at the gridpoints from the first round: over only between them, by < 2 %
     assert first["overshoot"].get("torque", 1.0) < 1.02
     jp = tb.joint_path(pr, straight_path(pr))
-    assert 0.99 <= tb._ratios(jp, lim, out.motion.profile)["torque"] <= 1.0
+    assert 0.99 <= tb.profile_ratios(pr, jp, out.motion.profile)["torque"] <= 1.0

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from planners import get_preset
-from planners.backends._common import path_derivatives, straight_path
+from planners.backends.kit import path_derivatives, straight_path
 from planners.planning import PlanningProblem, Status, get_backend, plan
 
 PHX = get_preset("phantomx")
@@ -131,4 +131,7 @@ def test_jumps_of_an_all_nan_trajectory() -> None:
     # every rate after the jump is NaN (unreachable): no jump can be measured, and none is made up
     assert np.isnan(out.trajectory.qd[1:]).all()
     assert (out.details["max_velocity_jump"], out.details["at_time"], out.details["joint"]) == (
-        None, None, None)  # fmt: skip
+        None,
+        None,
+        None,
+    )

@@ -9,11 +9,11 @@ from helpers import quintic_trajectory
 
 from planners import Stance, get_preset
 from planners.clearance import clearance_fails
+from planners.geometry import edge_lines
 from planners.kinematics import IKReason, ik
 from planners.planning import PlanningProblem, Status, plan
 from planners.pose import feet_hip_from_pose
 from planners.rotations import euler_to_matrix
-from planners.stance import edge_lines
 from planners.verify import verify
 from planners.workspace import PoseChecker, check_pose, failure_names, path_limit
 

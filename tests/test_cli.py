@@ -76,15 +76,29 @@ def test_plot_says_why_nothing_is_drawn(tmp_path) -> None:
 
 
 def test_csv_npz_and_plot(tmp_path) -> None:
-    r = run("plan", "--yaw", "3", "--roll", "-4", "--dt", "0.02", "--csv", str(tmp_path / "q.csv"),
-            "--npz", str(tmp_path / "q.npz"), "--plot", str(tmp_path / "p.png"))  # fmt: skip
+    r = run(
+        "plan",
+        "--yaw",
+        "3",
+        "--roll",
+        "-4",
+        "--dt",
+        "0.02",
+        "--csv",
+        str(tmp_path / "q.csv"),
+        "--npz",
+        str(tmp_path / "q.npz"),
+        "--plot",
+        str(tmp_path / "p.png"),
+    )
     assert r.exit_code == 0, r.output
     rows = list(csv.reader((tmp_path / "q.csv").open()))
     assert rows[0][0] == "t_s" and rows[0][1] == "RF.coxa.position_rad" and len(rows[0]) == 55
     data = np.load(tmp_path / "q.npz")
     assert data["q"].shape == (len(rows) - 1, 6, 3) and data["tau"].shape == data["q"].shape
-    np.testing.assert_allclose(np.array(rows[1:], float)[:, 1:19], data["q"].reshape(-1, 18),
-                               rtol=1e-9, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(
+        np.array(rows[1:], float)[:, 1:19], data["q"].reshape(-1, 18), rtol=1e-9, atol=1e-12
+    )
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -107,18 +121,46 @@ def test_compare_fk_ik_and_robots_export(tmp_path) -> None:
 
 
 def test_python_m_planners_help() -> None:
-    out = subprocess.run([sys.executable, "-m", "planners", "--help"], capture_output=True,
-                         text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "planners", "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
     assert out.returncode == 0 and "usage" in out.stdout.lower()
-    out = subprocess.run([sys.executable, "-m", "planners", "1", "2"], capture_output=True,
-                         text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "planners", "1", "2"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
     assert out.returncode == 2 and "three angles" in out.stderr
 
 
 def test_retarget_draws_both_pieces_joined(tmp_path) -> None:
-    r = run("plan", "--yaw", "11", "--pitch", "7", "--roll", "-7", "--dt", "0.005",
-            "--retarget-at", "0.2", "--then-yaw", "-4", "--then-roll", "5",
-            "--npz", str(tmp_path / "j.npz"), "--plot", str(tmp_path / "j.png"))  # fmt: skip
+    r = run(
+        "plan",
+        "--yaw",
+        "11",
+        "--pitch",
+        "7",
+        "--roll",
+        "-7",
+        "--dt",
+        "0.005",
+        "--retarget-at",
+        "0.2",
+        "--then-yaw",
+        "-4",
+        "--then-roll",
+        "5",
+        "--npz",
+        str(tmp_path / "j.npz"),
+        "--plot",
+        str(tmp_path / "j.png"),
+    )
     assert r.exit_code == 0, r.output
     assert "retarget at t = 0.2 s" in r.output and "ruckig: ok" in r.output
     data = np.load(tmp_path / "j.npz")

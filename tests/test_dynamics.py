@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import get_preset
-from planners.backends._common import map_path, path_derivatives, straight_path
+from planners.backends.kit import map_path, path_derivatives, straight_path
 from planners.limits import Limits
 from planners.metrics import trajectory_torques
 from planners.planning import PlanningProblem, plan
@@ -111,8 +111,15 @@ def case():
     pr = PlanningProblem.create(PHX, G)
     res = plan(pr)
     traj = res.trajectory
-    mn = support_forces(PHX, pr.stance.feet_world, traj.position, traj.R, traj.acceleration,
-                        traj.omega, traj.omega_dot)  # fmt: skip
+    mn = support_forces(
+        PHX,
+        pr.stance.feet_world,
+        traj.position,
+        traj.R,
+        traj.acceleration,
+        traj.omega,
+        traj.omega_dot,
+    )
     return pr, traj, mn
 
 
@@ -122,9 +129,16 @@ def test_the_verifier_uses_the_dynamic_wrench(case) -> None:
     assert rep.torque_model == "min_norm"
     assert rep["force_balance"].status == "skipped" and rep["friction_cone"].status == "skipped"
     tau = trajectory_torques(PHX, pr.stance, traj)
-    static = trajectory_torques(PHX, pr.stance, replace(
-        traj, acceleration=0 * traj.acceleration, omega=0 * traj.omega,
-        omega_dot=0 * traj.omega_dot))  # fmt: skip
+    static = trajectory_torques(
+        PHX,
+        pr.stance,
+        replace(
+            traj,
+            acceleration=0 * traj.acceleration,
+            omega=0 * traj.omega,
+            omega_dot=0 * traj.omega_dot,
+        ),
+    )
     assert np.abs(tau - static).max() > 1e-3  # the dynamic part is there
     w = rep["joint_torque"].worst
     leg, j = pr.stance.support.index(w.leg), ("coxa", "femur", "tibia").index(w.joint[3:])

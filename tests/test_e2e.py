@@ -132,12 +132,25 @@ def test_docs_page_renders_in_headless_chromium(url) -> None:
     assert CHROMIUM is not None, "CI installs Debian's chromium; it is missing"
     with tempfile.TemporaryDirectory() as profile:
         out = subprocess.run(
-            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-             "--no-first-run", "--disable-background-networking", "--disable-component-update",
-             "--disable-sync", f"--user-data-dir={profile}", "--virtual-time-budget=15000",
-             "--dump-dom", f"{url}/docs"],
-            capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
+            [
+                CHROMIUM,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                f"--user-data-dir={profile}",
+                "--virtual-time-budget=15000",
+                "--dump-dom",
+                f"{url}/docs",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     dom = out.stdout
     assert "swagger-ui" in dom, out.stderr[-2000:]
     for op in ("/v1/plan", "/v1/plan/compare", "/v1/workspace", "/v1/kinematics/ik", "/healthz"):
@@ -172,7 +185,7 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
         "--disable-sync",
         "--window-size=1400,1000",
     ):
-        opts.add_argument(flag)  # fmt: skip
+        opts.add_argument(flag)
     with tempfile.TemporaryDirectory() as profile:
         opts.add_argument(f"--user-data-dir={profile}")
         driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
@@ -233,8 +246,21 @@ def test_cli_through_a_live_service(url, tmp_path) -> None:
     from app.cli import cli
 
     runner = CliRunner()
-    r = runner.invoke(cli, ["plan", "--yaw", "3", "--url", url, "--plot", str(tmp_path / "p.png"),
-                            "--csv", str(tmp_path / "q.csv")], catch_exceptions=False)  # fmt: skip
+    r = runner.invoke(
+        cli,
+        [
+            "plan",
+            "--yaw",
+            "3",
+            "--url",
+            url,
+            "--plot",
+            str(tmp_path / "p.png"),
+            "--csv",
+            str(tmp_path / "q.csv"),
+        ],
+        catch_exceptions=False,
+    )
     assert r.exit_code == 0, r.output
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG" and (tmp_path / "q.csv").exists()
     r = runner.invoke(cli, ["plan", "--pitch", "40"], env={"HEXAPOSE_URL": url})

@@ -80,9 +80,11 @@ def test_position_limits_at_and_past() -> None:
 def test_floors_at_and_past_including_zero_and_negative() -> None:
     w = normalised_manipulability(TRAJ.q, PHX.link_lengths).min()
     assert verify(PHX, STANCE, TRAJ, replace(LIM, manipulability_floor=float(w)))[
-        "singularity"].passed  # fmt: skip
+        "singularity"
+    ].passed
     c = verify(PHX, STANCE, TRAJ, replace(LIM, manipulability_floor=float(w) * UP**4))[
-        "singularity"]  # fmt: skip
+        "singularity"
+    ]
     assert c.status == "failed" and c.worst.margin < 0
     margin = float(STANCE.stability_margin(TRAJ.position).min())
     assert verify(PHX, STANCE, TRAJ, replace(LIM, min_stability_margin=margin))["stability"].passed
@@ -91,7 +93,8 @@ def test_floors_at_and_past_including_zero_and_negative() -> None:
     # floors at and below zero keep the rule "value ≥ floor"
     for floor in (0.0, -0.01):
         assert verify(PHX, STANCE, TRAJ, replace(LIM, min_stability_margin=floor))[
-            "stability"].passed  # fmt: skip
+            "stability"
+        ].passed
     off = replace(TRAJ, position=TRAJ.position + [0.5, 0.0, 0.0])  # CoM 0.28 m outside
     for floor in (0.0, -0.01, -0.2):
         c = verify(PHX, STANCE, off, replace(LIM, min_stability_margin=floor))["stability"]

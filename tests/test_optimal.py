@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from planners import get_preset
+from planners.backends.optimal import OptimalOptions
 from planners.limits import Limits
 from planners.metrics import trajectory_metrics, trajectory_torques
 from planners.planning import (
@@ -70,7 +71,7 @@ def test_min_jerk_from_rest_reproduces_the_quintic(quintic) -> None:
     assert all(0.0 < r["solve_s"] < res.compute_time for r in log)
     assert res.details["controls"] == "jerk"
     # ... and exactly the trapezoid of the torques at the nodes (the active-set w is consistent)
-    N, h = pr.options.nodes, T / pr.options.nodes
+    N, h = pr.options.of(OptimalOptions).nodes, T / pr.options.of(OptimalOptions).nodes
     tau2 = _node_tau2(res, pr, h * np.arange(N + 1))
     wq = np.ones(N + 1)
     wq[[0, -1]] = 0.5
@@ -107,11 +108,12 @@ def test_min_energy_uses_less_copper_than_the_quintic_and_its_forces_pass(quinti
 
     _, _, Nmat = equilibrium_basis(pr.stance.feet_world)
     z = res.motion.z  # (N + 1, 3m − 6)
-    h = T / pr.options.nodes
+    h = T / pr.options.of(OptimalOptions).nodes
     t = h * np.array([3.0, 3.25, 3.5, 17.0, 17.75])
     f = res.motion(t).foot_forces.reshape(len(t), -1)
-    want = np.array([z[3], 0.75 * z[3] + 0.25 * z[4], (z[3] + z[4]) / 2, z[17],
-                     0.25 * z[17] + 0.75 * z[18]])  # fmt: skip
+    want = np.array(
+        [z[3], 0.75 * z[3] + 0.25 * z[4], (z[3] + z[4]) / 2, z[17], 0.25 * z[17] + 0.75 * z[18]]
+    )
     np.testing.assert_allclose(f @ Nmat, want, atol=1e-9 * np.abs(z).max())
     assert np.abs(z[4] - z[3]).max() > 1e-3 * np.abs(z).max()  # z varies: the test can fail
 
@@ -126,19 +128,20 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
     # without a jerk limit: constant acceleration per interval, its steps declared as breaks
     assert res.details["controls"] == "acceleration"
     dense = _dense(res)
-    assert dense.breaks is not None and len(dense.breaks) == pr.options.nodes - 1
+    assert dense.breaks is not None and len(dense.breaks) == pr.options.of(OptimalOptions).nodes - 1
     assert res.report["consistency"].passed
     assert abs(res.duration / T_toppra - 1.0) <= 0.02, (res.duration, T_toppra)
     out = get_backend("optimal").solve(pr, time.perf_counter() + 60.0)  # cached: the grid rule
-    assert out.n_breaks == pr.options.nodes - 1
+    assert out.n_breaks == pr.options.of(OptimalOptions).nodes - 1
     # copper at both ends of each interval (its own constant acceleration), trapezoid per interval
-    N, T = pr.options.nodes, res.duration
+    N, T = pr.options.of(OptimalOptions).nodes, res.duration
     h = T / N
     k = np.arange(N)
     starts = _node_tau2(res, pr, h * k)
     ends = _node_tau2(res, pr, h * (k + 1) - 1e-12 * T)
-    assert res.details["copper_loss_nodes"] == pytest.approx(h / 2 * (starts + ends).sum(),
-                                                             rel=1e-8)  # fmt: skip
+    assert res.details["copper_loss_nodes"] == pytest.approx(
+        h / 2 * (starts + ends).sum(), rel=1e-8
+    )
     # the objective: T / T_ref + REG_TIME Σ ‖Δu‖² / h / J_ref (the jerk of the steps)
     from planners.backends.optimal import REG_TIME
 
@@ -152,8 +155,9 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
 
 def test_min_time_with_a_jerk_limit_uses_jerk_controls() -> None:
     lim = Limits.from_robot(PHX, jerk=np.full(3, 2000.0))
-    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, limits=lim,
-                                budget_s=60.0)  # fmt: skip
+    pr = PlanningProblem.create(
+        PHX, G, objective="min_time", follow_path=True, limits=lim, budget_s=60.0
+    )
     res = plan(pr, "optimal")
     _passes_verifier(res, pr)
     assert res.details["controls"] == "jerk" and _dense(res).breaks is None
@@ -212,13 +216,14 @@ def test_no_motion_holds_and_bad_options_are_named() -> None:
 
 
 def test_a_torque_limit_between_nodes_is_never_returned_broken() -> None:
-    from planners.backends._common import path_derivatives, straight_path
+    from planners.backends.kit import path_derivatives, straight_path
 
     pr0 = PlanningProblem.create(PHX, G)
     at_rest = path_derivatives(pr0, straight_path(pr0), np.linspace(0.0, 1.0, 401)).tau
     lim = Limits.from_robot(PHX, torque=1.05 * np.abs(at_rest).max(axis=(0, 1)))
-    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, limits=lim,
-                                budget_s=60.0)  # fmt: skip
+    pr = PlanningProblem.create(
+        PHX, G, objective="min_time", follow_path=True, limits=lim, budget_s=60.0
+    )
     res = plan(pr, "optimal")
     _passes_verifier(res, pr)
     assert 0.99 <= res.report["joint_torque"].worst.ratio <= 1.0  # torque binds, within it
@@ -241,11 +246,11 @@ def test_ipopt_statuses_become_statuses(ipopt, status) -> None:
     """Ipopt's return status → ours; infeasible names the row with the largest |multiplier|."""
     from types import SimpleNamespace
 
-    from planners.backends.optimal import _ipopt_status
+    from planners.backends.optimal import solver_status
 
     nlp = SimpleNamespace(labels=["dynamics", "RF.femur velocity limit at node 3", "LM reach"])
     lam = np.array([0.5, -7.0, 2.0])
-    out = _ipopt_status(ipopt, nlp, lam, {"objective": "min_jerk"}, [{"ipopt": ipopt}])
+    out = solver_status(ipopt, nlp, lam, {"objective": "min_jerk"}, [{"ipopt": ipopt}])
     if status is None:
         assert out is None
         return
@@ -259,10 +264,11 @@ def test_ipopt_statuses_become_statuses(ipopt, status) -> None:
         assert out.message == f"Ipopt: {ipopt}"
 
 
-def _ipopt_only(monkeypatch):
-    from planners.backends import optimal
+def _ipopt_only(pr: PlanningProblem) -> PlanningProblem:
+    """The same problem with Ipopt alone (``options.solver``)."""
+    from dataclasses import replace
 
-    monkeypatch.setattr(optimal, "_active_set", lambda *a, **k: None)
+    return replace(pr, options=pr.options.replace(solver="ipopt"))
 
 
 @pytest.mark.parametrize(
@@ -276,7 +282,7 @@ def _ipopt_only(monkeypatch):
         "jerk",  # a jerk limit: rows at the start node depend on u_0 alone (> 3 dependent)
     ],
 )
-def test_the_active_set_path_is_ipopts_optimum(quintic, monkeypatch, case) -> None:
+def test_the_active_set_path_is_ipopts_optimum(quintic, case) -> None:
     """min_jerk's active-set SQP returns the NLP's optimum: Ipopt's, to its tolerance."""
     _, rq = quintic
     T = rq.duration
@@ -300,8 +306,7 @@ def test_the_active_set_path_is_ipopts_optimum(quintic, monkeypatch, case) -> No
     assert (fast.details["iterations"] == 1) == (case == "slack"), fast.details["round_log"]
     if case == "jerk":
         assert fast.report["joint_jerk"].worst.ratio > 0.99  # the jerk limit binds
-    _ipopt_only(monkeypatch)
-    ref = plan(pr, "optimal")
+    ref = plan(_ipopt_only(pr), "optimal")
     assert ref.details["round_log"][0]["solver"] == "ipopt"
     t = np.linspace(0.0, T, 101) * kw["duration"] / T
     dq = np.abs(fast.motion(t).q - ref.motion(t).q).max()
@@ -317,20 +322,20 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
 
     _, rq = quintic
     pr = PlanningProblem.create(PHX, G, objective="min_jerk", duration=rq.duration)
-    monkeypatch.setattr(optimal, "ACTIVE_SET_ITERATIONS", 1)  # a row binds: 1 is not enough
+    monkeypatch.setattr(optimal.solvers, "ACTIVE_SET_ITERATIONS", 1)  # a row binds: 1 is not enough
     res = plan(pr, "optimal")
     _passes_verifier(res, pr)
     assert [r["solver"] for r in res.details["round_log"]] == ["ipopt"]
     assert res.details["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-    monkeypatch.setattr(optimal, "ACTIVE_SET_ITERATIONS", 20)
+    monkeypatch.setattr(optimal.solvers, "ACTIVE_SET_ITERATIONS", 20)
     d = 3
-    nlp = optimal._get_nlp(pr, d, d, "min_jerk")
+    nlp, _ = optimal.nlp_for(pr, d, d, pr.options.of(OptimalOptions))
     scale = dict.fromkeys(optimal.SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
     args = (np.zeros(3 * d), G, rq.duration)
-    p = optimal._params(pr, nlp, np.zeros(d), np.eye(d), *args, scale, extra)
-    assert optimal._active_set(nlp, p, *args, time.perf_counter() - 1.0) is None
-    w, f, its = optimal._active_set(nlp, p, *args, time.perf_counter() + 60.0)
+    p = optimal.params(pr, nlp, np.zeros(d), np.eye(d), *args[1:], scale, extra)
+    assert optimal.active_set(nlp, p, *args, time.perf_counter() - 1.0) is None
+    w, f, its = optimal.active_set(nlp, p, *args, time.perf_counter() + 60.0)
     assert its > 1
     g_all, f_w = nlp.g_fn(w, p)
     assert f == float(f_w)
@@ -344,17 +349,17 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
 
 
 def test_independent_rows_are_kept_in_order() -> None:
-    from planners.backends.optimal import _independent
+    from planners.backends.optimal import independent
 
     rng = np.random.default_rng(3)
     A_fixed = rng.normal(size=(3, 8))
     a, b = rng.normal(size=8), rng.normal(size=8)
     c = a + 1e-3 * rng.normal(size=8)  # close to a, but independent
     rows = np.array([a, A_fixed[0] - 2 * A_fixed[2], b, 2 * a - 0.5 * b, c, 3 * a])
-    assert _independent(A_fixed, rows).tolist() == [True, False, True, False, True, False]
+    assert independent(A_fixed, rows).tolist() == [True, False, True, False, True, False]
     # the first of two dependent rows is kept, whichever it is
-    assert _independent(A_fixed, rows[[3, 0, 2]]).tolist() == [True, True, False]
+    assert independent(A_fixed, rows[[3, 0, 2]]).tolist() == [True, True, False]
     # a row within 1e-8 (relative) of the span is dependent; 1e-6 is not
     near = A_fixed[1] + 1e-10 * b
-    assert _independent(A_fixed, np.array([near])).tolist() == [False]
-    assert _independent(A_fixed, np.array([A_fixed[1] + 1e-6 * b])).tolist() == [True]
+    assert independent(A_fixed, np.array([near])).tolist() == [False]
+    assert independent(A_fixed, np.array([A_fixed[1] + 1e-6 * b])).tolist() == [True]

@@ -34,22 +34,29 @@ def rows():
     base = Stance.default(PHX, support)
     stance = Stance(support, base.feet_world + OFFSET)
     p0 = PHX.default_body_position + OFFSET
-    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N, limits=lim, stance=stance,
-                                start=BodyState(position=p0, euler=np.zeros(3)),
-                                goal_position=p0)  # fmt: skip
+    pr = PlanningProblem.create(
+        PHX,
+        G,
+        objective="min_jerk",
+        nodes=N,
+        limits=lim,
+        stance=stance,
+        start=BodyState(position=p0, euler=np.zeros(3)),
+        goal_position=p0,
+    )
     d = 3
     x0, x1 = np.zeros(3), G
     B = np.eye(d)
     T = 0.5
-    nlp = ob._get_nlp(pr, d, d, "min_jerk")
+    nlp = ob.nlp_for(pr, d, d, pr.options.of(ob.OptimalOptions))[0]
     y_start = np.zeros(3 * d)
     y_goal = x1 - x0
-    w = ob._warm_start(nlp, y_start, y_goal, T)
+    w = ob.warm_start(nlp, y_start, y_goal, T)
     scale = dict.fromkeys(ob.SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
-    p = ob._params(pr, nlp, x0, B, y_start, y_goal, T, scale, extra)
+    p = ob.params(pr, nlp, x0, B, y_goal, T, scale, extra)
     g = np.asarray(nlp.solver.get_function("nlp_g")(w, p)).ravel()
-    traj = ob._Motion(pr, nlp, w, x0, B, d, T)(np.linspace(0.0, T, N + 1))
+    traj = ob.Motion(pr, nlp, w, x0, B, T)(np.linspace(0.0, T, N + 1))
     # the warm start is the quintic at the nodes, with jerks from differences: the motion is
     # exact at each interval's start, so nodes 0 … N − 1 are compared
     return pr, _first(traj), list(zip(nlp.labels, g, strict=True))
@@ -58,8 +65,18 @@ def rows():
 def _first(traj):
     from dataclasses import replace
 
-    names = ("t", "position", "velocity", "acceleration", "euler", "omega", "omega_dot", "q",
-             "qd", "qdd")  # fmt: skip
+    names = (
+        "t",
+        "position",
+        "velocity",
+        "acceleration",
+        "euler",
+        "omega",
+        "omega_dot",
+        "q",
+        "qd",
+        "qdd",
+    )
     return replace(traj, **{k: getattr(traj, k)[:N] for k in names})
 
 
@@ -84,14 +101,17 @@ def test_joint_rows_are_the_verifiers_values(rows) -> None:
             name = f"{leg}.{joint}"
             lo, hi = lim.q_min[idx[li], j], lim.q_max[idx[li], j]
             want = (traj.q[:, li, j] - (lo + hi) / 2) / ((hi - lo) / 2)
-            np.testing.assert_allclose(_node(by_label, f"{name} position limit"), want,
-                                       atol=1e-9)  # fmt: skip
-            np.testing.assert_allclose(_node(by_label, f"{name} velocity limit"),
-                                       traj.qd[:, li, j] / lim.velocity[j], atol=1e-9)  # fmt: skip
+            np.testing.assert_allclose(_node(by_label, f"{name} position limit"), want, atol=1e-9)
+            np.testing.assert_allclose(
+                _node(by_label, f"{name} velocity limit"),
+                traj.qd[:, li, j] / lim.velocity[j],
+                atol=1e-9,
+            )
             a = traj.qdd[:, li, j] / lim.acceleration[j]
             np.testing.assert_allclose(_node(by_label, f"{name} acceleration limit"), a, atol=1e-7)
-            np.testing.assert_allclose(_node(by_label, f"{name} torque limit"),
-                                       tau[:, li, j] / lim.torque[j], atol=1e-7)  # fmt: skip
+            np.testing.assert_allclose(
+                _node(by_label, f"{name} torque limit"), tau[:, li, j] / lim.torque[j], atol=1e-7
+            )
 
 
 def test_torque_speed_reach_and_stability_rows(rows) -> None:
@@ -162,11 +182,22 @@ def test_tightening_rules() -> None:
     ]
     scale = dict.fromkeys(ob.SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
-    over = ob._tighten(SimpleNamespace(failed=failed), scale, extra)
-    assert over == {"joint_velocity": 1.2, "joint_torque": 1.1, "joint_position": 1.01,
-                    "stability": 1.5, "singularity": 1.3, "friction_cone": 1.25}  # fmt: skip
-    want = {"velocity": 1 / (1.2 * k), "acceleration": 1.0, "jerk": 1.0,
-            "torque": 1 / (1.1 * k), "torque_speed": 1.0}  # fmt: skip
+    over = ob.tighten(SimpleNamespace(failed=failed), scale, extra)
+    assert over == {
+        "joint_velocity": 1.2,
+        "joint_torque": 1.1,
+        "joint_position": 1.01,
+        "stability": 1.5,
+        "singularity": 1.3,
+        "friction_cone": 1.25,
+    }
+    want = {
+        "velocity": 1 / (1.2 * k),
+        "acceleration": 1.0,
+        "jerk": 1.0,
+        "torque": 1 / (1.1 * k),
+        "torque_speed": 1.0,
+    }
     assert scale == pytest.approx(want, rel=1e-15)
     assert extra["q_margin"] == pytest.approx(0.002 * k + 1e-6, rel=1e-15)
     assert extra["stability"] == pytest.approx(0.004 * k + 1e-6, rel=1e-15)
@@ -174,9 +205,11 @@ def test_tightening_rules() -> None:
     assert extra["friction"] == pytest.approx(1 / (1.25 * k), rel=1e-15)
     # a singularity far below its floor raises the floor at most twofold per round; an
     # infinite friction ratio (zero normal force) is not a friction limit to tighten
-    failed = [SimpleNamespace(name="singularity", worst=_worst(5.0, -0.1)),
-              SimpleNamespace(name="friction_cone", worst=_worst(np.inf, -1.0))]  # fmt: skip
-    over = ob._tighten(SimpleNamespace(failed=failed), scale, extra)
+    failed = [
+        SimpleNamespace(name="singularity", worst=_worst(5.0, -0.1)),
+        SimpleNamespace(name="friction_cone", worst=_worst(np.inf, -1.0)),
+    ]
+    over = ob.tighten(SimpleNamespace(failed=failed), scale, extra)
     assert over == {"singularity": 5.0}
     assert extra["floor"] == pytest.approx(1.3 * k * 2.0 * k, rel=1e-15)
     assert extra["friction"] == pytest.approx(1 / (1.25 * k), rel=1e-15)
@@ -184,7 +217,7 @@ def test_tightening_rules() -> None:
 
 def test_reach_rows_are_strictly_inside_the_annulus() -> None:
     pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N)
-    nlp = ob._get_nlp(pr, 3, 3, "min_jerk")
+    nlp = ob.nlp_for(pr, 3, 3, pr.options.of(ob.OptimalOptions))[0]
     _, l2, l3 = PHX.link_lengths
     k = [i for i, lab in enumerate(nlp.labels) if lab.endswith("reach at node 2")]
     assert len(k) == 6
@@ -196,10 +229,10 @@ def test_the_acceleration_warm_start_is_the_quintic_with_mean_accelerations() ->
     from planners.backends.quintic import general_quintic
 
     pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, nodes=N)
-    nlp = ob._get_nlp(pr, 3, 1, "min_time")
+    nlp = ob.nlp_for(pr, 3, 1, pr.options.of(ob.OptimalOptions))[0]
     assert nlp.order == 2 and nlp.free_time
     T = 0.5
-    w = ob._warm_start(nlp, np.zeros(3), np.ones(1), T)
+    w = ob.warm_start(nlp, np.zeros(3), np.ones(1), T)
     t = np.linspace(0.0, T, N + 1)
     y, yd, _ = general_quintic(np.zeros(1), np.zeros(1), np.zeros(1), np.ones(1), T, t)
     Y = w[: 2 * (N + 1)].reshape(N + 1, 2)
@@ -214,15 +247,14 @@ def test_jerk_weights_of_translation_are_one_over_the_feet_radius() -> None:
     (independent of where the stance is); J_ref is the quintic's weighted jerk cost."""
     support = ("RF", "RM", "RR", "LR", "LF")
     feet = Stance.default(PHX, support).feet_world + OFFSET
-    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N,
-                                stance=Stance(support, feet))  # fmt: skip
-    nlp = ob._get_nlp(pr, 6, 6, "min_jerk")
+    pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=N, stance=Stance(support, feet))
+    nlp = ob.nlp_for(pr, 6, 6, pr.options.of(ob.OptimalOptions))[0]
     ell = np.mean([np.linalg.norm(f - feet.mean(axis=0)) for f in feet])
     dx = np.array([0.05, -0.02, 0.1, 0.01, 0.02, -0.005])
     scale = dict.fromkeys(ob.SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
     T = 0.7
-    p = ob._params(pr, nlp, np.zeros(6), np.eye(6), np.zeros(18), dx, T, scale, extra)
+    p = ob.params(pr, nlp, np.zeros(6), np.eye(6), dx, T, scale, extra)
     wts = p[nlp.layout.slices["weights"]]
     np.testing.assert_allclose(wts, [1, 1, 1, 1 / ell, 1 / ell, 1 / ell], rtol=1e-12)
     J_ref = p[nlp.layout.slices["J_ref"]][0]

@@ -24,13 +24,28 @@ def test_dockerfile_is_multistage_slim_non_root_with_healthcheck() -> None:
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True,
-                          text=True, cwd=ROOT, timeout=120)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "app.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
 
 
 def test_cli_plan_json_and_plot(tmp_path) -> None:
-    out = _cli("plan", "--yaw", "3", "--pitch", "4", "--roll", "-5", "--json",
-               "--plot", str(tmp_path / "p.png"))  # fmt: skip
+    out = _cli(
+        "plan",
+        "--yaw",
+        "3",
+        "--pitch",
+        "4",
+        "--roll",
+        "-5",
+        "--json",
+        "--plot",
+        str(tmp_path / "p.png"),
+    )
     assert out.returncode == 0, out.stderr
     body = json.loads(out.stdout[: out.stdout.rindex("}") + 1])
     assert body["status"] == "ok" and body["trajectory"]["joint_names"][0] == "RF.coxa"
@@ -55,24 +70,38 @@ def test_cli_workspace_and_robots(tmp_path) -> None:
 
 
 def test_demo_prints_every_leg_within_limits() -> None:
-    out = subprocess.run([sys.executable, "-m", "planners"], capture_output=True, text=True,
-                         cwd=ROOT, timeout=60)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "planners"], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
     assert out.returncode == 0, out.stderr
     rows = [
         line for line in out.stdout.splitlines() if line[:2] in ("RF", "RM", "RR", "LR", "LM", "LF")
     ]
     assert len(rows) == 6 and all(r.endswith("reachable") for r in rows), out.stdout
-    out = subprocess.run([sys.executable, "-m", "planners", "0", "5", "10"], capture_output=True,
-                         text=True, cwd=ROOT, timeout=60)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "planners", "0", "5", "10"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=60,
+    )
     assert "RR" in out.stdout and "outside joint limits" in out.stdout
 
 
 def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
     """A fresh worker's warm-up imports what back-ends import lazily, so no request pays it;
     plain ``import planners`` stays light."""
-    code = ("import sys, planners; light = {'casadi', 'toppra'} & set(sys.modules); "
-            "from app.jobs import warm_up; assert warm_up(); "
-            "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules)")  # fmt: skip
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, timeout=120, check=True)  # fmt: skip
+    code = (
+        "import sys, planners; light = {'casadi', 'toppra'} & set(sys.modules); "
+        "from app.jobs import warm_up; assert warm_up(); "
+        "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+        check=True,
+    )
     assert out.stdout.split() == ["[]", "True", "True"], out.stdout + out.stderr

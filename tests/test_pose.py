@@ -64,9 +64,18 @@ def test_joint_rates_and_accelerations_match_numerical_derivatives_of_ik(robot) 
     omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
     qd = joint_rates(sol.jacobian, R, omega, pd, p, stance.feet_world)
     qd2, qdd = joint_rates_and_accelerations(
-        sol.jacobian, R, omega, omega_dot, pd, pdd, p, stance.feet_world,
-        robot.link_lengths, robot.eta, q=sol.q,
-    )  # fmt: skip
+        sol.jacobian,
+        R,
+        omega,
+        omega_dot,
+        pd,
+        pdd,
+        p,
+        stance.feet_world,
+        robot.link_lengths,
+        robot.eta,
+        q=sol.q,
+    )
     np.testing.assert_allclose(qd2, qd, atol=1e-13)
 
     def q_at(tt):

@@ -13,10 +13,14 @@ B = np.array([[0.1, 0.05, -0.1], [0.0, 0.12, -0.1], [-0.1, 0.05, -0.1], [-0.1, -
 
 @pytest.mark.parametrize(
     ("world", "body"),
-    [(np.zeros((4, 2)), np.zeros((4, 2))), (np.zeros((4, 4)), np.zeros((4, 4))),
-     (np.zeros((4, 3)), np.zeros((5, 3))), (np.zeros((5, 3)), np.zeros((4, 3))),
-     (np.zeros(3), np.zeros(3))],
-)  # fmt: skip
+    [
+        (np.zeros((4, 2)), np.zeros((4, 2))),
+        (np.zeros((4, 4)), np.zeros((4, 4))),
+        (np.zeros((4, 3)), np.zeros((5, 3))),
+        (np.zeros((5, 3)), np.zeros((4, 3))),
+        (np.zeros(3), np.zeros(3)),
+    ],
+)
 def test_shapes_that_are_not_n_by_3_are_refused(world, body) -> None:
     with pytest.raises(ValueError, match=r"must both be \(N, 3\)"):
         estimate_pose(world, body)

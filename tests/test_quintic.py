@@ -32,7 +32,7 @@ RATE_CHECKS = ("joint_velocity", "joint_acceleration", "joint_jerk", "joint_torq
 
 def _static_torque_peak() -> np.ndarray:
     """Largest quasi-static |τ| per joint type on the G path (at rest, no dynamics)."""
-    from planners.backends._common import path_derivatives, straight_path
+    from planners.backends.kit import path_derivatives, straight_path
 
     pr = PlanningProblem.create(PHX, G)
     pd = path_derivatives(pr, straight_path(pr), np.linspace(0.0, 1.0, 401))
@@ -115,9 +115,13 @@ def test_closed_form_matches_tight_bisection(binding) -> None:
 def test_binding_limit_is_active_and_nothing_exceeds_on_a_dense_check(binding) -> None:
     pr = problem(limits=Limits.from_robot(PHX, **LIMIT_CASES[binding]))
     res = plan(pr)
-    check = {"acceleration": "joint_acceleration", "velocity": "joint_velocity",
-             "torque_speed": "torque_speed", "jerk": "joint_jerk",
-             "torque": "joint_torque"}[binding]  # fmt: skip
+    check = {
+        "acceleration": "joint_acceleration",
+        "velocity": "joint_velocity",
+        "torque_speed": "torque_speed",
+        "jerk": "joint_jerk",
+        "torque": "joint_torque",
+    }[binding]
     rep = verify(PHX, pr.stance, dense_trajectory(pr, res.details["T"], 8001), pr.limits)
     assert rep.feasible, rep.summary()
     assert 1 - 1e-3 <= rep[check].worst.ratio <= 1.0
@@ -208,10 +212,16 @@ def test_retargeting_is_continuous_at_the_start() -> None:
     assert res.details["retarget"] and res.report.feasible
     tr = res.trajectory
     at0 = map_body_motion(
-        PHX, Stance.default(PHX), np.zeros(1), start.position[None], start.velocity[None],
-        start.acceleration[None], euler_to_matrix(start.euler)[None], start.omega[None],
+        PHX,
+        Stance.default(PHX),
+        np.zeros(1),
+        start.position[None],
+        start.velocity[None],
+        start.acceleration[None],
+        euler_to_matrix(start.euler)[None],
+        start.omega[None],
         start.omega_dot[None],
-    ).trajectory  # fmt: skip
+    ).trajectory
     np.testing.assert_allclose(tr.q[0], at0.q[0], atol=1e-12)
     np.testing.assert_allclose(tr.qd[0], at0.qd[0], atol=1e-10)
     np.testing.assert_allclose(tr.qdd[0], at0.qdd[0], atol=1e-8)

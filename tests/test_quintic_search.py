@@ -19,9 +19,11 @@ from planners.verify import verify
 PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
 START = BodyState(
-    position=PHX.default_body_position, euler=np.radians([1.0, 2.0, -1.0]),
-    velocity=np.array([0.0, 0.01, -0.005]), omega=np.array([0.05, -0.1, 0.08]),
-)  # fmt: skip
+    position=PHX.default_body_position,
+    euler=np.radians([1.0, 2.0, -1.0]),
+    velocity=np.array([0.0, 0.01, -0.005]),
+    omega=np.array([0.05, -0.1, 0.08]),
+)
 
 
 def _moving(**kw) -> PlanningProblem:
@@ -73,14 +75,14 @@ def test_the_retargeting_search_honours_its_deadline(monkeypatch) -> None:
 
 
 def test_iterative_search_starts_at_min_duration_on_its_step_grid() -> None:
-    pr = PlanningProblem.create(PHX, G, t_search="iterative", iterative_step=0.05,
-                                min_duration=0.62)  # fmt: skip
+    pr = PlanningProblem.create(
+        PHX, G, t_search="iterative", iterative_step=0.05, min_duration=0.62
+    )
     res = plan(pr, "quintic")
     assert res.status == Status.OK
     assert res.details["T"] == pytest.approx(0.65)  # ceil(0.62 / 0.05) × 0.05: rates pass there
     assert res.details["iterations"] == 1
-    pr = PlanningProblem.create(PHX, G, t_search="iterative", iterative_step=0.05,
-                                min_duration=0.6)  # fmt: skip
+    pr = PlanningProblem.create(PHX, G, t_search="iterative", iterative_step=0.05, min_duration=0.6)
     assert plan(pr, "quintic").details["T"] == pytest.approx(0.6)
 
 
@@ -107,8 +109,9 @@ def test_iterative_search_with_a_jerk_limit_agrees_with_the_closed_form() -> Non
 
     lim = Limits.from_robot(PHX, jerk=np.full(3, 150.0))
     T_cf = plan(PlanningProblem.create(PHX, G, limits=lim)).details["T"]
-    res = plan(PlanningProblem.create(PHX, G, limits=lim, t_search="iterative",
-                                      iterative_step=0.01))  # fmt: skip
+    res = plan(
+        PlanningProblem.create(PHX, G, limits=lim, t_search="iterative", iterative_step=0.01)
+    )
     assert res.status == Status.OK
     assert T_cf - 1e-9 <= res.details["T"] < T_cf + 0.01 + 1e-9
 

@@ -121,7 +121,7 @@ def test_messages_name_the_limit_with_plain_numbers() -> None:
     # a min_duration floor binds: the message says so without a joint
     res = plan(PlanningProblem.create(PHX, G, min_duration=2.0, duration=1.0))
     assert "set by min_duration" in res.message and "of None" not in res.message
-    with pytest.raises(ValueError, match=r"limits\.velocity\.femur must be > 0, got -1\.0$"):
+    with pytest.raises(ValueError, match=r"limits\.velocity\.femur: must be > 0, got -1\.0$"):
         Limits.from_robot(PHX, velocity=np.array([1.0, -1.0, 1.0]))
     q_min = PHX.q_min.copy()
     q_min[2, 1] = 5.0
@@ -152,8 +152,9 @@ def test_an_unstable_path_names_the_margin_and_the_threshold() -> None:
     stance = Stance.default(PHX, ["RF", "RR", "LM"])
     lim = Limits.from_robot(PHX, min_stability_margin=0.08)
     goal = PHX.default_body_position + [0.0, 0.05, 0.0]
-    res = plan(PlanningProblem.create(PHX, [0, 0, 0], goal_position=goal, stance=stance,
-                                      limits=lim))  # fmt: skip
+    res = plan(
+        PlanningProblem.create(PHX, [0, 0, 0], goal_position=goal, stance=stance, limits=lim)
+    )
     assert res.status == Status.INFEASIBLE
     assert "stability (stability)" not in res.message
     assert "static stability margin 80.0 mm is below the minimum 80.0 mm" in res.message

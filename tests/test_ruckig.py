@@ -22,9 +22,12 @@ def check(res) -> None:
 
 @pytest.mark.parametrize(
     ("name", "E", "dp"),
-    [("phantomx", [11, 7, -7], [0, 0, 0]), ("pxmark4", [5, -4, 3], [0.0, 0.01, -0.005]),
-     ("phantomx", [-6, 4, 5], [0.01, 0.0, 0.0])],
-)  # fmt: skip
+    [
+        ("phantomx", [11, 7, -7], [0, 0, 0]),
+        ("pxmark4", [5, -4, 3], [0.0, 0.01, -0.005]),
+        ("phantomx", [-6, 4, 5], [0.01, 0.0, 0.0]),
+    ],
+)
 def test_rest_to_rest_is_verified_and_no_faster_than_the_jerk_free_optimum(name, E, dp) -> None:
     robot = get_preset(name)
     pr = PlanningProblem.create(
@@ -108,8 +111,11 @@ def test_statuses_for_zero_tiny_outside_and_contradicting() -> None:
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "ruckig")
     assert res.status == Status.OK, res.message
     assert res.details["T"] == pytest.approx(1e-3)  # the 1 ms floor, as the other back-ends
-    outside = BodyState(position=PHX.default_body_position + [0, 0, 0.2], euler=np.zeros(3),
-                        velocity=np.array([0.0, 0.0, -0.01]))  # fmt: skip
+    outside = BodyState(
+        position=PHX.default_body_position + [0, 0, 0.2],
+        euler=np.zeros(3),
+        velocity=np.array([0.0, 0.0, -0.01]),
+    )
     res = plan(PlanningProblem.create(PHX, [0, 0, 0], start=outside), "ruckig")
     assert res.status == Status.INFEASIBLE and res.report["reachability"].status == "failed"
     assert res.report["reachability"].first_failure_time == 0.0
@@ -140,7 +146,7 @@ def test_state_at_past_the_end_and_bad_times() -> None:
     res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
     end = res.state_at(10.0)
     assert end.at_rest and np.allclose(end.euler, E_BENCH)
-    with pytest.raises(ValueError, match="t must be"):
+    with pytest.raises(ValueError, match="t: must be"):
         res.state_at(-1.0)
     step = plan(PlanningProblem.create(PHX, E_BENCH), "step")  # a baseline: samples only
     with pytest.raises(ValueError, match="no planned motion"):

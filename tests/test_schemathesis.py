@@ -26,9 +26,13 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 # a JSON schema cannot express (docs/api.md, "Contract"): an inline robot whose standing pose is
 # out of reach, collinear feet, q_min >= q_max, over a cap, png_yaw_index >= grid.yaw.num.
 SEMANTIC_422 = {
-    "POST /v1/plan", "POST /v1/plan/compare", "POST /v1/workspace", "POST /v1/kinematics/fk",
-    "POST /v1/kinematics/ik", "POST /v1/pose/estimate",
-}  # fmt: skip
+    "POST /v1/plan",
+    "POST /v1/plan/compare",
+    "POST /v1/workspace",
+    "POST /v1/kinematics/fk",
+    "POST /v1/kinematics/ik",
+    "POST /v1/pose/estimate",
+}
 
 
 @schema.parametrize()

@@ -22,8 +22,11 @@ from planners import get_preset
 
 GOAL = {"euler": [0.05, 0.07, -0.1]}
 ROOT = Path(__file__).resolve().parent.parent
-SLOW = {"goal": GOAL, "options": {"t_search": "iterative", "iterative_step": 0.0001,
-                                  "budget_s": 3.0}, "output": "none"}  # fmt: skip
+SLOW = {
+    "goal": GOAL,
+    "options": {"t_search": "iterative", "iterative_step": 0.0001, "budget_s": 3.0},
+    "output": "none",
+}
 
 
 def test_sigkill_of_the_server_leaves_no_worker_behind() -> None:
@@ -46,8 +49,11 @@ def test_a_killed_worker_is_replaced() -> None:
         assert (
             httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}).status_code == 200
         )
-        forkservers = [p for p in descendants(proc.pid)
-                       if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()]  # fmt: skip
+        forkservers = [
+            p
+            for p in descendants(proc.pid)
+            if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()
+        ]
         workers = set().union(*(descendants(p) for p in forkservers))  # forked by the forkserver
         assert workers
         for p in workers:
@@ -106,8 +112,10 @@ def test_abandoned_heavy_work_does_not_block_small_plans() -> None:
 def test_no_500s_for_the_probe_inputs() -> None:
     c = TestClient(create_app(Settings(compute="thread", max_body_bytes=2048)))
     # lone surrogates in a value and in an unknown key: 422 with the input escaped
-    for raw in (b'{"goal": {"euler": [0, 0, 0]}, "backend": "\\ud800"}',
-                b'{"goal": {"euler": [0, 0, 0]}, "zz\\ud800": 1}'):  # fmt: skip
+    for raw in (
+        b'{"goal": {"euler": [0, 0, 0]}, "backend": "\\ud800"}',
+        b'{"goal": {"euler": [0, 0, 0]}, "zz\\ud800": 1}',
+    ):
         r = c.post("/v1/plan", content=raw, headers={"content-type": "application/json"})
         assert r.status_code == 422, r.text
         json.loads(r.text)  # valid JSON
@@ -140,8 +148,10 @@ def test_security_headers_and_request_ids() -> None:
         assert "server" not in r.headers
         docs = httpx.get(url + "/docs")
         assert "'self'" in docs.headers["content-security-policy"]
-        assert httpx.get(url + "/healthz", headers={"x-request-id": "abc-123"}).headers[
-            "x-request-id"] == "abc-123"  # fmt: skip
+        assert (
+            httpx.get(url + "/healthz", headers={"x-request-id": "abc-123"}).headers["x-request-id"]
+            == "abc-123"
+        )
         for bad in ("x" * 200, "a b<script>"):
             rid = httpx.get(url + "/healthz", headers={"x-request-id": bad}).headers["x-request-id"]
             assert rid != bad and len(rid) == 32
@@ -151,24 +161,34 @@ def test_api_key_is_checked_before_the_body_and_an_empty_one_is_refused() -> Non
     c = TestClient(create_app(Settings(compute="thread", api_key="lab-key")))
     r = c.post("/v1/plan", content=b"{not json", headers={"content-type": "application/json"})
     assert r.status_code == 401  # no detailed 422 without the key
-    r = c.post("/v1/plan", content=b"{not json", headers={"content-type": "application/json",
-                                                          "x-api-key": "lab-key"})  # fmt: skip
+    r = c.post(
+        "/v1/plan",
+        content=b"{not json",
+        headers={"content-type": "application/json", "x-api-key": "lab-key"},
+    )
     assert r.status_code == 422
     assert c.get("/healthz").status_code == 200  # probes stay open
     with pytest.raises(ValueError, match="empty"):
         Settings(api_key="  ")
     port = free_port()
-    out = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
-                         env={**os.environ, "HEXAPOSE_API_KEY": ""}, capture_output=True,
-                         text=True, timeout=60, cwd=ROOT)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
+        env={**os.environ, "HEXAPOSE_API_KEY": ""},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=ROOT,
+    )
     assert out.returncode == 2 and "HEXAPOSE_API_KEY" in out.stderr
 
 
 def test_serve_honours_host_and_port_from_the_environment() -> None:
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
-                            env={**os.environ, "HEXAPOSE_PORT": str(port),
-                                 "HEXAPOSE_HOST": "127.0.0.1"}, cwd=ROOT)  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
+        env={**os.environ, "HEXAPOSE_PORT": str(port), "HEXAPOSE_HOST": "127.0.0.1"},
+        cwd=ROOT,
+    )
     try:
         deadline = time.monotonic() + 30
         ok = False
@@ -249,8 +269,9 @@ def test_no_500s_on_a_live_server() -> None:
             for _ in range(8):
                 yield b" " * 1024
 
-        r = httpx.post(url + "/v1/plan", content=chunks(),
-                       headers={"content-type": "application/json"})  # fmt: skip
+        r = httpx.post(
+            url + "/v1/plan", content=chunks(), headers={"content-type": "application/json"}
+        )
         assert r.status_code == 413 and "limit" in r.json()["detail"]
         r = httpx.post(url + "/v1/plan", content=b"goal", headers={"content-type": "text/plain"})
         assert r.status_code == 415

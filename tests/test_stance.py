@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from planners import Stance
-from planners.stance import convex_hull_ccw, signed_margin
+from planners.geometry import convex_hull_ccw, signed_margin
 
 SQUARE = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
 

@@ -24,8 +24,16 @@ def test_torque_sign_by_virtual_work() -> None:
     τ · δq = −f_body · δp with δp the FK displacement (not J δq)."""
     rng = np.random.default_rng(4)
     L, eta = PHX.link_lengths, PHX.eta
-    q = np.array([[0.1, 0.3, -1.2], [-0.2, 0.1, -1.5], [0.0, -0.2, -1.0],
-                  [0.3, 0.4, -1.3], [-0.1, 0.2, -1.1], [0.2, 0.0, -0.9]])  # fmt: skip
+    q = np.array(
+        [
+            [0.1, 0.3, -1.2],
+            [-0.2, 0.1, -1.5],
+            [0.0, -0.2, -1.0],
+            [0.3, 0.4, -1.3],
+            [-0.1, 0.2, -1.1],
+            [0.2, 0.0, -0.9],
+        ]
+    )
     R = euler_to_matrix(np.array([0.1, -0.05, 0.08]))
     f_world = rng.normal(size=(6, 3)) + [0.0, 0.0, 5.0]
     tau = joint_torques(jacobian(q, L, eta)[None], R[None], f_world[None])[0]

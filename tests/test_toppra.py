@@ -11,7 +11,7 @@ from helpers import with_
 
 from planners import Stance, get_preset
 from planners.backends import toppra as tb
-from planners.backends._common import path_derivatives, straight_path
+from planners.backends.kit import MIN_T, path_derivatives, straight_path
 from planners.limits import Limits
 from planners.planning import BodyState, FieldError, PlanningProblem, Status, plan
 from planners.verify import verify
@@ -82,8 +82,9 @@ CASES = [
 @pytest.mark.parametrize(("name", "kind", "E", "dp"), CASES)
 def test_never_longer_than_the_quintic_and_always_verified(name, kind, E, dp) -> None:
     robot = get_preset(name)
-    pr = PlanningProblem.create(robot, np.radians(E), path=kind,
-                                goal_position=robot.default_body_position + dp)  # fmt: skip
+    pr = PlanningProblem.create(
+        robot, np.radians(E), path=kind, goal_position=robot.default_body_position + dp
+    )
     res = plan(pr, "toppra")
     check_output(res, pr)
     quintic = plan(pr, "quintic")
@@ -134,7 +135,7 @@ def test_zero_and_tiny_motion() -> None:
     assert res.status == Status.OK and res.details["null_move"]
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "toppra")
     assert res.status == Status.OK and res.report.feasible, res.message
-    assert res.details["T"] == pytest.approx(tb.MIN_T)  # a tiny move takes the 1 ms floor
+    assert res.details["T"] == pytest.approx(MIN_T)  # a tiny move takes the 1 ms floor
 
 
 def test_torque_infeasible_robot() -> None:
@@ -207,8 +208,9 @@ def test_seeded_random_goals_never_slower_than_the_quintic() -> None:
         robot = get_preset(name)
         E = rng.uniform(-0.1, 0.1, 3)
         dp = rng.uniform(-0.01, 0.01, 3)
-        pr = PlanningProblem.create(robot, E, path=kind,
-                                    goal_position=robot.default_body_position + dp)  # fmt: skip
+        pr = PlanningProblem.create(
+            robot, E, path=kind, goal_position=robot.default_body_position + dp
+        )
         quintic = plan(pr, "quintic")
         if quintic.status != Status.OK:  # outside Q_N: toppra must say so too
             assert plan(pr, "toppra").status == quintic.status

@@ -22,9 +22,17 @@ N, M = TRAJ.n, len(TRAJ.support)
 def test_trajectory_and_mapped_motion_are_frozen() -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
         TRAJ.t = np.zeros(3)  # type: ignore[misc]
-    mm = map_euler_motion(PHX, STANCE, TRAJ.t, TRAJ.position, TRAJ.velocity,
-                          TRAJ.acceleration, TRAJ.euler, np.zeros((N, 3)),
-                          np.zeros((N, 3)))  # fmt: skip
+    mm = map_euler_motion(
+        PHX,
+        STANCE,
+        TRAJ.t,
+        TRAJ.position,
+        TRAJ.velocity,
+        TRAJ.acceleration,
+        TRAJ.euler,
+        np.zeros((N, 3)),
+        np.zeros((N, 3)),
+    )
     with pytest.raises(dataclasses.FrozenInstanceError):
         mm.reachable = None  # type: ignore[misc]
 
@@ -41,16 +49,16 @@ def test_repr_names_the_support_not_the_arrays() -> None:
 )
 @pytest.mark.parametrize("cols", [2, 4])
 def test_body_arrays_of_the_wrong_shape_are_named(name: str, cols: int) -> None:
-    with pytest.raises(ValueError, match=rf"trajectory\.{name} must be shaped \({N}, 3\)"):
+    with pytest.raises(ValueError, match=rf"trajectory\.{name}: must be shaped \({N}, 3\)"):
         with_(TRAJ, **{name: np.zeros((N, cols))})
-    with pytest.raises(ValueError, match=rf"trajectory\.{name} must be shaped"):
+    with pytest.raises(ValueError, match=rf"trajectory\.{name}: must be shaped"):
         with_(TRAJ, **{name: np.zeros((N + 1, 3))})
 
 
 @pytest.mark.parametrize("name", ["q", "qd", "qdd", "foot_forces"])
 @pytest.mark.parametrize("shape", [(N, M, 2), (N, M, 4), (N, M - 1, 3), (N, M + 1, 3)])
 def test_joint_arrays_of_the_wrong_shape_are_named(name: str, shape) -> None:
-    with pytest.raises(ValueError, match=rf"trajectory\.{name} must be shaped \({N}, {M}, 3\)"):
+    with pytest.raises(ValueError, match=rf"trajectory\.{name}: must be shaped \({N}, {M}, 3\)"):
         with_(TRAJ, **{name: np.zeros(shape)})
 
 
@@ -68,8 +76,18 @@ def test_times_must_strictly_increase_and_one_sample_is_allowed() -> None:
     t[3] = t[2] - 1e-3  # going back
     with pytest.raises(ValueError, match="strictly increasing"):
         with_(TRAJ, t=t)
-    names = ("t", "position", "velocity", "acceleration", "euler", "omega", "omega_dot", "q",
-             "qd", "qdd")  # fmt: skip
+    names = (
+        "t",
+        "position",
+        "velocity",
+        "acceleration",
+        "euler",
+        "omega",
+        "omega_dot",
+        "q",
+        "qd",
+        "qdd",
+    )
     one = {k: getattr(TRAJ, k)[:1] for k in names}
     single = with_(TRAJ, **one)
     assert single.n == 1 and single.duration == 0.0
@@ -108,8 +126,9 @@ def test_unreachable_samples_are_nan_and_the_rest_exact() -> None:
         mm.jacobian[~ok], np.broadcast_to(np.eye(3), (int((~ok).sum()), 3, 3))
     )
     k = int(np.argmin(ok.all(axis=1)))  # the first sample with an unreachable leg
-    head = map_body_motion(PHX, STANCE, t[:k], position[:k], velocity[:k], acceleration[:k],
-                           R[:k], z[:k], z[:k])  # fmt: skip
+    head = map_body_motion(
+        PHX, STANCE, t[:k], position[:k], velocity[:k], acceleration[:k], R[:k], z[:k], z[:k]
+    )
     assert head.reachable.all()
     np.testing.assert_allclose(tr.qd[:k], head.trajectory.qd, atol=1e-12)
     np.testing.assert_allclose(tr.qdd[:k], head.trajectory.qdd, atol=1e-9)

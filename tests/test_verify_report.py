@@ -92,8 +92,9 @@ def test_a_value_exactly_zero_under_a_positive_floor_has_an_infinite_ratio() -> 
 def test_force_balance_of_a_pure_moment_uses_the_moment_tolerance() -> None:
     """Forces that balance F but leave a couple: the residual is a moment, measured against
     balance_rtol × m g ℓ (ℓ: the feet's largest distance from their centroid)."""
-    f = support_forces(PHX, STANCE.feet_world, TRAJ.position, TRAJ.R, TRAJ.acceleration,
-                       TRAJ.omega, TRAJ.omega_dot)  # fmt: skip
+    f = support_forces(
+        PHX, STANCE.feet_world, TRAJ.position, TRAJ.R, TRAJ.acceleration, TRAJ.omega, TRAJ.omega_dot
+    )
     feet = STANCE.feet_world
     ell = float(np.max(np.linalg.norm(feet - feet.mean(axis=0), axis=1)))
     tol_m = 1e-6 * PHX.mass * GRAVITY * ell

@@ -39,8 +39,17 @@ def test_each_bit_of_each_leg_has_its_category(leg: int, k: int) -> None:
 def test_categories_in_order_and_the_special_ones() -> None:
     reach_rf = np.uint64(1)
     tibia_lm = np.uint64(1) << np.uint64(BITS_PER_LEG * 4 + 3)
-    codes = np.array([0, reach_rf | tibia_lm, tibia_lm, np.uint64(1) << np.uint64(STABILITY_BIT),
-                      UNEVALUATED, UNEVALUATED | reach_rf], dtype=np.uint64)  # fmt: skip
+    codes = np.array(
+        [
+            0,
+            reach_rf | tibia_lm,
+            tibia_lm,
+            np.uint64(1) << np.uint64(STABILITY_BIT),
+            UNEVALUATED,
+            UNEVALUATED | reach_rf,
+        ],
+        dtype=np.uint64,
+    )
     got = [CATEGORIES[c] for c in binding_category(codes)]
     assert got == ["feasible", "reach", "tibia", "stability", "unevaluated", "unevaluated"]
     assert failure_names(int(reach_rf | tibia_lm)) == ["RF.reach", "LM.tibia"]
