@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from typing import Any
 
 import _common  # first: sets one-thread env before numpy loads
@@ -24,18 +25,14 @@ from planners.backends import optimal
 from planners.limits import Limits
 from planners.planning import PlanningProblem, get_backend
 
-_REAL_ACTIVE_SET = optimal._active_set
-
 
 def _run(pr: PlanningProblem, repeats: int, active_set: bool) -> tuple[Any, float]:
+    """The back-end with its default solver (the active set first) or Ipopt alone."""
     backend = get_backend("optimal")
-    optimal._active_set = _REAL_ACTIVE_SET if active_set else (lambda *a, **k: None)
-    try:
-        solve = lambda: backend.solve(pr, time.perf_counter() + 120.0)  # noqa: E731
-        _, p50, _ = _common.timed(solve, repeats)
-        return solve(), p50
-    finally:
-        optimal._active_set = _REAL_ACTIVE_SET
+    pr = replace(pr, options=pr.options.replace(solver="auto" if active_set else "ipopt"))
+    solve = lambda: backend.solve(pr, time.perf_counter() + 120.0)  # noqa: E731
+    _, p50, _ = _common.timed(solve, repeats)
+    return solve(), p50
 
 
 def main() -> None:
@@ -64,16 +61,20 @@ def main() -> None:
             log = out.details["round_log"]
             q = out.motion(t).q
             q_ref = q if q_ref is None else q_ref
-            rows.append({
-                "case": name, "T s": out.duration,
-                "path": "active set" if active_set else "Ipopt alone",
-                "solvers": "+".join(r["solver"] for r in log), "rounds": len(log),
-                "iterations": sum(r["iterations"] for r in log),
-                "in solver ms": 1e3 * sum(r["solve_s"] for r in log),
-                "warm p50 ms": 1e3 * p50,
-                "max |Δq| rad": None if active_set else float(np.max(np.abs(q - q_ref))),
-            })  # fmt: skip
-    optimal._CACHE.clear()
+            rows.append(
+                {
+                    "case": name,
+                    "T s": out.duration,
+                    "path": "active set" if active_set else "Ipopt alone",
+                    "solvers": "+".join(r["solver"] for r in log),
+                    "rounds": len(log),
+                    "iterations": sum(r["iterations"] for r in log),
+                    "in solver ms": 1e3 * sum(r["solve_s"] for r in log),
+                    "warm p50 ms": 1e3 * p50,
+                    "max |Δq| rad": None if active_set else float(np.max(np.abs(q - q_ref))),
+                }
+            )
+    optimal.CACHE.clear()
     _common.report("active_set", rows)
 
 

@@ -38,8 +38,16 @@ def _ms(text: str) -> float:
 
 
 def saturate(url: str, seconds: float, connections: int) -> dict[str, object]:
-    cmd = ["wrk", "-t1", f"-c{connections}", f"-d{seconds:g}s", "--latency",
-           "-s", str(HERE / "plan_post.lua"), url + "/v1/plan"]  # fmt: skip
+    cmd = [
+        "wrk",
+        "-t1",
+        f"-c{connections}",
+        f"-d{seconds:g}s",
+        "--latency",
+        "-s",
+        str(HERE / "plan_post.lua"),
+        url + "/v1/plan",
+    ]
     out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", out).group(1))  # type: ignore[union-attr]
     total = int(re.search(r"(\d+) requests in", out).group(1))  # type: ignore[union-attr]
@@ -47,8 +55,13 @@ def saturate(url: str, seconds: float, connections: int) -> dict[str, object]:
     non2xx = int(bad.group(1)) if bad else 0
     pcts = dict(re.findall(r"^\s+(50|99)%\s+(\S+)$", out, re.M))
     ok_rps = rps * (total - non2xx) / total if total else 0.0
-    return {"requests": total, "req/s (2xx)": ok_rps, "p50 ms": _ms(pcts["50"]),
-            "p99 ms": _ms(pcts["99"]), "non-2xx": non2xx}  # fmt: skip
+    return {
+        "requests": total,
+        "req/s (2xx)": ok_rps,
+        "p50 ms": _ms(pcts["50"]),
+        "p99 ms": _ms(pcts["99"]),
+        "non-2xx": non2xx,
+    }
 
 
 async def paced(url: str, rate: float, seconds: float, pool: int = 8) -> dict[str, object]:
@@ -63,8 +76,10 @@ async def paced(url: str, rate: float, seconds: float, pool: int = 8) -> dict[st
     async def one() -> None:
         e = [rng.uniform(-0.1, 0.1), rng.uniform(-0.08, 0.08), rng.uniform(-0.08, 0.08)]
         body = json.dumps({"goal": {"euler": e}, "backend": "quintic"}).encode()
-        head = (f"POST /v1/plan HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n"
-                f"Content-Length: {len(body)}\r\n\r\n").encode()  # fmt: skip
+        head = (
+            f"POST /v1/plan HTTP/1.1\r\nHost: {host}\r\nContent-Type: application/json\r\n"
+            f"Content-Length: {len(body)}\r\n\r\n"
+        ).encode()
         t0 = time.perf_counter()
         reader, writer = await conns.get()
         writer.write(head + body)
@@ -90,9 +105,13 @@ async def paced(url: str, rate: float, seconds: float, pool: int = 8) -> dict[st
     await asyncio.gather(*tasks)
     lat.sort()
     ok = sum(1 for s in statuses if s == 200)
-    return {"requests": len(lat), "req/s (2xx)": ok / seconds,
-            "p50 ms": lat[len(lat) // 2] * 1e3, "p99 ms": lat[int(0.99 * len(lat))] * 1e3,
-            "non-2xx": len(lat) - ok}  # fmt: skip
+    return {
+        "requests": len(lat),
+        "req/s (2xx)": ok / seconds,
+        "p50 ms": lat[len(lat) // 2] * 1e3,
+        "p99 ms": lat[int(0.99 * len(lat))] * 1e3,
+        "non-2xx": len(lat) - ok,
+    }
 
 
 def calibration() -> dict[str, object]:
@@ -105,9 +124,15 @@ def calibration() -> dict[str, object]:
 
     pr = PlanningProblem.create(get_preset("phantomx"), np.radians([3.0, 4.0, -6.0]))
     best = _common.best_of(lambda: plan(pr), 50)
-    return {"workers": "-", "run": "in-process plan (calibration)", "requests": 50,
-            "req/s (2xx)": 1.0 / best, "p50 ms": best * 1e3, "p99 ms": float("nan"),
-            "non-2xx": 0}  # fmt: skip
+    return {
+        "workers": "-",
+        "run": "in-process plan (calibration)",
+        "requests": 50,
+        "req/s (2xx)": 1.0 / best,
+        "p50 ms": best * 1e3,
+        "p99 ms": float("nan"),
+        "non-2xx": 0,
+    }
 
 
 def main() -> None:
@@ -122,12 +147,33 @@ def main() -> None:
     for w in args.workers:
         env = {"HEXAPOSE_MAX_QUEUE": str(4 * args.connections)}  # saturation, not rejection
         with live_server(env, workers=w) as url:
-            subprocess.run(["curl", "-s", "-o", "/dev/null", "-d", '{"goal":{"euler":[0,0,0.01]}}',
-                            "-H", "content-type: application/json", url + "/v1/plan"])  # fmt: skip
-            rows.append({"workers": w, "run": f"wrk -c{args.connections}",
-                         **saturate(url, args.seconds, args.connections)})  # fmt: skip
-            rows.append({"workers": w, "run": "paced 100 req/s",
-                         **asyncio.run(paced(url, 100.0, args.seconds))})  # fmt: skip
+            subprocess.run(
+                [
+                    "curl",
+                    "-s",
+                    "-o",
+                    "/dev/null",
+                    "-d",
+                    '{"goal":{"euler":[0,0,0.01]}}',
+                    "-H",
+                    "content-type: application/json",
+                    url + "/v1/plan",
+                ]
+            )
+            rows.append(
+                {
+                    "workers": w,
+                    "run": f"wrk -c{args.connections}",
+                    **saturate(url, args.seconds, args.connections),
+                }
+            )
+            rows.append(
+                {
+                    "workers": w,
+                    "run": "paced 100 req/s",
+                    **asyncio.run(paced(url, 100.0, args.seconds)),
+                }
+            )
     _common.report("api", rows)
     print(f"cpus: {os.cpu_count()}; targets: >= 300 req/s; p99 <= 50 ms at 100 req/s")
 

@@ -67,53 +67,88 @@ def main() -> None:
         while time.monotonic() - t0 < 15:
             peak = max(peak, rss_mb({proc.pid} | descendants(proc.pid)))
             time.sleep(0.2)
-        refused = sum(1 for _ in range(5)
-                      if httpx.post(url + "/v1/plan", json=SMALL).status_code == 503)  # fmt: skip
+        refused = sum(
+            1 for _ in range(5) if httpx.post(url + "/v1/plan", json=SMALL).status_code == 503
+        )
         for s in socks:
             s.close()
         note = f"baseline {base:.0f} MB; {refused}/5 new plans got 503 meanwhile"
-        rows.append({"what": "24 clients that never read a ~17 MB answer",
-                     "value": round(peak - base, 1), "unit": "MB over baseline",
-                     "note": note})  # fmt: skip
+        rows.append(
+            {
+                "what": "24 clients that never read a ~17 MB answer",
+                "value": round(peak - base, 1),
+                "unit": "MB over baseline",
+                "note": note,
+            }
+        )
 
         plan_ok(url)
-        heavy = json.dumps({"goal": GOAL, "backends": ["quintic"] * 3, "output": "none",
-                            "options": {"t_search": "iterative", "iterative_step": 0.0001,
-                                        "budget_s": 3.0}}).encode()  # fmt: skip
+        heavy = json.dumps(
+            {
+                "goal": GOAL,
+                "backends": ["quintic"] * 3,
+                "output": "none",
+                "options": {"t_search": "iterative", "iterative_step": 0.0001, "budget_s": 3.0},
+            }
+        ).encode()
         socks = [raw_post(port, heavy, "/v1/plan/compare") for _ in range(10)]
         time.sleep(0.3)
         for s in socks:
             s.close()
         t0 = time.monotonic()
         r = httpx.post(url + "/v1/plan", json=SMALL, timeout=60)
-        rows.append({"what": "small plan after 10 abandoned heavy compares (budget 3 s)",
-                     "value": round(time.monotonic() - t0, 2), "unit": "s",
-                     "note": f"status {r.status_code}"})  # fmt: skip
+        rows.append(
+            {
+                "what": "small plan after 10 abandoned heavy compares (budget 3 s)",
+                "value": round(time.monotonic() - t0, 2),
+                "unit": "s",
+                "note": f"status {r.status_code}",
+            }
+        )
 
         for victim in ("worker", "forkserver"):
             plan_ok(url)
-            forks = [p for p in descendants(proc.pid)
-                     if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()]  # fmt: skip
+            forks = [
+                p
+                for p in descendants(proc.pid)
+                if b"forkserver" in Path(f"/proc/{p}/cmdline").read_bytes()
+            ]
             targets = forks if victim == "forkserver" else sorted(descendants(forks[0]))[:1]
             for p in targets:
                 os.kill(p, signal.SIGKILL)
-            rows.append({"what": f"recovery after kill -9 of the {victim}",
-                         "value": round(plan_ok(url), 2), "unit": "s",
-                         "note": "until a plan answers 200 again (503 before)"})  # fmt: skip
+            rows.append(
+                {
+                    "what": f"recovery after kill -9 of the {victim}",
+                    "value": round(plan_ok(url), 2),
+                    "unit": "s",
+                    "note": "until a plan answers 200 again (503 before)",
+                }
+            )
 
         plan_ok(url)
         res = asyncio.run(paced(url, 100.0, 5.0))
-        rows.append({"what": "plans at 100 requests/s for 5 s", "value": round(res["p99 ms"], 1),
-                     "unit": "ms p99", "note": f"p50 {res['p50 ms']:.1f} ms, "
-                     f"{res['req/s (2xx)']:.0f} 2xx/s, {res['non-2xx']} non-2xx"})  # fmt: skip
+        rows.append(
+            {
+                "what": "plans at 100 requests/s for 5 s",
+                "value": round(res["p99 ms"], 1),
+                "unit": "ms p99",
+                "note": f"p50 {res['p50 ms']:.1f} ms, "
+                f"{res['req/s (2xx)']:.0f} 2xx/s, {res['non-2xx']} non-2xx",
+            }
+        )
 
         kids = descendants(proc.pid)
         proc.kill()
         proc.wait(10)
         time.sleep(3.0)
-        rows.append({"what": "processes left 3 s after kill -9 of the server",
-                     "value": len(running(kids)), "unit": "processes",
-                     "note": f"of {len(kids)} descendants"})  # fmt: skip
+        rows.append(
+            {
+                "what": "processes left 3 s after kill -9 of the server",
+                "value": len(running(kids)),
+                "unit": "processes",
+                "note": f"of {len(kids)} descendants",
+            }
+        )
     _common.report("faults", rows)
 
 

@@ -27,8 +27,12 @@ def _figures(res, pr) -> dict:
     traj = res.motion(verification_grid(res.duration))
     mt = trajectory_metrics(pr.robot, pr.stance, traj, pr.limits)
     jerk = np.gradient(traj.qdd, traj.t, axis=0, edge_order=2)
-    return {"T s": res.duration, "copper N²m²s": mt.copper_loss, "energy J": mt.energy,
-            "peak jerk rad/s³": float(np.nanmax(np.abs(jerk)))}  # fmt: skip
+    return {
+        "T s": res.duration,
+        "copper N²m²s": mt.copper_loss,
+        "energy J": mt.energy,
+        "peak jerk rad/s³": float(np.nanmax(np.abs(jerk))),
+    }
 
 
 def main() -> None:
@@ -57,22 +61,31 @@ def main() -> None:
     }
     for objective, extra in (cases[c] for c in args.objectives.split(",")):
         pr = PlanningProblem.create(robot, goal, objective=objective, budget_s=120.0, **extra)
-        optimal._CACHE.clear()
+        optimal.CACHE.clear()
         t0 = time.perf_counter()
         out = backend.solve(pr, time.perf_counter() + 120.0)
         cold = time.perf_counter() - t0
         build = out.details.get("build_s", float("nan"))
-        _, p50, ts = _common.timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 120.0),
-                                   args.repeats)  # fmt: skip
+        _, p50, ts = _common.timed(
+            lambda pr=pr: backend.solve(pr, time.perf_counter() + 120.0), args.repeats
+        )
         p95 = sorted(ts)[int(0.95 * (len(ts) - 1))]
         res = plan(pr, "optimal")
         label = objective + (" (path)" if extra else "")
-        rows.append({
-            "plan": f"optimal {label}", "status": res.status.value, **_figures(res, pr),
-            "build s": build, "cold s": cold, "warm p50 ms": p50 * 1e3, "warm p95 ms": p95 * 1e3,
-            "iterations": res.details.get("iterations"), "rounds": res.details.get("rounds"),
-            "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
-        })  # fmt: skip
+        rows.append(
+            {
+                "plan": f"optimal {label}",
+                "status": res.status.value,
+                **_figures(res, pr),
+                "build s": build,
+                "cold s": cold,
+                "warm p50 ms": p50 * 1e3,
+                "warm p95 ms": p95 * 1e3,
+                "iterations": res.details.get("iterations"),
+                "rounds": res.details.get("rounds"),
+                "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
+            }
+        )
     _common.report("optimal", rows)
     print("target: warm min_jerk p50 <= 30 ms on one core (N = 40)")
 

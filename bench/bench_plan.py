@@ -35,17 +35,33 @@ def main() -> None:
     res_it = plan(pr_it)
     best_it, med_it, _ = _common.timed(lambda: plan(pr_it), 5)
     rows = [
-        {"what": "bare IK + Jacobian pass", "samples": n, "best ms": best_ik * 1e3,
-         "median ms": med_ik * 1e3, "x bare": 1.0},
-        {"what": "quintic plan, closed-form T", "samples": n, "best ms": best_plan * 1e3,
-         "median ms": med_plan * 1e3, "x bare": best_plan / best_ik},
-        {"what": f"quintic plan, iterative T ({res_it.details['iterations']} steps of 0.01 s)",
-         "samples": res_it.trajectory.n, "best ms": best_it * 1e3, "median ms": med_it * 1e3,
-         "x bare": best_it / best_ik},
-    ]  # fmt: skip
+        {
+            "what": "bare IK + Jacobian pass",
+            "samples": n,
+            "best ms": best_ik * 1e3,
+            "median ms": med_ik * 1e3,
+            "x bare": 1.0,
+        },
+        {
+            "what": "quintic plan, closed-form T",
+            "samples": n,
+            "best ms": best_plan * 1e3,
+            "median ms": med_plan * 1e3,
+            "x bare": best_plan / best_ik,
+        },
+        {
+            "what": f"quintic plan, iterative T ({res_it.details['iterations']} steps of 0.01 s)",
+            "samples": res_it.trajectory.n,
+            "best ms": best_it * 1e3,
+            "median ms": med_it * 1e3,
+            "x bare": best_it / best_ik,
+        },
+    ]
     _common.report("plan", rows)
-    print(f"T closed form = {res.details['T']:.6f} s, iterative = {res_it.details['T']:.6f} s; "
-          f"binding: {res.details['bounds']['binding']}")  # fmt: skip
+    print(
+        f"T closed form = {res.details['T']:.6f} s, iterative = {res_it.details['T']:.6f} s; "
+        f"binding: {res.details['bounds']['binding']}"
+    )
     print("target: plan <= 2x the bare IK + Jacobian pass")
 
 

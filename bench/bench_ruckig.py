@@ -49,22 +49,30 @@ def main() -> None:
         out = backend.solve(pr, time.perf_counter() + 10)
         d = out.details
         st = pr.start
-        from planners.backends._common import start_euler_rates
+        from planners.backends.kit import start_euler_rates
 
         Ed, Edd = start_euler_rates(pr)
         x0, v0, a0, x1 = list(st.euler), list(Ed), list(Edd), list(pr.goal.euler)
-        _, b_p50, _ = _common.timed(lambda d=d, x0=x0, v0=v0, a0=a0, x1=x1, st=st:
-                             bare(d, x0, v0, a0, x1, st.at_rest), 200)  # fmt: skip
+        _, b_p50, _ = _common.timed(
+            lambda d=d, x0=x0, v0=v0, a0=a0, x1=x1, st=st: bare(d, x0, v0, a0, x1, st.at_rest), 200
+        )
         _, s_p50, ts = _common.timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 50)
         s_p95 = sorted(ts)[int(0.95 * (len(ts) - 1))]
         res = plan(pr, "ruckig")
         q = plan(pr, "quintic")
-        rows.append({
-            "case": name, "bare ruckig p50 ms": b_p50 * 1e3, "backend p50 ms": s_p50 * 1e3,
-            "backend p95 ms": s_p95 * 1e3, "rounds": d["rounds"], "status": res.status.value,
-            "T ruckig s": d["T"], "T quintic s": q.details.get("T"),
-            "ruckig/quintic": d["T"] / q.details["T"] if q.details.get("T") else None,
-        })  # fmt: skip
+        rows.append(
+            {
+                "case": name,
+                "bare ruckig p50 ms": b_p50 * 1e3,
+                "backend p50 ms": s_p50 * 1e3,
+                "backend p95 ms": s_p95 * 1e3,
+                "rounds": d["rounds"],
+                "status": res.status.value,
+                "T ruckig s": d["T"],
+                "T quintic s": q.details.get("T"),
+                "ruckig/quintic": d["T"] / q.details["T"] if q.details.get("T") else None,
+            }
+        )
     _common.report("ruckig", rows)
     print("target: backend <= 1 ms p50 (from rest), verifier excluded")
 

@@ -17,18 +17,29 @@ import numpy as np
 
 from planners import get_preset
 from planners.backends import toppra as tb
-from planners.backends._common import straight_path
+from planners.backends.kit import straight_path
+from planners.backends.toppra.path import constraints, load_toppra, velocity_bounds
 from planners.planning import PlanningProblem, get_backend, plan
 
 
 def bare(pr: PlanningProblem, n: int) -> float:
-    toppra = tb._toppra()
+    """What a toppra user writes with the exact joint path: the constraints at their limits
+    (the torque-speed line linearised where the velocity limit alone would run), one solve."""
+    toppra = load_toppra()
     grid = np.linspace(0.0, 1.0, n + 1)
     jp = tb.joint_path(pr, straight_path(pr))
-    _, _, _, tau = jp.evaluate(grid)
-    scale = dict.fromkeys(("velocity", "acceleration", "torque_speed"), 1.0)
-    inst = toppra.algorithm.TOPPRA(tb._constraints(toppra, jp, pr.limits, grid, tau, scale), jp,
-                                   gridpoints=grid, solver_wrapper="seidel")  # fmt: skip
+    _, d1, _, tau = jp.evaluate(grid)
+    scale = dict.fromkeys(("velocity", "acceleration", "torque", "torque_speed"), 1.0)
+    v = velocity_bounds(pr.limits, jp.m, tau, scale)
+    with np.errstate(divide="ignore"):
+        x_ref = np.min(np.where(np.abs(d1) > 0, (v / np.abs(d1)) ** 2, np.inf), axis=1)
+    x_ref = np.clip(x_ref, 1e-8, 1e6)
+    inst = toppra.algorithm.TOPPRA(
+        constraints(toppra, jp, pr.limits, grid, tau, scale, x_ref),
+        jp,
+        gridpoints=grid,
+        solver_wrapper="seidel",
+    )
     _, sd, _ = inst.compute_parameterization(0.0, 0.0)
     return float(tb.Profile.of(grid, sd).duration)
 
@@ -49,13 +60,21 @@ def main() -> None:
         p_best, _, _ = _common.timed(lambda pr=pr: plan(pr, "toppra"), 10)
         res = plan(pr, "toppra")
         assert res.ok, res.message
-        rows.append({
-            "gridpoints": n, "bare toppra ms": b_best * 1e3, "backend ms": s_best * 1e3,
-            "backend/bare": s_best / b_best, "plan+verify ms": p_best * 1e3,
-            "plan/bare": p_best / b_best, "median backend ms": s_med * 1e3,
-            "rounds": res.details["rounds"], "T toppra s": res.details["T"],
-            "T bare s": bare(pr, n), "quintic/toppra": T_quintic / res.details["T"],
-        })  # fmt: skip
+        rows.append(
+            {
+                "gridpoints": n,
+                "bare toppra ms": b_best * 1e3,
+                "backend ms": s_best * 1e3,
+                "backend/bare": s_best / b_best,
+                "plan+verify ms": p_best * 1e3,
+                "plan/bare": p_best / b_best,
+                "median backend ms": s_med * 1e3,
+                "rounds": res.details["rounds"],
+                "T toppra s": res.details["T"],
+                "T bare s": bare(pr, n),
+                "quintic/toppra": T_quintic / res.details["T"],
+            }
+        )
     _common.report("toppra", rows)
     print(f"quintic T = {T_quintic:.6f} s; target: backend <= 1.3x bare toppra")
 

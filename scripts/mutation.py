@@ -44,6 +44,11 @@ ROOT = Path(__file__).resolve().parent.parent
 # Target file → its relevant tests, the fastest and most direct first (``-x`` stops at the first
 # failure, so a killed mutant costs little; a survivor costs the whole list).
 TARGETS: dict[str, list[str]] = {
+    "planners/consistency.py": [
+        "tests/test_consistency.py",
+        "tests/test_resolution.py",
+        "tests/test_verify.py",
+    ],
     "planners/verify.py": [
         "tests/test_limits_edges.py",
         "tests/test_consistency.py",
@@ -72,9 +77,14 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_resolution.py",
         "tests/test_dynamics.py",
     ],
-    "planners/workspace.py": [
+    "planners/workspace/grid.py": [
         "tests/test_workspace_edges.py",
         "tests/test_workspace.py",
+    ],
+    "planners/workspace/queries.py": [
+        "tests/test_workspace_edges.py",
+        "tests/test_workspace.py",
+        "tests/test_backend_common.py",
     ],
     "planners/statics.py": [
         "tests/test_statics.py",
@@ -82,7 +92,7 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_verify.py",
         "tests/test_verify_report.py",
     ],
-    "planners/backends/_common.py": [
+    "planners/backends/kit.py": [
         "tests/test_backend_common.py",
         "tests/test_dynamics.py",
         "tests/test_backend_internals.py",
@@ -98,18 +108,24 @@ TARGETS: dict[str, list[str]] = {
         "tests/test_baselines.py",
         "tests/test_resolution.py",
     ],
-    "planners/backends/toppra.py": [
-        "tests/test_backend_internals.py",
-        "tests/test_toppra.py",
-    ],
-    "planners/backends/ruckig.py": [
-        "tests/test_ruckig.py",
-        "tests/test_backend_internals.py",
-    ],
-    "planners/backends/optimal.py": [
-        "tests/test_optimal_rows.py",
-        "tests/test_optimal.py",
-    ],
+    **{
+        f"planners/backends/toppra/{m}.py": [
+            "tests/test_backend_internals.py",
+            "tests/test_toppra.py",
+        ]
+        for m in ("backend", "path")
+    },
+    **{
+        f"planners/backends/ruckig/{m}.py": [
+            "tests/test_ruckig.py",
+            "tests/test_backend_internals.py",
+        ]
+        for m in ("backend", "limits", "profile")
+    },
+    **{
+        f"planners/backends/optimal/{m}.py": ["tests/test_optimal_rows.py", "tests/test_optimal.py"]
+        for m in ("backend", "layout", "model", "sampler", "solvers", "transcription")
+    },
 }
 
 # Comparison, logic and arithmetic mutants. Bit-wise and shift replacements of float arithmetic
@@ -146,8 +162,13 @@ def _is_signature_star(source: list[str], start: tuple[int, int]) -> bool:
 
 
 def _cosmic_ray(verb: str, config: Path, session: Path, work: Path, env: dict) -> None:
-    subprocess.run(["cosmic-ray", verb, str(config), str(session)], cwd=work, check=True,
-                   env=env, capture_output=True)  # fmt: skip
+    subprocess.run(
+        ["cosmic-ray", verb, str(config), str(session)],
+        cwd=work,
+        check=True,
+        env=env,
+        capture_output=True,
+    )
 
 
 def _copy_tree(dest: Path) -> None:
