@@ -56,7 +56,9 @@ __all__ = [
     "VerifyOptions",
     "WorstCase",
     "rate_check",
+    "rate_ratio",
     "torque_speed_check",
+    "torque_speed_ratio",
     "verify",
 ]
 
@@ -144,16 +146,30 @@ def _joint_position(
     )
 
 
+def rate_ratio(value: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """Share of the limit used, ``|value| / limit`` (> 1 violated; NaN stays NaN)."""
+    return np.abs(value) / limit
+
+
+def torque_speed_ratio(tau: np.ndarray, qd: np.ndarray, lim: Limits) -> np.ndarray:
+    """Share used of the torque-speed line's capacity τ_stall (1 − |q̇| / ω_no_load) (inf where
+    the capacity is gone)."""
+    capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(capacity > 0, np.abs(tau) / capacity, np.inf)
+
+
 def rate_check(
     ctx: ReportBuilder, name: Check, value: np.ndarray, limit: np.ndarray, unit: str
 ) -> CheckResult:
     """``|value| ≤ limit`` per joint (``value (n, m, 3)``, ``limit (3,)``); skipped without a
-    finite limit. Back-ends measure their own rates with it, so they read them as the verifier
-    does."""
+    finite limit."""
     if not np.isfinite(limit).any():
         return CheckResult(name, "skipped", n_samples=len(ctx.t), detail="no limit given")
     a = np.abs(value)
-    return ctx.from_ratio(name, a / limit, value, limit, limit - a, f"|value| ≤ limit, {unit}")
+    return ctx.from_ratio(
+        name, rate_ratio(value, limit), value, limit, limit - a, f"|value| ≤ limit, {unit}"
+    )
 
 
 def torque_speed_check(
@@ -165,15 +181,12 @@ def torque_speed_check(
             Check.TORQUE_SPEED, "skipped", n_samples=len(ctx.t), detail="no torque-speed curve"
         )
     capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
-    a = np.abs(tau)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(capacity > 0, a / capacity, np.inf)
     return ctx.from_ratio(
         Check.TORQUE_SPEED,
-        ratio,
+        torque_speed_ratio(tau, qd, lim),
         tau,
         capacity,
-        capacity - a,
+        capacity - np.abs(tau),
         "|τ| ≤ τ_stall (1 − |q̇| / ω_no_load), N·m",
     )
 

@@ -22,7 +22,7 @@ from ..errors import FieldError
 from ..limits import Limits
 from ..paths import PosturePath
 from ..planning import BackendOutput, PlanningProblem, Status
-from ..report import Check, ReportBuilder
+from ..report import Check
 from ..robot import JOINT_NAMES, LEG_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
@@ -32,7 +32,7 @@ from ..rotations import (
 )
 from ..statics import foot_forces_min_norm, joint_torques, support_forces
 from ..trajectory import MappedMotion, Trajectory, map_body_motion
-from ..verify import rate_check, torque_speed_check
+from ..verify import rate_ratio, torque_speed_ratio
 from ..workspace import PathLimit, PoseFeasibility, check_pose, path_limit
 
 MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
@@ -311,7 +311,6 @@ def rescale(
 
 def rate_ratios(
     t: np.ndarray,
-    support: tuple[str, ...],
     qd: np.ndarray,
     qdd: np.ndarray,
     tau: np.ndarray | None,
@@ -320,24 +319,24 @@ def rate_ratios(
     jerk_limit: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Worst share used of each rate limit over samples ``t (n,)`` of joint rates ``qd, qdd``
-    and torques ``tau`` (``(n, m, 3)``), by the verifier's own checks: ``velocity``,
-    ``acceleration``, ``jerk`` (numerical from q̈, with ``jerk_limit`` or the limits' own),
-    ``torque`` and ``torque_speed``; a class without a finite limit is left out. A NaN sample
-    counts as :data:`INF`."""
-    ctx = ReportBuilder(t, support)
-    checks = {
-        "velocity": rate_check(ctx, Check.JOINT_VELOCITY, qd, lim.velocity, ""),
-        "acceleration": rate_check(ctx, Check.JOINT_ACCELERATION, qdd, lim.acceleration, ""),
-    }
+    and torques ``tau`` (``(n, m, 3)``), by the verifier's own ratio functions (as its checks
+    compute them): ``velocity``, ``acceleration``, ``jerk`` (numerical from q̈, as the
+    verifier, against ``jerk_limit`` or the limits' own), ``torque`` and ``torque_speed``; a class
+    without a finite limit is left out. A NaN sample counts as :data:`INF`."""
+    ratios: dict[str, np.ndarray] = {}
+    if np.isfinite(lim.velocity).any():
+        ratios["velocity"] = rate_ratio(qd, lim.velocity)
+    if np.isfinite(lim.acceleration).any():
+        ratios["acceleration"] = rate_ratio(qdd, lim.acceleration)
     jl = lim.jerk if jerk_limit is None else jerk_limit
     if np.isfinite(jl).any() and len(t) >= 3:
-        jerk = np.gradient(qdd, t, axis=0, edge_order=2)  # as the verifier
-        checks["jerk"] = rate_check(ctx, Check.JOINT_JERK, jerk, jl, "")
-    if tau is not None:
-        checks["torque"] = rate_check(ctx, Check.JOINT_TORQUE, tau, lim.torque, "")
-        checks["torque_speed"] = torque_speed_check(ctx, tau, qd, lim)
-    return {
-        k: min(c.worst.ratio, INF)
-        for k, c in checks.items()
-        if c.worst is not None and c.status != "skipped"
-    }
+        ratios["jerk"] = rate_ratio(np.gradient(qdd, t, axis=0, edge_order=2), jl)
+    if tau is not None and np.isfinite(lim.torque).any():
+        ratios["torque"] = rate_ratio(tau, lim.torque)
+    if tau is not None and np.isfinite(lim.omega_no_load).any():
+        ratios["torque_speed"] = torque_speed_ratio(tau, qd, lim)
+    out = {}
+    for k, r in ratios.items():
+        worst = float(np.max(r))  # NaN propagates: counted as over
+        out[k] = INF if not np.isfinite(worst) else min(worst, INF)
+    return out

@@ -143,8 +143,11 @@ def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> t
     """The NLP (with its solver) of this structure from the cache, built on a miss: (nlp, hit)."""
 
     def make() -> Nlp:
+        t0 = time.perf_counter()
         nlp = build(problem, d, dy, own.objective, own.nodes)
-        return solvers.attach(nlp, own.solver, own.objective)
+        nlp = solvers.attach(nlp, own.solver, own.objective)
+        nlp.build_s = time.perf_counter() - t0  # the transcription and the solver's set-up
+        return nlp
 
     return CACHE.get(structure_key(problem, d, dy, own), make)
 

@@ -9,7 +9,6 @@ one NLP serves every request of the same structure (:mod:`.cache`).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -52,7 +51,7 @@ class Nlp:
     n_rows: int = 0  # constraint rows per node
     solver: Any = None  # set by solvers.attach
     stop: Any = None  # the iteration callback that ends a solve at the deadline
-    build_s: float = 0.0
+    build_s: float = 0.0  # s: transcription and solver set-up (set by backend.nlp_for)
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -199,7 +198,6 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     """The NLP of this structure (no solver yet: :func:`planners.backends.optimal.solvers
     .attach`). Variables: Y (order·dy × N+1), U (dy × N), [T], [Z (nz × N+1)]."""
     ca = casadi()
-    t0 = time.perf_counter()
     m = problem.stance.n
     energy = objective == "min_energy"
     nz = 3 * m - 6 if energy else 0
@@ -247,7 +245,6 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
         nlp.node_jac = ca.Function(
             "node_jac", [*state, p], [ca.jacobian(ca.vertcat(*rows.exprs), ca.vertcat(*state))]
         )
-    nlp.build_s = time.perf_counter() - t0
     return nlp
 
 

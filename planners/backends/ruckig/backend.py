@@ -204,7 +204,7 @@ def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str
         return None
     jerk_lim = lim.jerk if np.isfinite(lim.jerk).all() else lim.acceleration / DEFAULT_JERK_RAMP_S
     tau = trajectory_torques(problem.robot, problem.stance, traj)
-    r = rate_ratios(t, traj.support, traj.qd, traj.qdd, tau, lim, jerk_limit=jerk_lim)
+    r = rate_ratios(t, traj.qd, traj.qdd, tau, lim, jerk_limit=jerk_lim)
     ratios = {k: r.get(k, 0.0) for k in ("velocity", "acceleration", "jerk")}
     if "torque" in r:
         m = problem.stance.n

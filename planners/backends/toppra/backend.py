@@ -265,7 +265,7 @@ def profile_ratios(problem: PlanningProblem, jp: JointPath, profile: Profile) ->
     lim = problem.limits
     no_jerk = np.full(3, np.inf)  # TOPP-RA plans no jerk (and refuses a jerk limit)
     torque = tau if np.isfinite(lim.torque).any() or np.isfinite(lim.omega_no_load).any() else None
-    return rate_ratios(t, problem.stance.support, qd, qdd, torque, lim, jerk_limit=no_jerk)
+    return rate_ratios(t, qd, qdd, torque, lim, jerk_limit=no_jerk)
 
 
 def _torque_at_rest(
