@@ -10,6 +10,8 @@ import json
 import sys
 from pathlib import Path
 
+from _generated import write_or_check
+
 OUT = Path(__file__).resolve().parent.parent / "openapi" / "openapi.json"
 
 
@@ -22,15 +24,7 @@ def render() -> str:
 
 
 def main(argv: list[str]) -> int:
-    text = render()
-    if "--check" in argv:
-        if not OUT.exists() or OUT.read_text() != text:
-            sys.stderr.write(f"{OUT} is out of date: run python scripts/export_openapi.py\n")
-            return 1
-        return 0
-    OUT.write_text(text)
-    sys.stdout.write(f"wrote {OUT}\n")
-    return 0
+    return write_or_check(OUT, render(), argv)
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from _generated import write_or_check
+
 PAGE = Path(__file__).resolve().parent.parent / "docs" / "planning.md"
 START, END = "<!-- options-table:start -->", "<!-- options-table:end -->"
 
@@ -44,16 +46,7 @@ def render(text: str) -> str:
 
 
 def main(argv: list[str]) -> int:
-    text = PAGE.read_text()
-    new = render(text)
-    if "--check" in argv:
-        if new != text:
-            sys.stderr.write(f"{PAGE}: the options table is out of date: run {__file__}\n")
-            return 1
-        return 0
-    PAGE.write_text(new)
-    sys.stdout.write(f"wrote the options table of {PAGE}\n")
-    return 0
+    return write_or_check(PAGE, render(PAGE.read_text()), argv, " (its options table)")
 
 
 if __name__ == "__main__":

@@ -254,6 +254,37 @@ def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
     return sd0
 
 
+@dataclass(frozen=True)
+class PostureEnds:
+    """The posture coordinates x = (ψ, θ, φ[, x, y, z]) at the start, with their rates ẋ, ẍ, and
+    at the goal: ``d`` = 6 when the body translates (the goal moves it or the start has a
+    translational rate), else 3; vectors ``(d,)``."""
+
+    x0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    x1: np.ndarray
+
+    @property
+    def d(self) -> int:
+        return len(self.x0)
+
+    @classmethod
+    def of(cls, problem: PlanningProblem) -> PostureEnds:
+        st, g = problem.start, problem.goal
+        Ed0, Edd0 = start_euler_rates(problem)
+        translate = bool(
+            np.any(g.position != st.position) or np.any(st.velocity) or np.any(st.acceleration)
+        )
+        d = 6 if translate else 3
+        return cls(
+            np.concatenate([st.euler, st.position])[:d],
+            np.concatenate([Ed0, st.velocity])[:d],
+            np.concatenate([Edd0, st.acceleration])[:d],
+            np.concatenate([g.euler, g.position])[:d],
+        )
+
+
 def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
     """Ė0 = W⁻¹ ω0 and Ë0 = W⁻¹ (ω̇0 − Ẇ Ė0) at the start pose."""
     st = problem.start

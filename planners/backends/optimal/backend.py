@@ -15,7 +15,7 @@ from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, ver
 from ...report import Check, FeasibilityReport
 from ...verify import verify
 from ...workspace import check_pose
-from ..kit import TIGHTEN_MARGIN, failure_values, hold, is_null_move, start_euler_rates
+from ..kit import TIGHTEN_MARGIN, PostureEnds, failure_values, hold, is_null_move
 from . import solvers
 from .cache import CACHE
 from .layout import params, var_bounds, warm_start
@@ -70,18 +70,19 @@ class OptimalBackend:
 
 @dataclass(frozen=True)
 class Setup:
-    """The pose coordinates x = (ψ, θ, φ[, x, y, z]) (``d`` of them) at start and goal, their
-    start rates, and the map x = x0 + B y (B = I, or the straight path with follow_path)."""
+    """The posture coordinates at start and goal (the kit's :class:`PostureEnds`) and the map
+    x = x0 + B y (B = I, or the straight path with follow_path)."""
 
-    x0: np.ndarray
-    x1: np.ndarray
-    v0: np.ndarray
-    a0: np.ndarray
+    ends: PostureEnds
     B: np.ndarray
 
     @property
+    def x0(self) -> np.ndarray:
+        return self.ends.x0
+
+    @property
     def d(self) -> int:
-        return len(self.x0)
+        return self.ends.d
 
     @property
     def dy(self) -> int:
@@ -89,24 +90,15 @@ class Setup:
 
     @classmethod
     def of(cls, problem: PlanningProblem, own: OptimalOptions) -> Setup:
-        st, g = problem.start, problem.goal
-        translate = bool(
-            np.any(g.position != st.position) or np.any(st.velocity) or np.any(st.acceleration)
-        )
-        d = 6 if translate else 3
-        Ed0, Edd0 = start_euler_rates(problem)
-        x0 = np.concatenate([st.euler, st.position])[:d]
-        x1 = np.concatenate([g.euler, g.position])[:d]
-        v0 = np.concatenate([Ed0, st.velocity])[:d]
-        a0 = np.concatenate([Edd0, st.acceleration])[:d]
-        if own.follow_path and not st.at_rest:
+        if own.follow_path and not problem.start.at_rest:
             raise FieldError(
                 ("options", "follow_path"),
-                "follow_path starts at rest; a moving "
-                "start needs the free pose (follow_path false)",
+                "follow_path starts at rest; a moving start needs the free pose "
+                "(follow_path false)",
             )
-        B = (x1 - x0)[:, None] if own.follow_path else np.eye(d)
-        return cls(x0, x1, v0, a0, B)
+        ends = PostureEnds.of(problem)
+        B = (ends.x1 - ends.x0)[:, None] if own.follow_path else np.eye(ends.d)
+        return cls(ends, B)
 
     @property
     def y_start(self) -> np.ndarray:
@@ -115,14 +107,14 @@ class Setup:
         return np.concatenate(
             [
                 np.zeros(self.dy),
-                lsq(self.B, self.v0, rcond=None)[0],
-                lsq(self.B, self.a0, rcond=None)[0],
+                lsq(self.B, self.ends.v0, rcond=None)[0],
+                lsq(self.B, self.ends.a0, rcond=None)[0],
             ]
         )
 
     @property
     def y_goal(self) -> np.ndarray:
-        return np.ones(1) if self.dy == 1 else self.x1 - self.x0  # dy = 1: follow_path
+        return np.ones(1) if self.dy == 1 else self.ends.x1 - self.ends.x0  # dy = 1: follow_path
 
 
 def structure_key(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> tuple:

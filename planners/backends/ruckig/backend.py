@@ -4,14 +4,14 @@ docstring has the method)."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
 
 from ...options import BackendOptions
 from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
-from ..kit import INF, MIN_T, hold, is_null_move, rate_ratios, rescale, start_euler_rates
+from ..kit import INF, MIN_T, PostureEnds, hold, is_null_move, rate_ratios, rescale
 from .limits import posture_limits
 from .profile import Motion, Profile
 
@@ -35,7 +35,7 @@ class RuckigBackend:
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         st, lim = problem.start, problem.limits
-        ends = _Ends.of(problem)
+        ends = PostureEnds.of(problem)
         jerk_given = bool(np.isfinite(lim.jerk).all())
         jerk = lim.jerk if jerk_given else lim.acceleration / DEFAULT_JERK_RAMP_S
         source = (
@@ -69,37 +69,7 @@ class RuckigBackend:
         return BackendOutput(Status.OK, details=details, motion=motion, duration=profile.duration)
 
 
-@dataclass(frozen=True)
-class _Ends:
-    """Posture coordinates x = (ψ, θ, φ[, x, y, z]) at the start (with rates) and the goal."""
-
-    x0: np.ndarray
-    v0: np.ndarray
-    a0: np.ndarray
-    x1: np.ndarray
-
-    @property
-    def d(self) -> int:
-        return len(self.x0)
-
-    @classmethod
-    def of(cls, problem: PlanningProblem) -> _Ends:
-        st, g = problem.start, problem.goal
-        Ed0, Edd0 = start_euler_rates(problem)
-        translate = bool(
-            np.any(g.position != st.position) or np.any(st.velocity) or np.any(st.acceleration)
-        )
-        if not translate:
-            return cls(st.euler.copy(), Ed0, Edd0, g.euler.copy())
-        return cls(
-            np.concatenate([st.euler, st.position]),
-            np.concatenate([Ed0, st.velocity]),
-            np.concatenate([Edd0, st.acceleration]),
-            np.concatenate([g.euler, g.position]),
-        )
-
-
-def _input(ruckig: Any, problem: PlanningProblem, ends: _Ends) -> Any:
+def _input(ruckig: Any, problem: PlanningProblem, ends: PostureEnds) -> Any:
     """Ruckig's input: the start state, the goal at rest, the synchronisation and minimum T."""
     d, opt = ends.d, problem.options
     inp = ruckig.InputParameter(d)
@@ -118,7 +88,7 @@ def _input(ruckig: Any, problem: PlanningProblem, ends: _Ends) -> Any:
 
 def _scaling_rounds(
     problem: PlanningProblem,
-    ends: _Ends,
+    ends: PostureEnds,
     base: dict[str, np.ndarray],
     details: dict[str, Any],
     deadline: float,
