@@ -24,23 +24,23 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from .errors import FieldError, HexaposeError, SampleCapError, UnknownNameError
 from .problem import BodyState, PlanningProblem, PlanOptions
 from .registry import (
-    Backend,
     BackendInfo,
+    Registered,
     backend_names,
-    get_backend,
     list_backends,
     option_specs,
     register,
     unregister,
     warm_up_backends,
 )
+from .registry import get_backend as registry_get
 from .trajectory import Trajectory
 from .verify import FeasibilityReport, verify
 
@@ -77,6 +77,22 @@ class Status(StrEnum):
     LIMITS_TOO_TIGHT = "limits_too_tight"  # no duration satisfies the limits (e.g. torque at rest)
     BUDGET_EXCEEDED = "budget_exceeded"  # the compute budget ran out first
     SOLVER_FAILED = "solver_failed"  # a numerical solver gave up
+
+
+class Backend(Registered, Protocol):
+    """A planning back-end: an ``info`` (what it supports), its ``options`` class and ``solve``.
+    It may also define ``warm_up(self) -> None`` (its lazy imports, run once per worker process
+    at start)."""
+
+    def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
+        """Plan; ``deadline`` is a ``time.perf_counter()`` value past which to give up."""
+        ...
+
+
+def get_backend(name: str) -> Backend:
+    """The registered back-end ``name`` (:class:`UnknownNameError` naming ``backend`` if none)."""
+    impl: Backend = registry_get(name)  # type: ignore[assignment]
+    return impl
 
 
 Motion = Callable[[np.ndarray], Trajectory]  # times (n,) in [0, T] → exact samples there

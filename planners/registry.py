@@ -16,14 +16,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
-from typing import TYPE_CHECKING, ClassVar, Protocol
+from typing import ClassVar, Protocol
 
 from .errors import FieldError, UnknownNameError
 from .options import BackendOptions, OptionSpec
-
-if TYPE_CHECKING:
-    from .planning import BackendOutput
-    from .problem import PlanningProblem
 
 
 @dataclass(frozen=True)
@@ -38,19 +34,15 @@ class BackendInfo:
     jerk_limits: bool = True  # honours a joint jerk limit (else a request with one is refused)
 
 
-class Backend(Protocol):
-    """A planning back-end. It may also define ``warm_up(self) -> None`` (its lazy imports,
-    run once per worker process at start)."""
+class Registered(Protocol):
+    """What the registry knows of a back-end: what it supports and its own options. The full
+    protocol, with ``solve``, is :class:`planners.planning.Backend`."""
 
     info: ClassVar[BackendInfo]
     options: ClassVar[type[BackendOptions]]  # its own options, declared once
 
-    def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
-        """Plan; ``deadline`` is a ``time.perf_counter()`` value past which to give up."""
-        ...
 
-
-Factory = Callable[[], "Backend"]
+Factory = Callable[[], Registered]
 
 _REGISTRY: dict[str, str | Factory] = {
     "quintic": "planners.backends.quintic:QuinticBackend",
@@ -120,7 +112,7 @@ def _factory(name: str) -> Factory:
     return entry
 
 
-def get_backend(name: str) -> Backend:
+def get_backend(name: str) -> Registered:
     return _factory(name)()
 
 

@@ -18,10 +18,10 @@ from ...workspace import check_pose
 from ..kit import TIGHTEN_MARGIN, PostureEnds, failure_values, hold, is_null_move
 from . import solvers
 from .cache import CACHE
-from .layout import params, var_bounds, warm_start
+from .layout import Nlp, params, var_bounds, warm_start
 from .options import OptimalOptions
 from .sampler import Motion
-from .transcription import Nlp, build, casadi, finite_limits
+from .transcription import build, casadi, finite_limits
 
 MAX_ROUNDS = 4
 SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")

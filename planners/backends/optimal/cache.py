@@ -7,7 +7,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
-from .transcription import Nlp
+from .layout import Nlp
 
 MAX_ENTRIES = 16
 

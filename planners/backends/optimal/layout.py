@@ -1,9 +1,11 @@
-"""The ``optimal`` NLP's numbers: the parameter vector's layout and values for one request, the
-variables' bounds, and the variable vector from node states (the warm start, the active set)."""
+"""The ``optimal`` NLP as data: the built problem (:class:`Nlp`), its parameter vector's layout and
+values for one request, the variables' bounds, and the variable vector from node states (the
+warm start, the active set)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -14,9 +16,6 @@ from ...planning import PlanningProblem
 from ...statics import equilibrium_basis
 from ...trajectory import map_euler_motion
 from ..kit import INF, MIN_T
-
-if TYPE_CHECKING:
-    from .transcription import Nlp
 
 T_BOUNDS = (MIN_T, 60.0)  # s, min_time
 
@@ -60,6 +59,30 @@ class Layout:
     def get(self, p: Any, name: str) -> Any:
         s = self.slices[name]
         return p[s.start : s.stop]
+
+
+@dataclass
+class Nlp:
+    """One built NLP: its symbolic problem, the solver over it, and what reading it needs."""
+
+    problem: dict[str, Any]  # {"x", "p", "f", "g"}: what a solver is built from
+    labels: list[str]  # one per constraint row
+    lbg: np.ndarray
+    ubg: np.ndarray
+    n_y: int  # d' (dimension of y)
+    n_z: int  # internal-force coordinates per node (0 unless min_energy)
+    N: int
+    free_time: bool
+    energy_fn: Any  # (w, p) → ∫ Σ τ² dt
+    layout: Layout
+    order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
+    g_fn: Any = None  # (w, p) → (g, J): every row and the objective (active-set path)
+    node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
+    n_rows: int = 0  # constraint rows per node
+    solver: Any = None  # set by solvers.attach
+    stop: Any = None  # the iteration callback that ends a solve at the deadline
+    build_s: float = 0.0  # s: transcription and solver set-up (set by backend.nlp_for)
+    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def _finite(a: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ import numpy as np
 from ...planning import PlanningProblem
 from ...statics import body_wrench, equilibrium_basis, wrench_about_centroid
 from ...trajectory import Trajectory, map_euler_motion
-from .transcription import Nlp
+from .layout import Nlp
 
 
 class Motion:

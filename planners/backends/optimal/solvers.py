@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 
 from ...errors import FieldError
-from .layout import pack
-from .transcription import Nlp, casadi
+from .layout import Nlp, pack
+from .transcription import casadi
 
 ACTIVE_SET_ITERATIONS = 20  # min_jerk's active-set SQP, before Ipopt
 ACTIVE_SET_TOL = 1e-9  # its relative step at convergence

@@ -18,7 +18,7 @@ from ...limits import Limits
 from ...planning import PlanningProblem
 from ...robot import JOINT_NAMES
 from . import model
-from .layout import Layout
+from .layout import Layout, Nlp
 
 REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
 REG_TIME = 1e-4  # … and in min_time
@@ -29,30 +29,6 @@ def casadi() -> Any:
     import casadi  # heavy: imported only by this back-end
 
     return casadi
-
-
-@dataclass
-class Nlp:
-    """One built NLP: its symbolic problem, the solver over it, and what reading it needs."""
-
-    problem: dict[str, Any]  # {"x", "p", "f", "g"}: what a solver is built from
-    labels: list[str]  # one per constraint row
-    lbg: np.ndarray
-    ubg: np.ndarray
-    n_y: int  # d' (dimension of y)
-    n_z: int  # internal-force coordinates per node (0 unless min_energy)
-    N: int
-    free_time: bool
-    energy_fn: Any  # (w, p) → ∫ Σ τ² dt
-    layout: Layout
-    order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
-    g_fn: Any = None  # (w, p) → (g, J): every row and the objective (active-set path)
-    node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
-    n_rows: int = 0  # constraint rows per node
-    solver: Any = None  # set by solvers.attach
-    stop: Any = None  # the iteration callback that ends a solve at the deadline
-    build_s: float = 0.0  # s: transcription and solver set-up (set by backend.nlp_for)
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def control_order(objective: str, jerk_limited: bool, dy: int) -> int:
