@@ -175,7 +175,9 @@ def sample_cap_error(e: SampleCapError, settings: Settings | None = None) -> Cap
     )
 
 
-def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
+def build_problem(req: m.PlanRequest, settings: Settings, spent: float = 0.0) -> PlanningProblem:
+    """The core's problem of a request; ``spent`` seconds of its budget are already gone (its
+    wait in the queue), so the core gets what is left."""
     robot = resolve_robot(req.robot)
     o = req.options
     sample_output = req.output != "none"
@@ -193,7 +195,7 @@ def build_problem(req: m.PlanRequest, settings: Settings) -> PlanningProblem:
             duration=o.duration,
             min_duration=o.min_duration,
             dt=o.dt,
-            budget_s=budget(o.budget_s, settings),
+            budget_s=max(budget(o.budget_s, settings) - spent, 1e-6),
             max_samples=cap,
             sample_output=sample_output,
             backend={k: v for k, v in values.items() if k in declared},

@@ -27,45 +27,47 @@ class JobResult:
     labels: dict[str, str] = field(default_factory=dict)  # for metrics
 
 
-def _guarded(
-    fn: Callable[[str, Settings], JobResult], req_json: str, settings: Settings
-) -> JobResult:
+Job = Callable[[str, Settings, float], JobResult]
+
+
+def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) -> JobResult:
+    """``arrival``: the request's ``time.monotonic()`` on arrival (the machine's clock, shared by
+    the worker processes), so that its wait in the queue counts against its budget."""
+    spent = 0.0 if arrival is None else max(0.0, time.monotonic() - arrival)
     try:
-        return fn(req_json, settings)
+        return fn(req_json, settings, spent)
     except RequestError as e:
         return JobResult(errors=e.errors)
     except ValidationError as e:  # the worker's re-parse can hit limits the route's did not
         return JobResult(errors=jsonable(clean_errors(e.errors())))
 
 
-def _plan(req_json: str, settings: Settings) -> JobResult:
-    t0 = time.perf_counter()
-    body, labels = service.plan_body(m.PlanRequest.model_validate_json(req_json), settings, t0)
+def _plan(req_json: str, settings: Settings, spent: float) -> JobResult:
+    req = m.PlanRequest.model_validate_json(req_json)
+    body, labels = service.plan_body(req, settings, spent)
     return JobResult(body, labels=labels)
 
 
-def _compare(req_json: str, settings: Settings) -> JobResult:
-    t0 = time.perf_counter()
-    out = service.compare(m.CompareRequest.model_validate_json(req_json), settings, t0)
+def _compare(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.compare(m.CompareRequest.model_validate_json(req_json), settings, spent)
     return JobResult(out.model_dump_json().encode())
 
 
-def _workspace(req_json: str, settings: Settings) -> JobResult:
-    t0 = time.perf_counter()
-    out = service.workspace(m.WorkspaceRequest.model_validate_json(req_json), settings, t0)
+def _workspace(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.workspace(m.WorkspaceRequest.model_validate_json(req_json), settings, spent)
     return JobResult(out.model_dump_json(exclude_none=True).encode())
 
 
-def plan_job(req_json: str, settings: Settings) -> JobResult:
-    return _guarded(_plan, req_json, settings)
+def plan_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_plan, req_json, settings, arrival)
 
 
-def compare_job(req_json: str, settings: Settings) -> JobResult:
-    return _guarded(_compare, req_json, settings)
+def compare_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_compare, req_json, settings, arrival)
 
 
-def workspace_job(req_json: str, settings: Settings) -> JobResult:
-    return _guarded(_workspace, req_json, settings)
+def workspace_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_workspace, req_json, settings, arrival)
 
 
 def warm_up() -> bool:

@@ -154,6 +154,7 @@ class Observe:
             await self.app(scope, receive, send)
             return
         t0 = time.perf_counter()
+        scope.setdefault("state", {})["arrival"] = time.monotonic()  # the budget counts from here
         given = dict(scope["headers"]).get(b"x-request-id", b"")
         rid = given if _REQUEST_ID.match(given) else uuid.uuid4().hex.encode()  # short and plain
         status = 500
@@ -227,10 +228,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
-    app.state.gate = ComputeGate(
-        settings.max_concurrency, settings.max_queue, settings.retry_after_s, settings.compute
+    app.state.gate = gate = ComputeGate(
+        settings.max_concurrency,
+        settings.max_queue,
+        settings.retry_after_s,
+        settings.compute,
+        settings.heavy_concurrency,
+        settings.heavy_queue,
     )
     app.state.metrics = metrics = Metrics()
+    gate.on_wait = lambda lane, s: metrics.queue_wait.labels(lane).observe(s)
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> SafeJSONResponse:
@@ -242,7 +249,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @app.exception_handler(SaturatedError)
     async def saturated(request: Request, exc: SaturatedError) -> SafeJSONResponse:
-        metrics.rejected.labels("saturated").inc()
+        metrics.rejected.labels(exc.reason, exc.lane).inc()
         return SafeJSONResponse(
             {"detail": str(exc)},
             503,

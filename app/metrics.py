@@ -22,10 +22,29 @@ class Metrics:
             registry=self.registry,
         )
         self.in_flight = Gauge(
-            "hexapose_compute_in_flight", "compute jobs admitted", registry=self.registry
+            "hexapose_compute_in_flight",
+            "compute jobs admitted (running, waiting or sending their answer)",
+            ["lane"],
+            registry=self.registry,
+        )
+        self.queue_length = Gauge(
+            "hexapose_queue_length",
+            "requests waiting for a worker",
+            ["lane"],
+            registry=self.registry,
+        )
+        self.queue_wait = Histogram(
+            "hexapose_queue_wait_seconds",
+            "time from admission to a worker",
+            ["lane"],
+            buckets=(0.001, 0.005, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 30),
+            registry=self.registry,
         )
         self.rejected = Counter(
-            "hexapose_rejected_total", "requests refused", ["reason"], registry=self.registry
+            "hexapose_rejected_total",
+            "requests answered 503, by reason (saturated, budget, worker) and lane",
+            ["reason", "lane"],
+            registry=self.registry,
         )
         self.plans = Counter(
             "hexapose_plans_total",

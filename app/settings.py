@@ -27,6 +27,18 @@ class Settings(BaseSettings):
     )
     max_concurrency: int = Field(default_factory=lambda: os.cpu_count() or 1, ge=1)
     max_queue: int = Field(8, ge=0, description="waiting requests beyond this get 503")
+    heavy_concurrency: int = Field(
+        1, ge=1, description="workers of the heavy lane (optimal, large grids), beside the light"
+    )
+    heavy_queue: int = Field(4, ge=0, description="heavy requests waiting beyond this get 503")
+    heavy_backends: list[str] = Field(
+        default_factory=list,
+        description="back-ends to run in the heavy lane besides those that declare themselves "
+        "heavy (BackendInfo.heavy)",
+    )
+    heavy_grid_points: int = Field(
+        200_000, ge=1, description="workspace grids over this many poses run in the heavy lane"
+    )
     retry_after_s: int = Field(1, ge=0)
     default_budget_s: float = Field(5.0, gt=0)
     max_budget_s: float = Field(30.0, gt=0)

@@ -45,6 +45,7 @@ from .trajectory import Trajectory
 from .verify import FeasibilityReport, verify
 
 __all__ = [
+    "MAX_T",
     "Backend",
     "BackendInfo",
     "BackendOutput",
@@ -122,17 +123,23 @@ VERIFY_MAX_INTERVALS = 20_000
 VERIFY_PER_SEGMENT = 4  # samples per smooth piece of a piecewise-smooth motion
 
 
+MAX_T = 3600.0  # s: the longest transition planned (as the API's longest fixed duration)
+
+
 def verification_grid(T: float, n_breaks: int = 0) -> np.ndarray:
     """The verifier's uniform grid on [0, T]: ≥ 200 intervals, ≤ 1 ms apart, ≥ 4 per smooth
     piece when the motion has ``n_breaks`` acceleration steps, and ≤ 20,000 intervals (past
-    20 s the period grows; such slow motions are smooth on that scale)."""
-    n = math.ceil(T / VERIFY_MAX_PERIOD - 1e-9)
-    n = max(n, VERIFY_MIN_INTERVALS, VERIFY_PER_SEGMENT * (n_breaks + 1))
+    20 s the period grows; such slow motions are smooth on that scale). Any finite T ≥ 0."""
+    per_period = min(T / VERIFY_MAX_PERIOD, float(VERIFY_MAX_INTERVALS))  # no overflow
+    n = max(math.ceil(per_period - 1e-9), VERIFY_MIN_INTERVALS, VERIFY_PER_SEGMENT * (n_breaks + 1))
     return np.linspace(0.0, T, min(n, VERIFY_MAX_INTERVALS) + 1)
 
 
 def output_sample_count(T: float, dt: float) -> int:
-    """Samples of :func:`output_grid` (both ends included), computed without allocating."""
+    """Samples of :func:`output_grid` (both ends included), computed without allocating (any
+    finite T; past 1e15 samples the count is capped there, far over every cap)."""
+    if not T / dt < 1e15:
+        return 10**15
     return max(1, math.ceil(T / dt - 1e-9)) + 1
 
 
@@ -210,6 +217,8 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
         if out.duration is None:
             raise TypeError(f"backend {backend!r} gave a motion without its duration")
         T = out.duration
+        if not (math.isfinite(T) and T <= MAX_T):  # no duration a servo follows helps
+            return _too_long(info.name, T, details, time.perf_counter() - t0)
         if opt.sample_output:  # decided before anything of that size exists
             n_out = output_sample_count(T, opt.dt)
             if n_out > opt.max_samples:
@@ -244,3 +253,13 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
     return PlanResult(
         info.name, status, message, traj, report, details, elapsed, out.motion, out.duration
     )
+
+
+def _too_long(backend: str, T: float, details: dict[str, Any], elapsed: float) -> PlanResult:
+    """A plan longer than :data:`MAX_T`: the limits are too tight for this motion."""
+    msg = (
+        f"the plan would take {T:.4g} s, past the longest transition planned ({MAX_T:g} s): "
+        "the limits are too tight for this motion"
+    )
+    details = {**details, "T": T if math.isfinite(T) else None, "max_T": MAX_T}
+    return PlanResult(backend, Status.LIMITS_TOO_TIGHT, msg, None, None, details, elapsed)

@@ -32,6 +32,7 @@ class BackendInfo:
     moving_start: bool = False
     paths: tuple[str, ...] = ("euler", "geodesic")
     jerk_limits: bool = True  # honours a joint jerk limit (else a request with one is refused)
+    heavy: bool = False  # seconds rather than milliseconds: the service runs it in its heavy lane
 
 
 class Registered(Protocol):

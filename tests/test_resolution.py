@@ -63,17 +63,21 @@ def test_verification_grid_rule() -> None:
 
 
 def test_sample_cap_is_decided_before_sampling() -> None:
-    # a minimal T of ~ 3e5 s at dt 1e-4 would be 3e9 samples: refused at once, nothing allocated
-    lim = Limits.from_robot(PHX, acceleration=np.full(3, 1e-12))
+    # a minimal T of ~ 1000 s at dt 1e-4 would be 1e7 samples: refused at once, nothing allocated
+    lim = Limits.from_robot(PHX, acceleration=np.full(3, 4e-6))
     pr = PlanningProblem.create(PHX, G, limits=lim, dt=1e-4, max_samples=200_000)
     t0 = time.perf_counter()
     with pytest.raises(SampleCapError, match=r"options\.dt: .* over the cap of 200000") as e:
         plan(pr)
     assert time.perf_counter() - t0 < 5.0  # not a timing assertion on speed: it did not hang
-    assert e.value.n_samples > 10**9 and e.value.cap == 200_000
+    assert e.value.n_samples > 10**6 and e.value.cap == 200_000
     # the report alone needs no output samples
     res = plan(PlanningProblem.create(PHX, G, limits=lim, dt=1e-4, sample_output=False))
     assert res.status == Status.OK and res.trajectory.n == len(verification_grid(res.details["T"]))
+    # slower still (~ 3e5 s): past the longest transition planned, limits_too_tight, not a cap
+    lim = Limits.from_robot(PHX, acceleration=np.full(3, 1e-12))
+    res = plan(PlanningProblem.create(PHX, G, limits=lim, dt=1e-4, max_samples=200_000))
+    assert res.status == Status.LIMITS_TOO_TIGHT and "acceleration limit of" in res.message
 
 
 def test_step_to_an_unreachable_goal_is_a_status() -> None:

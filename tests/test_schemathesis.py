@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import random
+from collections import Counter
+
 import schemathesis
 from hypothesis import HealthCheck, settings
+from schemathesis import GenerationMode
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
 from app.main import create_app
 from app.settings import Settings
+from planners.planning import backend_names
 
 # small caps keep generated grids and plans quick; they are part of the contract under test
 APP = create_app(
@@ -35,11 +40,49 @@ SEMANTIC_422 = {
 }
 
 
+BACKENDS = backend_names()
+CASES: Counter[str] = Counter()
+
+
+def _reach_every_backend(case) -> None:
+    """The schema's ``backend`` is any well-formed name; send a registered one in most cases so
+    that every back-end is reached (keeping optimal's nodes small: its first NLP build of a
+    structure is not bounded by the budget yet)."""
+    body = case.body
+    if not isinstance(body, dict):
+        return
+    if getattr(getattr(case.meta, "generation", None), "mode", None) != GenerationMode.POSITIVE:
+        return  # a negative case must stay invalid where it was made so
+    rng = random.Random(repr(body))
+    if "backend" in body and rng.random() < 0.8:
+        body["backend"] = rng.choice(BACKENDS)
+    if isinstance(body.get("backends"), list) and body["backends"] and rng.random() < 0.8:
+        body["backends"] = rng.sample(BACKENDS, k=min(len(body["backends"]), len(BACKENDS)))
+    names = [body.get("backend")] + list(body.get("backends") or [])
+    if "optimal" in names and isinstance(body.get("options"), dict):
+        nodes = body["options"].get("nodes")
+        if isinstance(nodes, int) and not isinstance(nodes, bool):
+            body["options"]["nodes"] = min(nodes, 12)
+    for name in names:
+        if name in BACKENDS:
+            CASES[name] += 1
+
+
 @schema.parametrize()
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 def test_every_operation_conforms(case) -> None:
     # Every check runs (no 5xx, status codes, content types, response schemas, headers, and
     # positive data accepted) except positive_data_acceptance on the operations listed above.
     op = f"{case.method.upper()} {case.path}"
+    if op in ("POST /v1/plan", "POST /v1/plan/compare"):
+        _reach_every_backend(case)
+    CASES["total"] += 1
     excluded = [positive_data_acceptance] if op in SEMANTIC_422 else []
     case.call_and_validate(excluded_checks=excluded)
+
+
+def test_every_backend_was_reached() -> None:
+    """Runs after the generated cases (same module, defined after them)."""
+    print(f"schemathesis cases: {dict(CASES)}")
+    assert CASES["total"] > 0
+    assert all(CASES[name] > 0 for name in BACKENDS), dict(CASES)

@@ -81,7 +81,7 @@ def test_slow_readers_hold_their_place_not_memory() -> None:
             assert r.status_code == 503  # capacity 2: both held until their last byte is sent
             assert httpx.get(url + "/readyz").status_code == 503
             metrics = httpx.get(url + "/metrics").text
-            assert "hexapose_compute_in_flight 2.0" in metrics
+            assert 'hexapose_compute_in_flight{lane="light"} 2.0' in metrics
         finally:
             for s in readers:
                 s.close()

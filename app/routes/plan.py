@@ -14,12 +14,12 @@ from planners.planning import backend_names
 
 from .. import examples
 from ..api_models import ApiModels
-from ..convert import CapExceededError, RequestError
+from ..convert import CapExceededError, RequestError, budget
 from ..deps import GateDep, MetricsDep, SettingsDep
 from ..jobs import compare_job, plan_job
 from ..responses import POST_COMPUTE
 from .base import v1_router
-from .running import HeldResponse, run_job
+from .running import HeldResponse, backend_lane, run_job
 
 
 def _check_backend(name: str, loc: list) -> None:
@@ -43,7 +43,15 @@ def router(models: ApiModels) -> APIRouter:
         or not; the report names the leg, joint, limit and instant of every failure."""
         body: m.PlanRequest = req  # the models built for the registered back-ends
         _check_backend(body.backend, ["backend"])
-        resp = await run_job(request, gate, plan_job, body.model_dump_json(), settings)
+        resp = await run_job(
+            request,
+            gate,
+            plan_job,
+            body.model_dump_json(),
+            settings,
+            lane=backend_lane([body.backend], settings),
+            budget_s=budget(body.options.budget_s, settings),
+        )
         if isinstance(resp, HeldResponse) and resp.labels:
             metrics.plans.labels(resp.labels["backend"], resp.labels["status"]).inc()
         return resp
@@ -65,6 +73,14 @@ def router(models: ApiModels) -> APIRouter:
             )
         for i, name in enumerate(body.backends):
             _check_backend(name, ["backends", i])
-        return await run_job(request, gate, compare_job, body.model_dump_json(), settings)
+        return await run_job(
+            request,
+            gate,
+            compare_job,
+            body.model_dump_json(),
+            settings,
+            lane=backend_lane(body.backends, settings),
+            budget_s=budget(body.options.budget_s, settings),
+        )
 
     return r

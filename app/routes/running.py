@@ -5,14 +5,18 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import time
 from typing import Any
 
 from fastapi import Request, Response
 from starlette.types import Receive, Scope, Send
 
+from planners.planning import get_backend
+
 from ..compute import ComputeGate, SaturatedError, Ticket
 from ..jobs import JobResult
 from ..responses import SafeJSONResponse
+from ..settings import Settings
 
 CHUNK = 256 * 1024  # bytes per body message
 
@@ -59,11 +63,41 @@ def _retry(request: Request, why: str) -> SafeJSONResponse:
     return SafeJSONResponse({"detail": why}, 503, headers={"Retry-After": retry})
 
 
-async def run_job(request: Request, gate: ComputeGate, fn: Any, *args: Any) -> Response:
-    """Run a job, answer with its body (serialised by pydantic in the worker: FastAPI's generic
-    encoder costs ~20x more on the trajectory's float lists) or its 422. A client that leaves
-    first cancels it: dropped if still queued, ended at its budget if running."""
-    job = asyncio.ensure_future(gate.run_held(fn, *args))
+def backend_lane(names: list[str], settings: Settings) -> str:
+    """The lane of a request on these back-ends: ``heavy`` when any of them is (it declares so,
+    or the settings name it), else ``light``."""
+    heavy = set(settings.heavy_backends)
+    for name in names:
+        if name in heavy or get_backend(name).info.heavy:
+            return "heavy"
+    return "light"
+
+
+def arrival(request: Request) -> float:
+    """The request's ``time.monotonic()`` on arrival (set by app.main.Observe)."""
+    t: float = request.scope.get("state", {}).get("arrival", time.monotonic())
+    return t
+
+
+async def run_job(
+    request: Request,
+    gate: ComputeGate,
+    fn: Any,
+    req_json: str,
+    settings: Settings,
+    *,
+    lane: str,
+    budget_s: float,
+) -> Response:
+    """Run a job in ``lane``, answer with its body (serialised by pydantic in the worker:
+    FastAPI's generic encoder costs ~20x more on the trajectory's float lists) or its 422. The
+    request's budget counts from its arrival: the job gets the arrival time, and the admission
+    refuses a request that cannot start within its budget. A client that leaves first cancels
+    it: dropped if still queued, ended at its budget if running."""
+    t_arrival = arrival(request)
+    job = asyncio.ensure_future(
+        gate.run_held(fn, req_json, settings, t_arrival, lane=lane, deadline=t_arrival + budget_s)
+    )
     gone = asyncio.ensure_future(_disconnected(request))
     try:
         done, _ = await asyncio.wait({job, gone}, return_when=asyncio.FIRST_COMPLETED)

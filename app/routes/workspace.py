@@ -8,6 +8,7 @@ from fastapi import Request, Response
 from hexapose_client import models as m
 
 from .. import examples
+from ..convert import budget
 from ..deps import GateDep, SettingsDep
 from ..jobs import workspace_job
 from ..responses import POST_COMPUTE
@@ -26,4 +27,14 @@ async def workspace(
 ) -> Response:
     """Map the feasible posture workspace Q_N over a grid of (ψ, θ, φ) and translations, with the
     binding constraints and (when asked) a PNG slice."""
-    return await run_job(request, gate, workspace_job, req.model_dump_json(), settings)
+    g = req.grid
+    points = g.yaw.num * g.pitch.num * g.roll.num * g.dx.num * g.dy.num * g.dz.num
+    return await run_job(
+        request,
+        gate,
+        workspace_job,
+        req.model_dump_json(),
+        settings,
+        lane="heavy" if points > settings.heavy_grid_points else "light",
+        budget_s=budget(req.budget_s, settings),
+    )

@@ -43,6 +43,7 @@ def backends() -> list[m.BackendInfo]:
                 moving_start=i.moving_start,
                 paths=list(i.paths),
                 jerk_limits=i.jerk_limits,
+                heavy=i.heavy,
                 options=[
                     m.OptionInfo.model_validate(
                         jsonable({**s.__dict__, "choices": list(s.choices)})

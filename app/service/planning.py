@@ -17,7 +17,14 @@ from planners.planning import (
 )
 from planners.planning import plan as plan_problem
 
-from ..convert import RequestError, build_problem, jsonable, plan_response, sample_cap_error
+from ..convert import (
+    RequestError,
+    budget,
+    build_problem,
+    jsonable,
+    plan_response,
+    sample_cap_error,
+)
 from ..settings import Settings
 
 
@@ -42,30 +49,52 @@ def run(problem: PlanningProblem, backend: str, settings: Settings) -> PlanResul
         raise RequestError(["backend"], f"{backend}: {e}", backend) from None
 
 
-def plan(req: m.PlanRequest, settings: Settings) -> PlanOutcome:
-    """Plan one request with its back-end."""
-    problem = build_problem(req, settings)
+def plan(req: m.PlanRequest, settings: Settings, spent: float = 0.0) -> PlanOutcome:
+    """Plan one request with its back-end, with what is left of its budget after ``spent``
+    seconds (its wait in the queue)."""
+    problem = build_problem(req, settings, spent)
     res = run(problem, req.backend, settings)
     return PlanOutcome(plan_response(res, req.output, problem), res, problem)
 
 
-def plan_body(req: m.PlanRequest, settings: Settings, t0: float) -> tuple[bytes, dict[str, str]]:
+def never_started(backend: str, spent: float, total: float) -> m.PlanResponse:
+    return m.PlanResponse(
+        backend=backend,
+        status="budget_exceeded",
+        message=f"never started: the {total:g} s budget was spent waiting ({spent:.3f} s)",
+        details={"queue_wait_s": spent},
+        compute_time_s=spent,
+    )
+
+
+def plan_body(
+    req: m.PlanRequest, settings: Settings, spent: float = 0.0
+) -> tuple[bytes, dict[str, str]]:
     """The JSON body of :func:`plan` and its metric labels. The budget covers the whole request
-    from ``t0`` (a ``perf_counter`` value), serialisation included: past it, the answer is
-    ``budget_exceeded`` without a trajectory."""
-    out = plan(req, settings)
+    from its arrival, ``spent`` seconds ago (the queue), to its serialisation: past it, the
+    answer is ``budget_exceeded`` without a trajectory."""
+    t0 = time.perf_counter() - spent
+    total = budget(req.options.budget_s, settings)
+    if total - spent <= 0.0:
+        resp = never_started(req.backend, spent, total)
+        return resp.model_dump_json(exclude_none=True).encode(), {
+            "backend": req.backend,
+            "status": resp.status,
+        }
+    out = plan(req, settings, spent)
     resp = out.response
+    if spent > 0:
+        resp.details["queue_wait_s"] = spent
     body = resp.model_dump_json(exclude_none=True).encode()
-    spent = time.perf_counter() - t0
-    budget = out.problem.options.budget_s
-    if spent > budget and resp.status != "budget_exceeded":
+    elapsed = time.perf_counter() - t0
+    if elapsed > total and resp.status != "budget_exceeded":
         resp = m.PlanResponse(
             backend=resp.backend,
             status="budget_exceeded",
             details=resp.details,
-            message=f"took {spent:.3f} s of a {budget:g} s budget (planning "
-            f"{out.result.compute_time:.3f} s, the rest serialising the output)",
-            compute_time_s=spent,
+            message=f"took {elapsed:.3f} s of a {total:g} s budget (waiting {spent:.3f} s, "
+            f"planning {out.result.compute_time:.3f} s, the rest serialising the output)",
+            compute_time_s=elapsed,
         )
         body = resp.model_dump_json(exclude_none=True).encode()
     return body, {"backend": resp.backend, "status": resp.status}
@@ -97,14 +126,11 @@ def _row(problem: PlanningProblem, name: str, res: PlanResult | None) -> m.Compa
     return m.CompareRow.model_validate(jsonable(row))
 
 
-def compare(
-    req: m.CompareRequest, settings: Settings, t0: float | None = None
-) -> m.CompareResponse:
+def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.CompareResponse:
     """One request on several back-ends: each gets an equal share of what is left of the
-    budget (counted from ``t0``, default now)."""
-    t0 = time.perf_counter() if t0 is None else t0
-    problem = build_problem(req, settings)
-    deadline = t0 + problem.options.budget_s
+    budget, counted from the request's arrival (``spent`` seconds ago: its wait in the queue)."""
+    deadline = time.perf_counter() - spent + budget(req.options.budget_s, settings)
+    problem = build_problem(req, settings, spent)
     rows = []
     for i, name in enumerate(req.backends):
         share = (deadline - time.perf_counter()) / (len(req.backends) - i)

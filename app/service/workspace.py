@@ -53,11 +53,11 @@ def grid_spec(req: m.WorkspaceRequest, settings: Settings) -> GridSpec:
 
 
 def workspace(
-    req: m.WorkspaceRequest, settings: Settings, t0: float | None = None
+    req: m.WorkspaceRequest, settings: Settings, spent: float = 0.0
 ) -> m.WorkspaceResponse:
-    """Map Q_N over the request's grid within its budget (from ``t0``, default now): a partial
-    map past it, marked ``budget_exceeded``."""
-    t0 = time.perf_counter() if t0 is None else t0
+    """Map Q_N over the request's grid within its budget, counted from the request's arrival
+    (``spent`` seconds ago): a partial map past it, marked ``budget_exceeded``."""
+    t0 = time.perf_counter() - spent
     spec = grid_spec(req, settings)
     b = budget(req.budget_s, settings)
     robot = resolve_robot(req.robot)

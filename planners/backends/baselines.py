@@ -12,9 +12,18 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..errors import SampleCapError
 from ..options import BackendOptions
-from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status
+from ..planning import (
+    MAX_T,
+    BackendInfo,
+    BackendOutput,
+    PlanningProblem,
+    Status,
+    output_sample_count,
+)
 from ..planning import output_grid as time_grid
+from ..robot import JOINT_NAMES
 from ..trajectory import Trajectory
 from .kit import check_straight_path, map_path, path_derivatives, straight_path
 
@@ -46,7 +55,7 @@ class StepBackend:
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         opt = problem.options
         T = opt.duration if opt.duration is not None else 10 * opt.dt
-        t = time_grid(T, opt.dt)
+        t = _samples(problem, T)
         s = (t > 0).astype(float)  # 0 at t = 0, 1 after
         zero = np.zeros_like(t)
         traj = map_path(problem, straight_path(problem), t, s, zero, zero).trajectory
@@ -80,8 +89,18 @@ class LinearBackend:
             T = opt.duration
         else:
             d1 = path_derivatives(problem, path, np.linspace(0.0, 1.0, 1001)).d1
-            T = max(float(np.max(np.abs(d1) / problem.limits.velocity)), opt.min_duration, opt.dt)
-        t = time_grid(T, opt.dt)
+            with np.errstate(over="ignore"):
+                use = np.abs(d1) / problem.limits.velocity
+            T = max(float(np.max(use)), opt.min_duration, opt.dt)
+            if not T <= MAX_T:
+                _, leg, j = np.unravel_index(int(np.argmax(use)), use.shape)
+                joint = f"{problem.stance.support[leg]}.{JOINT_NAMES[j]}"
+                why = (
+                    f"T = {T:.4g} s from the velocity limit of {joint}, past the longest "
+                    f"transition planned ({MAX_T:g} s)"
+                )
+                return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {"T": T})
+        t = _samples(problem, T)
         dt = t[1] - t[0]
         sd = np.full_like(t, 1.0 / T)
         sd[0] = sd[-1] = 0.0  # at rest before and after
@@ -89,6 +108,15 @@ class LinearBackend:
         sdd[0], sdd[-1] = (1.0 / T) / dt, -(1.0 / T) / dt  # the jumps, over one sample
         traj = map_path(problem, path, t, t / T, sd, sdd).trajectory
         return BackendOutput(Status.OK, traj, "baseline", {"T": T, **_jumps(traj)})
+
+
+def _samples(problem: PlanningProblem, T: float) -> np.ndarray:
+    """The baseline's own samples (it is verified on them), refused over the sample cap."""
+    opt = problem.options
+    n = output_sample_count(T, opt.dt)
+    if n > opt.max_samples:
+        raise SampleCapError(n, opt.max_samples, T, opt.dt)
+    return time_grid(T, opt.dt)
 
 
 def _fields(traj: Trajectory) -> dict[str, Any]:

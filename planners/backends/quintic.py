@@ -33,7 +33,14 @@ import numpy as np
 from ..errors import FieldError
 from ..options import BackendOptions, option
 from ..paths import PosturePath, quintic_s
-from ..planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
+from ..planning import (
+    MAX_T,
+    BackendInfo,
+    BackendOutput,
+    PlanningProblem,
+    Status,
+    verification_grid,
+)
 from ..report import RATE_CHECKS
 from ..robot import JOINT_NAMES
 from ..trajectory import Trajectory, map_euler_motion
@@ -89,7 +96,7 @@ class QuinticBackend:
         bounds = minimum_duration(problem, path)
         details: dict[str, Any] = {"bounds": bounds}
         T_min = bounds["T_min"]
-        if not math.isfinite(T_min):
+        if "torque_at_rest" in bounds:
             r = bounds["torque_at_rest"]
             return BackendOutput(
                 Status.LIMITS_TOO_TIGHT,
@@ -100,6 +107,14 @@ class QuinticBackend:
                 details,
             )
         opt, own = problem.options, problem.options.of(QuinticOptions)
+        if not T_min <= MAX_T and opt.duration is None:  # also inf: a limit ~ 0 overflows
+            why = (
+                f"the minimal T is {T_min:.4g} s (set by {_binding_text(bounds['binding'])}), "
+                f"past the longest transition planned ({MAX_T:g} s)"
+            )
+            details["bounds"] = {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                                 for k, v in bounds.items()}  # fmt: skip
+            return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, details)
         if opt.duration is not None:
             T = opt.duration
             details["t_search"] = "fixed"
@@ -117,7 +132,7 @@ class QuinticBackend:
             details["t_search"] = "closed_form"
         details["T"] = T
         motion = partial(_quintic_motion, problem, path, T)
-        if opt.duration is not None and not bounds["null_move"] and T < T_min * (1 - 1e-9):
+        if opt.duration is not None and not bounds["null_move"] and not T >= T_min * (1 - 1e-9):
             b = bounds["binding"]
             return BackendOutput(
                 Status.INFEASIBLE,
@@ -153,8 +168,9 @@ def _refined_peak(val: np.ndarray) -> tuple[float, tuple[int, ...]]:
     fp = np.take_along_axis(val, kp[None], 0)[0]
     curv = 2.0 * f0 - fm - fp
     interior = (k > 0) & (k < len(val) - 1) & (curv > 0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         peak = np.where(interior, f0 + (fp - fm) ** 2 / (8.0 * curv), f0)
+    peak = np.where(np.isfinite(peak), peak, f0)  # a limit ~ 0: the raw peak (inf) stands
     where = np.unravel_index(int(np.argmax(peak)), peak.shape)
     return float(peak[where]), (int(k[where]), *map(int, where))
 

@@ -469,12 +469,28 @@ class BackendInfo(_Model):
     options: list[OptionInfo] = Field(
         default_factory=list, description="the back-end's own options (fields of options)"
     )
+    heavy: bool = Field(
+        False, description="runs in the service's heavy lane (seconds rather than milliseconds)"
+    )
 
 
 class ErrorResponse(_Model):
     detail: Any
 
 
+class LaneInfo(_Model):
+    """One compute lane of the service: its workers, what is admitted, whether it is full."""
+
+    workers: int
+    capacity: int
+    admitted: int
+    waiting: int
+    running: int
+    full: bool
+    typical_job_s: float
+
+
 class Health(_Model):
     status: str
     version: str
+    lanes: dict[str, LaneInfo] | None = None

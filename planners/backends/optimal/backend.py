@@ -41,6 +41,7 @@ class OptimalBackend:
         "chosen) or min_time, the pose free between start and goal",
         moving_start=True,
         paths=("euler",),
+        heavy=True,
     )
     options: ClassVar[type[BackendOptions]] = OptimalOptions
 
@@ -273,6 +274,8 @@ def _reference(
     q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
     if q.duration is not None and q.status == Status.OK:
         return max(float(q.duration), opt.min_duration)
+    if q.status == Status.LIMITS_TOO_TIGHT:  # no duration helps the free pose either at rest
+        return BackendOutput(q.status, None, q.message, {"reference": "quintic", **q.details})
     if objective == "min_time":
         return 1.0  # a start for the search; the quintic found none along the straight path
     raise FieldError(

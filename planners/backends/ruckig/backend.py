@@ -3,6 +3,7 @@ docstring has the method)."""
 
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import replace
 from typing import Any, ClassVar
@@ -10,9 +11,17 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ...options import BackendOptions
-from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
+from ...planning import (
+    MAX_T,
+    BackendInfo,
+    BackendOutput,
+    PlanningProblem,
+    Status,
+    verification_grid,
+)
+from ...robot import JOINT_NAMES
 from ..kit import INF, MIN_T, PostureEnds, hold, is_null_move, rate_ratios, rescale
-from .limits import posture_limits
+from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
 
 MAX_ROUNDS = 8
@@ -50,8 +59,22 @@ class RuckigBackend:
         }
         if is_null_move(problem):
             return hold(problem, details)
+        refused = _torque_at_rest(problem, ends)
+        if refused is not None:
+            return BackendOutput(
+                Status.LIMITS_TOO_TIGHT, None, refused[0], {**details, "torque_at_rest": refused[1]}
+            )
         base = posture_limits(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk)
         details["posture_limits"] = {k: v.tolist() for k, v in base.items()}
+        T_low, kind = shortest_duration(base, ends.x1 - ends.x0)
+        if not T_low <= MAX_T:
+            joint = binding_joint(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk, kind)
+            why = (
+                f"the motion takes at least {T_low:.4g} s under the posture {kind} limit that "
+                f"the {kind} limit of {joint} allows, past the longest transition planned "
+                f"({MAX_T:g} s)"
+            )
+            return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
         found = _scaling_rounds(problem, ends, base, details, deadline)
         if isinstance(found, BackendOutput):
             return found
@@ -140,20 +163,73 @@ def _scaling_rounds(
     return best[0], best[1], rounds
 
 
+# Ruckig's result codes (its C++ enum; the Python binding lacks some of them)
+RESULT_WORDS = {
+    -1: "an error Ruckig does not name",
+    -100: "the input is invalid",
+    -101: "the trajectory would be longer than Ruckig's numerical range",
+    -102: "a position limit is violated",
+    -104: "a limit is zero",
+    -110: "no time-optimal profile was found for a coordinate (step 1)",
+    -111: "the coordinates could not be synchronised (step 2)",
+}
+
+
 def _calculate(
     ruckig: Any, otg: Any, inp: Any, traj: Any, info: dict[str, Any]
 ) -> BackendOutput | None:
-    """Ruckig's calculation into ``traj``; None when it worked, else the status."""
+    """Ruckig's calculation into ``traj``; None when it worked, else a status in words (Ruckig's
+    own text, which dumps its whole input, goes to ``details.ruckig_error``)."""
     try:
         result = otg.calculate(inp, traj)
-    except ruckig.RuckigError as e:  # invalid input, named by ruckig
-        return BackendOutput(Status.SOLVER_FAILED, None, f"ruckig refused the input: {e}", info)
-    except ValueError as e:  # a result code missing from the Python enum
-        why = f"ruckig returned a result code unknown to its Python binding: {e}"
-        return BackendOutput(Status.SOLVER_FAILED, None, why, info)
+    except ruckig.RuckigError as e:  # Ruckig raises on a failed step, with its input dumped
+        text = str(e)
+        code = -111 if "step 2" in text else -110 if "step 1" in text else -100
+        return _failed(code, inp, {**info, "ruckig_error": text})
+    except ValueError as e:  # a result code missing from the Python enum, e.g. -101
+        found = re.search(r"-\d+", str(e))
+        return _failed(int(found.group()) if found else -1, inp, info)
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-        return BackendOutput(Status.SOLVER_FAILED, None, f"ruckig: {result.name}", info)
+        return _failed(int(result.value), inp, info)
     return None
+
+
+def _failed(code: int, inp: Any, info: dict[str, Any]) -> BackendOutput:
+    """A Ruckig failure as a status: the start beyond the posture limits is ``infeasible``
+    (say so: no profile starts from there), a duration past Ruckig's range or a zero limit is
+    ``limits_too_tight``, the rest ``solver_failed``; the code is in ``details``."""
+    info = {**info, "ruckig_result": code}
+    words = RESULT_WORDS.get(code, f"Ruckig's result {code}")
+    v0, a0 = np.abs(inp.current_velocity), np.abs(inp.current_acceleration)
+    vmax, amax = np.asarray(inp.max_velocity), np.asarray(inp.max_acceleration)
+    over = [i for i in range(len(v0)) if v0[i] > vmax[i] or a0[i] > amax[i]]
+    if over:
+        i = over[0]
+        why = (
+            f"ruckig: {words}: the start moves faster than the joint limits allow in posture "
+            f"coordinate {i} (|ẋ| = {v0[i]:.4g}, limit {vmax[i]:.4g}; |ẍ| = {a0[i]:.4g}, "
+            f"limit {amax[i]:.4g}); slow the body down first, or plan with the quintic"
+        )
+        return BackendOutput(Status.INFEASIBLE, None, why, info)
+    if code in (-101, -104):
+        return BackendOutput(Status.LIMITS_TOO_TIGHT, None, f"ruckig: {words}", info)
+    return BackendOutput(Status.SOLVER_FAILED, None, f"ruckig: {words}", info)
+
+
+def _torque_at_rest(problem: PlanningProblem, ends: PostureEnds) -> tuple[str, dict] | None:
+    """A quasi-static torque over its limit on the straight segment: no timing helps."""
+    lim, m = problem.limits, problem.stance.n
+    tau = region_torques(problem, ends.x0, ends.x1, ends.d)  # (dof,)
+    cap = np.tile(np.minimum(lim.torque, lim.tau_stall), m)
+    if not np.any(tau >= cap):
+        return None
+    c = int(np.argmax(tau / cap))
+    joint = f"{problem.stance.support[c // 3]}.{JOINT_NAMES[c % 3]}"
+    msg = (
+        f"no timing meets the limits: the quasi-static torque of {joint} on the way reaches "
+        f"{tau[c]:.3f} N·m, over its {cap[c]:.3f} N·m limit even at rest"
+    )
+    return msg, {"joint": joint, "value_nm": float(tau[c]), "limit_nm": float(cap[c])}
 
 
 def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:

@@ -8,6 +8,7 @@ import numpy as np
 
 from ...limits import Limits
 from ...planning import PlanningProblem
+from ...robot import JOINT_NAMES
 from ...trajectory import map_euler_motion
 
 START_WEIGHT_S = 0.6  # s: how much a start rate weighs against the distance to go
@@ -30,15 +31,16 @@ def unit_rates(problem: PlanningProblem, x: np.ndarray, d: int) -> np.ndarray:
     return traj.qd.reshape(k, d, -1)
 
 
-def posture_limits(
+def _joint_shares(
     problem: PlanningProblem,
     x0: np.ndarray,
     v0: np.ndarray,
     x1: np.ndarray,
     d: int,
     jerk: np.ndarray,
-) -> dict[str, np.ndarray]:
-    """Velocity, acceleration and jerk limits per posture coordinate (module docstring)."""
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The coordinate weights ``w (d,)`` and, per limit class, each joint's limit over its
+    weighted posture rate ``(dof,)``: the posture limit of the class is the smallest."""
     lim: Limits = problem.limits
     w = np.abs(x1 - x0) + START_WEIGHT_S * np.abs(v0)
     w = np.maximum(w, 1e-6 * max(float(w.max()), 1e-12))
@@ -53,12 +55,59 @@ def posture_limits(
         cap = np.tile(lim.omega_no_load, m) * (1.0 - tau / np.tile(lim.tau_stall, m))
         v_joint = np.minimum(v_joint, np.maximum(cap, 1e-9))
     S = np.where(np.isfinite(S) & (S > 0), S, np.inf)
-    c_v = float(np.min(v_joint / S))
-    c_a = RESERVE["acceleration"] * float(np.min(np.tile(lim.acceleration, m) / S))
-    c_j = RESERVE["jerk"] * float(np.min(np.tile(jerk, m) / S))
-    if not all(math.isfinite(c) and c > 0 for c in (c_v, c_a, c_j)):
-        c_v, c_a, c_j = 1.0, 1.0, 1.0  # nothing moves a joint: any limit will do
-    return {"velocity": c_v * w, "acceleration": c_a * w, "jerk": c_j * w}
+    shares = {
+        "velocity": v_joint / S,
+        "acceleration": RESERVE["acceleration"] * np.tile(lim.acceleration, m) / S,
+        "jerk": RESERVE["jerk"] * np.tile(jerk, m) / S,
+    }
+    return w, shares
+
+
+def posture_limits(
+    problem: PlanningProblem,
+    x0: np.ndarray,
+    v0: np.ndarray,
+    x1: np.ndarray,
+    d: int,
+    jerk: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Velocity, acceleration and jerk limits per posture coordinate (module docstring)."""
+    w, shares = _joint_shares(problem, x0, v0, x1, d, jerk)
+    c = {k: float(np.min(v)) for k, v in shares.items()}
+    if not all(math.isfinite(v) and v > 0 for v in c.values()):
+        c = dict.fromkeys(c, 1.0)  # nothing moves a joint: any limit will do
+    return {k: c[k] * w for k in ("velocity", "acceleration", "jerk")}
+
+
+def binding_joint(
+    problem: PlanningProblem,
+    x0: np.ndarray,
+    v0: np.ndarray,
+    x1: np.ndarray,
+    d: int,
+    jerk: np.ndarray,
+    kind: str,
+) -> str:
+    """The joint whose limit sets the posture limit of ``kind``, e.g. ``"RF.femur"``."""
+    _, shares = _joint_shares(problem, x0, v0, x1, d, jerk)
+    c = int(np.argmin(shares[kind]))
+    return f"{problem.stance.support[c // 3]}.{JOINT_NAMES[c % 3]}"
+
+
+def shortest_duration(limits: dict[str, np.ndarray], dx: np.ndarray) -> tuple[float, str]:
+    """A lower bound on a rest-to-rest move of ``dx (d,)`` under posture ``limits``, and the
+    class that sets it: per coordinate |Δx| / v, 2 √(|Δx| / a) and ∛(32 |Δx| / j) (the bang-bang
+    profiles of each limit alone)."""
+    D = np.abs(dx)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        bounds = {
+            "velocity": D / limits["velocity"],
+            "acceleration": 2.0 * np.sqrt(D / limits["acceleration"]),
+            "jerk": np.cbrt(32.0 * D / limits["jerk"]),
+        }
+    worst = {k: float(np.nanmax(np.where(D > 0, v, 0.0))) for k, v in bounds.items()}
+    kind = max(worst, key=lambda k: worst[k])
+    return worst[kind], kind
 
 
 def region_torques(problem: PlanningProblem, x0: np.ndarray, x1: np.ndarray, d: int) -> np.ndarray:
