@@ -1,7 +1,8 @@
 """What every command shares: the error contract, option parsing, robots, the remote client.
 
 Exit codes: 0 ok, 1 a plan that is not ok (infeasible, limits too tight, …), 2 bad input (one
-line on stderr naming the option).
+line on stderr, ``error: --option: why (got value)``), 3 the service (``--url`` or
+``HEXAPOSE_URL``) cannot be reached.
 """
 
 from __future__ import annotations
@@ -19,35 +20,70 @@ from typing import Annotated, Any, NoReturn
 import typer
 from hexapose_client import models as m
 from rich.console import Console
+from rich.markup import escape
 
 from planners import LEG_NAMES, Robot
 from planners.planning import option_specs
 
+
+class _Console(Console):
+    def on_broken_pipe(self) -> None:
+        """The reader left (``| head``): the rest goes nowhere and the command ends with its
+        own exit code (rich's default exits 1, as if the plan had failed)."""
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+
+
+def write_file(flag: str, path: Path, data: bytes | str) -> None:
+    """Write a file the user named, a failure as the contract's one line."""
+    try:
+        if isinstance(data, str):
+            path.write_text(data)
+        else:
+            path.write_bytes(data)
+    except OSError as e:
+        fail(f"{flag}: cannot write {path} ({e.strerror or e})")
+
+
+def emit(text: str) -> None:
+    """Raw text to stdout (JSON), a closed pipe handled as for the tables."""
+    try:
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        console.on_broken_pipe()
+
+
 # piped output (files, CI logs) gets a wide table rather than rich's 80-column default
-console = Console(width=None if sys.stdout.isatty() else 160)
+console = _Console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 UrlOpt = Annotated[
     str | None,
     typer.Option("--url", envvar="HEXAPOSE_URL", help="use a running service (else in-process)"),
 ]
+BudgetOpt = Annotated[
+    float | None,
+    typer.Option(help="compute budget, seconds (default: the service's, 5 s)"),
+]
+EXIT_BAD_INPUT, EXIT_UNREACHABLE = 2, 3
 RobotOpt = Annotated[str, typer.Option(help="preset name or a YAML/JSON robot file")]
 SupportOpt = Annotated[str | None, typer.Option(help="support legs, e.g. RF,RR,LM (default all)")]
 
 
-def fail(msg: str) -> NoReturn:
-    """One clear line on stderr, exit code 2."""
-    err_console.print(f"[red]error:[/red] {msg}", soft_wrap=True, highlight=False)
-    raise typer.Exit(2)
+def fail(msg: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
+    """One clear line on stderr (``error: …``), exit code 2 (bad input) or ``code``."""
+    err_console.print(f"[red]error:[/red] {escape(msg)}", soft_wrap=True, highlight=False)
+    raise typer.Exit(code)
 
 
 def finite(name: str, v: float | None, *, positive: bool = False) -> None:
     if v is None:
         return
     if not math.isfinite(v):
-        fail(f"{name} must be a finite number, got {v}")
+        fail(f"{name}: must be a finite number (got {v})")
     if positive and v <= 0:
-        fail(f"{name} must be > 0, got {v:g}")
+        fail(f"{name}: must be > 0 (got {v:g})")
 
 
 def support_legs(support: str | None) -> list[str] | None:
@@ -58,7 +94,7 @@ def support_legs(support: str | None) -> list[str] | None:
     if bad:
         fail(f"--support: unknown legs {bad}; legs are {','.join(LEG_NAMES)}")
     if len(legs) < 3 or len(set(legs)) != len(legs):
-        fail(f"--support needs at least 3 distinct legs, got {support!r}")
+        fail(f"--support: needs at least 3 distinct legs (got {support!r})")
     return legs
 
 
@@ -76,16 +112,16 @@ def load_robot(ref: str) -> Robot:
             ".yaml/.yml/.json file"
         )
     if not p.is_file():
-        fail(f"--robot: no such file {ref!r}")
+        fail(f"--robot: no such file (got {ref!r})")
     try:
         return Robot.load(p)
     except ValidationError as e:
         errs = e.errors()
         where = ".".join(str(x) for x in errs[0]["loc"]) or "(top level)"
         more = f" (and {len(errs) - 1} more)" if len(errs) > 1 else ""
-        fail(f"--robot {ref}: {where}: {errs[0]['msg']}{more}")
+        fail(f"--robot: {ref}: {where}: {errs[0]['msg']}{more}")
     except (OSError, ValueError) as e:  # unreadable, or not YAML/JSON
-        fail(f"--robot {ref}: {e}")
+        fail(f"--robot: {ref}: {e}")
 
 
 def robot_ref(ref: str) -> str | dict[str, Any]:
@@ -101,9 +137,9 @@ def numbers(opt: str, text: str, n: int) -> list[float]:
     try:
         vals = [float(v) for v in text.split(",")]
     except ValueError:
-        fail(f"{opt} takes {n} comma-separated numbers, got {text!r}")
+        fail(f"{opt}: takes {n} comma-separated numbers (got {text!r})")
     if len(vals) != n or not all(math.isfinite(v) for v in vals):
-        fail(f"{opt} takes {n} comma-separated finite numbers, got {text!r}")
+        fail(f"{opt}: takes {n} comma-separated finite numbers (got {text!r})")
     return vals
 
 
@@ -114,21 +150,47 @@ def leg_name(name: str) -> str:
     return leg
 
 
+# request fields → the flag that sets them (loc prefixes; the back-ends' options by name)
+FLAGS: dict[tuple[str, ...], str] = {
+    ("backend",): "--backend",
+    ("backends",): "--backends",
+    ("robot",): "--robot",
+    ("stance",): "--support",
+    ("options", "dt"): "--dt",
+    ("options", "duration"): "--duration",
+    ("options", "path"): "--path",
+    ("options", "budget_s"): "--budget",
+    ("options", "min_duration"): "--duration",
+    ("budget_s",): "--budget",
+    ("dt",): "--dt",
+    ("duration",): "--duration",
+    ("path",): "--path",
+    ("min_duration",): "--duration",
+}
+
+
+def flag_of(loc: list[str]) -> str:
+    """The CLI flag that sets the request field ``loc``, else the field's dotted name."""
+    if loc and loc[-1] in option_specs() and (len(loc) == 1 or loc[:-1] == ["options"]):
+        return option_flag(loc[-1])
+    for k in range(len(loc), 0, -1):
+        if tuple(loc[:k]) in FLAGS:
+            return FLAGS[tuple(loc[:k])]
+    return ".".join(loc)
+
+
 def first_error(e: Exception) -> str:
-    """The first validation error as ``where: why (input …)``; an ``options.<name>`` field is
-    named by its flag (``--name``)."""
+    """The first validation error as ``--flag: why (got value)``, naming the flag that sets the
+    field where one does."""
     errors = getattr(e, "errors", None)
     if callable(errors):
         errors = errors()
     if isinstance(errors, list) and errors:
         first = errors[0]
         loc = [str(x) for x in first.get("loc", []) if x != "body"]
-        if loc and loc[-1] in option_specs() and (len(loc) == 1 or loc[:-1] == ["options"]):
-            where = option_flag(loc[-1])
-        else:
-            where = ".".join(loc)
         got = first.get("input")
-        return f"{where}: {first.get('msg')}" + (f" (input {got!r})" if got is not None else "")
+        msg = str(first.get("msg"))
+        return f"{flag_of(loc)}: {msg}" + (f" (got {got!r})" if got is not None else "")
     return str(e)
 
 
@@ -148,7 +210,7 @@ def call_remote(fn: Any, *args: Any) -> Any:
     except APIStatusError as e:
         fail(f"the service answered {e.status_code}: {e}")
     except APIConnectionError as e:
-        fail(f"cannot reach the service: {e}")
+        fail(f"--url: cannot reach the service ({e})", EXIT_UNREACHABLE)
 
 
 def local(fn: Any, *args: Any) -> Any:

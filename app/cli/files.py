@@ -10,7 +10,7 @@ from hexapose_client import models as m
 
 from planners import JOINT_NAMES, Robot
 
-from .common import console
+from .common import console, fail, write_file
 from .report import binding_mark, title
 
 
@@ -106,7 +106,7 @@ def write_outputs(
     if plot is not None:
         from planners.plot import plan_png
 
-        plot.write_bytes(plan_png(data))
+        write_file("--plot", plot, plan_png(data))
         console.print(f"wrote {plot}")
     names = [f"{leg}.{j}" for leg in data.support for j in JOINT_NAMES]
     if csv is not None:
@@ -114,19 +114,30 @@ def write_outputs(
         cols = [data.t[:, None]] + [a.reshape(n, -1) for a in (data.q, data.qd, data.qdd)]
         kinds = ("position_rad", "velocity_rad_s", "acceleration_rad_s2")
         header = ["t_s"] + [f"{nm}.{kind}" for kind in kinds for nm in names]
-        np.savetxt(
-            csv, np.hstack(cols), delimiter=",", header=",".join(header), comments="", fmt="%.10g"
-        )
+        try:
+            np.savetxt(
+                csv,
+                np.hstack(cols),
+                delimiter=",",
+                header=",".join(header),
+                comments="",
+                fmt="%.10g",
+            )
+        except OSError as e:
+            fail(f"--csv: cannot write {csv} ({e.strerror or e})")
         console.print(f"wrote {csv} ({n} samples; joints in columns, SI units)")
     if npz is not None:
-        np.savez(
-            npz,
-            t=data.t,
-            q=data.q,
-            qd=data.qd,
-            qdd=data.qdd,
-            tau=data.tau,
-            support=np.array(data.support),
-            joint_names=np.array(names),
-        )
+        try:
+            np.savez(
+                npz,
+                t=data.t,
+                q=data.q,
+                qd=data.qd,
+                qdd=data.qdd,
+                tau=data.tau,
+                support=np.array(data.support),
+                joint_names=np.array(names),
+            )
+        except OSError as e:
+            fail(f"--npz: cannot write {npz} ({e.strerror or e})")
         console.print(f"wrote {npz} (t (n,), q/qd/qdd/tau (n, legs, 3), SI units)")

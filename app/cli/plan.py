@@ -10,6 +10,7 @@ from hexapose_client import models as m
 from rich.table import Table
 
 from .common import (
+    BudgetOpt,
     Goal,
     RobotOpt,
     SupportOpt,
@@ -17,6 +18,7 @@ from .common import (
     backend_values,
     call_remote,
     console,
+    emit,
     fail,
     finite,
     first_error,
@@ -46,7 +48,7 @@ def plan_request(
     finite("--duration", shared.get("duration"), positive=True)
     finite("--dt", shared.get("dt"), positive=True)
     if shared.get("path", "euler") not in ("euler", "geodesic"):
-        fail(f"--path must be euler or geodesic, got {shared['path']!r}")
+        fail(f"--path: must be euler or geodesic (got {shared['path']!r})")
     r = load_robot(robot)
     try:
         return cls(
@@ -134,6 +136,7 @@ def plan_cmd(
     duration: Annotated[float | None, typer.Option(help="fixed T, seconds")] = None,
     dt: Annotated[float, typer.Option(help="output sample period, seconds")] = 0.01,
     support: SupportOpt = None,
+    budget: BudgetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the API's JSON response")] = False,
     plot: Annotated[Path | None, typer.Option(help="write a PNG of the joints vs limits")] = None,
     csv: Annotated[Path | None, typer.Option(help="write the joint trajectory as CSV")] = None,
@@ -163,13 +166,20 @@ def plan_cmd(
         output = "both"
     else:
         output = "columns" if (as_json or wants_traj or retarget) else "none"
-    shared = {"path": path, "duration": duration, "dt": dt, **backend_values(backend_options)}
+    finite("--budget", budget, positive=True)
+    shared = {
+        "path": path,
+        "duration": duration,
+        "dt": dt,
+        "budget_s": budget,
+        **backend_values(backend_options),
+    }
     req = plan_request(goal, robot, backend, shared, support, output)
     what = f"{robot}, goal {goal.text()}"
     first = _run(req, url, robot, what)
     resp, data = first[0], first[1]
     if as_json:
-        typer.echo(resp.model_dump_json(indent=2, exclude_none=True))
+        emit(resp.model_dump_json(indent=2, exclude_none=True))
     else:
         print_report(resp)
     if retarget_at is not None:
@@ -195,13 +205,16 @@ def compare_cmd(
     backends: Annotated[str | None, typer.Option(help="comma-separated back-ends")] = None,
     path: Annotated[str, typer.Option(help="euler or geodesic")] = "euler",
     support: SupportOpt = None,
+    budget: BudgetOpt = None,
     url: UrlOpt = None,
     **backend_options: Any,
 ) -> None:
-    """Run one request on several back-ends and print their metrics side by side."""
+    """Run one request on several back-ends and print their metrics side by side (the budget
+    is shared: each back-end gets an equal share of what is left)."""
+    finite("--budget", budget, positive=True)
     names = None if backends is None else [b.strip() for b in backends.split(",") if b.strip()]
     extra: dict[str, Any] = {} if names is None else {"backends": names}
-    shared = {"path": path, **backend_values(backend_options)}
+    shared = {"path": path, "budget_s": budget, **backend_values(backend_options)}
     goal = Goal(yaw, pitch, roll, 0.0, 0.0, lift)
     req = plan_request(goal, robot, "quintic", shared, support, "none", m.CompareRequest, **extra)
     if url:

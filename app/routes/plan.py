@@ -10,21 +10,15 @@ from typing import Annotated
 from fastapi import APIRouter, Request, Response
 from hexapose_client import models as m
 
-from planners.planning import backend_names
-
 from .. import examples
 from ..api_models import ApiModels
-from ..convert import CapExceededError, RequestError, budget
+from ..convert import CapExceededError, budget
 from ..deps import GateDep, MetricsDep, SettingsDep
 from ..jobs import compare_job, plan_job
 from ..responses import POST_COMPUTE
+from ..service import check_backend
 from .base import v1_router
 from .running import HeldResponse, backend_lane, run_job
-
-
-def _check_backend(name: str, loc: list) -> None:
-    if name not in backend_names():
-        raise RequestError(loc, f"unknown backend {name!r}; backends are {backend_names()}", name)
 
 
 def router(models: ApiModels) -> APIRouter:
@@ -42,7 +36,7 @@ def router(models: ApiModels) -> APIRouter:
         """Plan a posture transition. 200 with a status for every well-formed request, feasible
         or not; the report names the leg, joint, limit and instant of every failure."""
         body: m.PlanRequest = req  # the models built for the registered back-ends
-        _check_backend(body.backend, ["backend"])
+        check_backend(body.backend, ["backend"])
         resp = await run_job(
             request,
             gate,
@@ -72,7 +66,7 @@ def router(models: ApiModels) -> APIRouter:
                 body.backends,
             )
         for i, name in enumerate(body.backends):
-            _check_backend(name, ["backends", i])
+            check_backend(name, ["backends", i])
         return await run_job(
             request,
             gate,

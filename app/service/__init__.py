@@ -6,12 +6,13 @@ refuses raises :class:`app.convert.RequestError` (a 422), and expected outcomes 
 
 from .catalog import backends, robot_description, robots
 from .kinematics import fk, ik, pose_estimate
-from .planning import PlanOutcome, compare, plan, plan_body
+from .planning import PlanOutcome, check_backend, compare, plan, plan_body
 from .workspace import workspace
 
 __all__ = [
     "PlanOutcome",
     "backends",
+    "check_backend",
     "compare",
     "fk",
     "ik",

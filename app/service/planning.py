@@ -14,6 +14,8 @@ from planners.planning import (
     PlanningProblem,
     PlanResult,
     SampleCapError,
+    UnknownNameError,
+    backend_names,
 )
 from planners.planning import plan as plan_problem
 
@@ -37,12 +39,20 @@ class PlanOutcome:
     problem: PlanningProblem
 
 
+def check_backend(name: str, loc: list[str | int]) -> None:
+    """A registered back-end's name, else a request error on ``loc``."""
+    if name not in backend_names():
+        raise RequestError(loc, f"unknown backend {name!r}; backends are {backend_names()}", name)
+
+
 def run(problem: PlanningProblem, backend: str, settings: Settings) -> PlanResult:
     """The core's :func:`~planners.planning.plan`, its refusals as request errors (422)."""
     try:
         return plan_problem(problem, backend)
     except SampleCapError as e:
         raise sample_cap_error(e, settings) from None
+    except UnknownNameError as e:  # a back-end registered nowhere
+        raise RequestError(list(e.loc), e.msg, backend) from None
     except FieldError as e:  # malformed for this back-end, and the core knows the field
         raise RequestError(list(e.loc), f"{backend}: {e.msg}", backend) from None
     except ValueError as e:  # malformed for this back-end, field unknown to the core
@@ -129,6 +139,8 @@ def _row(problem: PlanningProblem, name: str, res: PlanResult | None) -> m.Compa
 def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.CompareResponse:
     """One request on several back-ends: each gets an equal share of what is left of the
     budget, counted from the request's arrival (``spent`` seconds ago: its wait in the queue)."""
+    for i, name in enumerate(req.backends):
+        check_backend(name, ["backends", i])
     deadline = time.perf_counter() - spent + budget(req.options.budget_s, settings)
     problem = build_problem(req, settings, spent)
     rows = []
