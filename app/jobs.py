@@ -58,6 +58,15 @@ def _workspace(req_json: str, settings: Settings, spent: float) -> JobResult:
     return JobResult(out.model_dump_json(exclude_none=True).encode())
 
 
+def _batch(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.batch(m.SweepSpec.model_validate_json(req_json), settings, spent)
+    return JobResult(out.model_dump_json().encode())
+
+
+def batch_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_batch, req_json, settings, arrival)
+
+
 def plan_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
     return _guarded(_plan, req_json, settings, arrival)
 

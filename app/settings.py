@@ -43,6 +43,7 @@ class Settings(BaseSettings):
     default_budget_s: float = Field(5.0, gt=0)
     max_budget_s: float = Field(30.0, gt=0)
     max_compare_backends: int = Field(8, ge=1)
+    max_batch_items: int = Field(200, ge=1, description="items of one POST /v1/batch")
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"
     )

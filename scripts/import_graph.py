@@ -35,6 +35,7 @@ COMPONENTS = (
     "planners.backends.ruckig",
     "planners.workspace",
     "planners.presets",
+    "planners.sweep",
 )
 LAYER = {"hexapose_client": "SDK", "app": "service", "planners.backends": "back-ends"}
 

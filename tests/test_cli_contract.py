@@ -26,6 +26,7 @@ BASE = {
     "workspace": ["--n", "5"],
     "robots export": ["phantomx"],
     "serve": [],
+    "sweep": [str(ROOT / "docs" / "examples" / "sweep.yaml"), "--workers", "0"],
 }
 # bad values for string options, by flag (the rest by type: numbers get "abc")
 BAD = {
@@ -47,6 +48,7 @@ BAD = {
     "--csv": "/nonexistent-dir/p.csv",
     "--npz": "/nonexistent-dir/p.npz",
     "--out": "/nonexistent-dir/w.png",
+    "--scheduler": "not-an-address",
     "--host": None,  # any host string is taken; a bad one fails when binding
     "--log-level": None,  # uvicorn's own
 }
@@ -89,6 +91,10 @@ def test_every_option_refuses_a_bad_value_in_one_line(command: str, param, tmp_p
             pytest.skip(f"{flag} is not validated by hexapose")
         args = [flag, bad, *NEEDS.get(flag, [])]
         expect = 3 if flag == "--url" else 2
+    if command == "sweep":
+        args += [] if flag == "--out" else ["--out", str(tmp_path / "r.parquet")]
+        if flag == "--out":
+            args = [flag, "/etc/hostname"]  # a file where the dataset's folder would go
     r = _invoke([*command.split(), *BASE.get(command, []), *args])
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert r.exit_code == expect, (r.exit_code, r.stdout[-500:], r.stderr)
@@ -132,7 +138,8 @@ def test_a_closed_pipe_is_not_a_failure() -> None:
 
 def test_every_command_that_can_use_a_service_takes_url() -> None:
     for name, cmd in _commands():
-        if name == "serve" or (hasattr(cmd, "commands") and name != "robots"):
+        # serve is the service; sweep runs on a dask cluster (--scheduler), not through it
+        if name in ("serve", "sweep") or (hasattr(cmd, "commands") and name != "robots"):
             continue
         flags = {o for p in cmd.params for o in getattr(p, "opts", [])}
         assert "--url" in flags, name

@@ -120,6 +120,9 @@ def service():
 
 @pytest.fixture
 def workdir(tmp_path: Path) -> Path:
+    """A fresh folder to run in, seeing the repository's docs/ and bench/ as a reader's clone."""
+    for name in ("docs", "bench", "scripts"):
+        (tmp_path / name).symlink_to(ROOT / name)
     return tmp_path
 
 

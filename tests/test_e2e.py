@@ -92,7 +92,9 @@ def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
         with Client(u, max_retries=0) as c:
             with pytest.raises(ServiceUnavailableError) as e:
                 c.plan(models.PlanRequest(goal=GOAL))
-            assert e.value.response.headers["retry-after"] == "1"
+            # estimated from the queue (the job ahead at the lane's recent job time), at least
+            # the configured 1 s
+            assert int(e.value.response.headers["retry-after"]) >= 1
         with Client(u, max_retries=5) as c:
             assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
         busy.join()
@@ -195,7 +197,7 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
             wait = WebDriverWait(driver, 30)
             wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, ".opblock-post")))
             n_ops = len(driver.find_elements(By.CSS_SELECTOR, ".opblock-post"))
-            assert n_ops == 6, n_ops
+            assert n_ops == 7, n_ops  # plan, compare, workspace, batch, fk, ik, pose estimate
             statuses = {}
             for i in range(n_ops):
                 op = driver.find_elements(By.CSS_SELECTOR, ".opblock-post")[i]
@@ -219,7 +221,7 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
             driver.save_screenshot(str(Path(profile) / "docs.png"))
         finally:
             driver.quit()
-    assert len(statuses) == 6 and all(v == "200" for v in statuses.values()), statuses
+    assert len(statuses) == 7 and all(v == "200" for v in statuses.values()), statuses
 
 
 def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:

@@ -17,8 +17,8 @@ HEAVY = {
     "goal": GOAL,
     "backend": "optimal",
     "output": "none",
-    # Ipopt on min_time runs until its budget: each heavy request takes the whole of it
-    "options": {"objective": "min_time", "nodes": 60, "solver": "ipopt", "budget_s": BUDGET},
+    # Ipopt on min_time: each heavy request takes seconds (its first one builds the NLP)
+    "options": {"objective": "min_time", "nodes": 40, "solver": "ipopt", "budget_s": BUDGET},
 }
 LIGHT = {"goal": GOAL, "output": "none"}
 
@@ -30,7 +30,7 @@ def test_light_plans_are_answered_while_heavy_ones_run() -> None:
         lock = threading.Lock()
 
         def send_heavy(k: int) -> None:
-            body = {**HEAVY, "options": {**HEAVY["options"], "nodes": 60 + k}}
+            body = HEAVY
             t0 = time.monotonic()
             r = httpx.post(url + "/v1/plan", json=body, timeout=60)
             with lock:

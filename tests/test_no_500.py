@@ -51,12 +51,16 @@ def test_a_limit_near_zero_is_a_status_or_a_field(api: TestClient, backend: str,
     out = _answer(
         api, {"goal": GOAL, "backend": backend, "output": "none", "limits": {kind: tiny(1e-300)}}
     )
-    if backend in ("quintic", "ruckig", "optimal", "linear") and not (
-        backend == "linear" and kind != "velocity"
-    ):
+    too_tight = (
+        {"quintic", "ruckig", "optimal"}
+        | ({"linear"} if kind == "velocity" else set())
+        | ({"toppra"} if kind != "jerk" else set())
+    )
+    if backend in too_tight:
         # no duration helps: said so, naming the limit and the joint
         assert out["status"] == "limits_too_tight", out
-        assert f"{kind} limit of" in out["message"] or "quasi-static torque" in out["message"]
+        named = kind.replace("_", " ") + " limit of"
+        assert named in out["message"] or "quasi-static torque" in out["message"], out["message"]
     if backend == "toppra" and kind == "jerk":
         assert out["loc"] == ["body", "limits", "jerk"]
 

@@ -37,6 +37,7 @@ SEMANTIC_422 = {
     "POST /v1/kinematics/fk",
     "POST /v1/kinematics/ik",
     "POST /v1/pose/estimate",
+    "POST /v1/batch",  # files named in it (the service reads none), over max_batch_items
 }
 
 

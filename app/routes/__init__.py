@@ -6,12 +6,19 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..api_models import ApiModels
-from . import health, kinematics, meta, plan, workspace
+from . import batch, health, kinematics, meta, plan, workspace
 
 
 def routers(models: ApiModels) -> list[APIRouter]:
     """Every router of the service, for the request models of the registered back-ends."""
-    return [plan.router(models), workspace.router, kinematics.router, meta.router, health.router]
+    return [
+        plan.router(models),
+        workspace.router,
+        batch.router,
+        kinematics.router,
+        meta.router,
+        health.router,
+    ]
 
 
 __all__ = ["routers"]

@@ -4,6 +4,7 @@ settings where caps or budgets apply) and returns the response model; a request 
 refuses raises :class:`app.convert.RequestError` (a 422), and expected outcomes are statuses.
 """
 
+from .batch import batch
 from .catalog import backends, robot_description, robots
 from .kinematics import fk, ik, pose_estimate
 from .planning import PlanOutcome, check_backend, compare, plan, plan_body
@@ -12,6 +13,7 @@ from .workspace import workspace
 __all__ = [
     "PlanOutcome",
     "backends",
+    "batch",
     "check_backend",
     "compare",
     "fk",

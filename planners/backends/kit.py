@@ -371,3 +371,24 @@ def rate_ratios(
         worst = float(np.max(r))  # NaN propagates: counted as over
         out[k] = INF if not np.isfinite(worst) else min(worst, INF)
     return out
+
+
+def rest_to_rest_bound(problem: PlanningProblem, dq: np.ndarray) -> tuple[float, str, str]:
+    """A lower bound on the duration of any motion that moves the joints by ``dq (m, 3)`` from
+    rest to rest: per joint |Δq| / v, 2 √(|Δq| / a) and ∛(32 |Δq| / j) (each limit's bang-bang
+    profile alone). Returns (T, the limit's check name, the joint)."""
+    lim, support = problem.limits, problem.stance.support
+    D = np.abs(np.asarray(dq, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        bounds = {
+            "joint_velocity": D / lim.velocity,
+            "joint_acceleration": 2.0 * np.sqrt(D / lim.acceleration),
+            "joint_jerk": np.cbrt(32.0 * D / lim.jerk),
+        }
+    best = (0.0, "", "")
+    for name, b in bounds.items():
+        b = np.where(D > 0, b, 0.0)
+        k = np.unravel_index(int(np.nanargmax(b)), b.shape)
+        if float(b[k]) > best[0]:
+            best = (float(b[k]), name, f"{support[k[0]]}.{JOINT_NAMES[k[1]]}")
+    return best

@@ -121,6 +121,16 @@ class Client(_Base):
             "POST", "/v1/workspace", m.WorkspaceResponse, _dump(request), timeout=timeout
         )
 
+    def batch(
+        self, request: m.SweepSpec | dict[str, Any], *, timeout: float | None = None
+    ) -> m.BatchResponse:
+        body = (
+            request.model_dump(mode="json", by_alias=True, exclude_none=True)
+            if isinstance(request, m.SweepSpec)
+            else request
+        )
+        return self._call("POST", "/v1/batch", m.BatchResponse, body, timeout=timeout)
+
     def fk(self, request: m.FKRequest | dict[str, Any]) -> m.FKResponse:
         return self._call("POST", "/v1/kinematics/fk", m.FKResponse, _dump(request))
 

@@ -494,3 +494,96 @@ class Health(_Model):
     status: str
     version: str
     lanes: dict[str, LaneInfo] | None = None
+
+
+# ---- batches (POST /v1/batch): the sweep specification of planners.sweep, copied for clients
+# (the SDK imports nothing of the project; a test holds the two schemas equal)
+
+SWEEP_PARAMETERS = ("coxa", "femur", "tibia", "hip_spacing", "body_height", "mass")
+
+
+class _Spec(BaseModel):  # as planners.sweep.spec, strict as every API model
+    model_config = ConfigDict(
+        extra="forbid", allow_inf_nan=False, populate_by_name=True, strict=True
+    )
+
+
+class Range(_Spec):
+    """``num`` values evenly spaced from ``min`` to ``max`` (both included)."""
+
+    min: float
+    max: float
+    num: int = Field(ge=1, le=1000)
+
+
+class RobotSpec(_Spec):
+    """A preset or a robot file, optionally varied: link lengths ``coxa``, ``femur``, ``tibia``
+    (m), ``hip_spacing`` (a factor on every hip's distance from the body centre; the feet move
+    with their hips), ``body_height`` (m) and ``mass`` (kg; the inertia scales with it). Every
+    combination of the values is one robot."""
+
+    preset: str | None = "phantomx"
+    file: str | None = None
+    vary: dict[Literal[SWEEP_PARAMETERS], list[float] | Range] = Field(default_factory=dict)  # type: ignore[valid-type]
+
+
+class GoalGrid(_Spec):
+    yaw: Range = Field(default_factory=lambda: Range(min=0.0, max=0.0, num=1))
+    pitch: Range = Field(default_factory=lambda: Range(min=0.0, max=0.0, num=1))
+    roll: Range = Field(default_factory=lambda: Range(min=0.0, max=0.0, num=1))
+
+
+class GoalRandom(_Spec):
+    n: int = Field(ge=1, le=1_000_000)
+    seed: int = 0
+    max_angle: float = Field(0.1, gt=0, le=1.0, description="|ψ|, |θ|, |φ| ≤ this, rad")
+
+
+class GoalSpec(_Spec):
+    """Goal postures (ψ, θ, φ) in radians: a grid, random samples with a seed, a file (CSV rows
+    or a JSON/YAML list of triples) or a list, or several of them together."""
+
+    grid: GoalGrid | None = None
+    random: GoalRandom | None = None
+    file: str | None = None
+    given: list[Annotated[list[float], Field(min_length=3, max_length=3)]] | None = Field(
+        None, alias="list", description="(ψ, θ, φ) triples"
+    )
+
+
+class WorkspaceSpec(_Spec):
+    """The θ–φ slice whose feasible area a ``workspace`` item measures (rad)."""
+
+    range: float = Field(0.4, gt=0, le=1.5)
+    num: int = Field(41, ge=3, le=401)
+
+
+class RangesSpec(_Spec):
+    """How far each body axis is searched from the standing pose, both ways."""
+
+    angle: float = Field(0.6, gt=0, le=1.5, description="ψ, θ, φ, rad")
+    shift: float = Field(0.1, gt=0, le=1.0, description="x, y, z, m")
+
+
+class SweepSpec(_Spec):
+    """What to sweep. Items: every robot variant × stance × goal × back-end for ``plan``, every
+    robot variant × stance for ``workspace`` and for ``ranges``."""
+
+    robots: list[RobotSpec] = Field(default_factory=lambda: [RobotSpec()], min_length=1)
+    stances: list[list[LegName] | None] = Field([None], min_length=1)
+    goals: GoalSpec = Field(default_factory=lambda: GoalSpec(given=[[0.0, 0.0, 0.0]]))
+    backends: list[str] = Field(default_factory=lambda: ["quintic"], min_length=1)
+    options: dict[str, Any] = Field(default_factory=dict, description="plan options by name")
+    compute: list[Literal["plan", "workspace", "ranges"]] = Field(["plan"], min_length=1)
+    workspace: WorkspaceSpec = Field(default_factory=WorkspaceSpec)
+    ranges: RangesSpec = Field(default_factory=RangesSpec)
+    batch_size: int = Field(64, ge=1, le=100_000, description="items per task")
+
+
+class BatchResponse(_Model):
+    status: Literal["ok", "budget_exceeded"]
+    items: int = Field(description="items the specification makes")
+    rows: list[dict[str, Any]] = Field(
+        description="one per item, columns as planners.sweep.COLUMNS"
+    )
+    compute_time_s: float

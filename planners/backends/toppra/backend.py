@@ -14,6 +14,7 @@ from ...errors import FieldError
 from ...options import BackendOptions, option
 from ...paths import PosturePath
 from ...planning import (
+    MAX_T,
     BackendInfo,
     BackendOutput,
     PlanningProblem,
@@ -30,6 +31,7 @@ from ..kit import (
     map_path,
     rate_ratios,
     rescale,
+    rest_to_rest_bound,
     start_path_speed,
     straight_path,
     violation_message,
@@ -107,6 +109,13 @@ class ToppraBackend:
         }
         if not np.any(d1) and not np.any(q[-1] - q[0]):  # nothing moves
             return hold(problem, details)
+        T_low, limit, joint = rest_to_rest_bound(problem, (q[-1] - q[0]).reshape(-1, 3))
+        if sd0 == 0.0 and not T_low <= MAX_T:  # a limit ~ 0: say which, before toppra fails
+            why = (
+                f"the motion takes at least {T_low:.4g} s under the {limit.replace('_', ' ')} "
+                f"limit of {joint}, past the longest transition planned ({MAX_T:g} s)"
+            )
+            return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
         too_tight = _torque_at_rest(problem, grid, tau)
         if too_tight is not None:
             info = {**details, "torque_at_rest": too_tight[1]}
