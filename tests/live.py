@@ -28,25 +28,30 @@ def live_server(env: dict[str, str] | None = None, workers: int = 1) -> Iterator
 
 @contextmanager
 def live_server_proc(
-    env: dict[str, str] | None = None, workers: int = 1
+    env: dict[str, str] | None = None, workers: int = 1, *, as_users_start_it: bool = False
 ) -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
+    """uvicorn on a free loopback port, or with ``as_users_start_it`` ``hexapose serve``."""
     port = free_port()
-    cmd = [
-        sys.executable,
-        "-m",
-        "uvicorn",
-        "app.main:app",
-        "--host",
-        "127.0.0.1",
-        "--port",
-        str(port),
-        "--workers",
-        str(workers),
-        "--log-level",
-        "warning",
-        "--no-server-header",
-    ]
-    proc = subprocess.Popen(cmd, env={**os.environ, **(env or {})})
+    cmd = (
+        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"]
+        if as_users_start_it
+        else [
+            sys.executable,
+            "-m",
+            "uvicorn",
+            "app.main:app",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--workers",
+            str(workers),
+            "--log-level",
+            "warning",
+            "--no-server-header",
+        ]
+    )
+    proc = subprocess.Popen(cmd, env={**os.environ, "HEXAPOSE_PORT": str(port), **(env or {})})
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + 30

@@ -12,13 +12,11 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import httpx
 import pytest
-from live import free_port
+from live import live_server_proc
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -96,26 +94,8 @@ BLOCKS = blocks()
 @pytest.fixture(scope="module")
 def service():
     """A fresh ``hexapose serve``, as the docs start it, on a free loopback port."""
-    port = free_port()
-    env = {**os.environ, "HEXAPOSE_PORT": str(port)}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"], cwd=ROOT, env=env
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert proc.poll() is None and time.monotonic() < deadline, "hexapose serve failed"
-            time.sleep(0.2)
+    with live_server_proc(as_users_start_it=True) as (url, _):
         yield url
-    finally:
-        proc.terminate()
-        proc.wait(20)
 
 
 @pytest.fixture
