@@ -363,3 +363,29 @@ def test_independent_rows_are_kept_in_order() -> None:
     near = A_fixed[1] + 1e-10 * b
     assert independent(A_fixed, np.array([near])).tolist() == [False]
     assert independent(A_fixed, np.array([A_fixed[1] + 1e-6 * b])).tolist() == [True]
+
+
+@pytest.mark.parametrize("duration", [0.05, 0.2])
+def test_a_duration_below_the_rest_to_rest_bound_is_infeasible_at_once(duration) -> None:
+    """No motion from rest to rest beats each joint's own bang-bang profile: below that bound a
+    fixed duration is infeasible without any solve, the bound in details."""
+    for objective in ("min_jerk", "min_energy"):
+        pr = PlanningProblem.create(PHX, G, objective=objective, duration=duration)
+        res = plan(pr, "optimal")
+        assert res.status == Status.INFEASIBLE and "round_log" not in res.details
+        low = res.details["lower_bound"]
+        assert low["T"] > duration and low["joint"].count(".") == 1
+        assert f"needs at least {low['T']:.4f} s" in res.message
+
+
+@pytest.mark.parametrize("goal", [G, [0.1, -0.05, 0.08], [0.0, 0.0, 0.12]])
+def test_the_rest_to_rest_bound_is_below_every_feasible_plan(goal) -> None:
+    """The bound is sound: the quintic's and TOPP-RA's minimal T (feasible plans) are above it."""
+    from planners.backends.optimal.backend import _lower_bound
+
+    pr = PlanningProblem.create(PHX, goal)
+    T_low, limit, _ = _lower_bound(pr)
+    assert limit in ("joint_velocity", "joint_acceleration")
+    for backend in ("quintic", "toppra"):
+        res = plan(pr, backend)
+        assert res.ok and res.duration >= T_low, (backend, res.duration, T_low)

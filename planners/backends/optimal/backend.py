@@ -13,9 +13,17 @@ from ...errors import FieldError
 from ...options import BackendOptions
 from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
 from ...report import Check, FeasibilityReport
+from ...trajectory import map_euler_motion
 from ...verify import verify
 from ...workspace import check_pose
-from ..kit import TIGHTEN_MARGIN, PostureEnds, failure_values, hold, is_null_move
+from ..kit import (
+    TIGHTEN_MARGIN,
+    PostureEnds,
+    failure_values,
+    hold,
+    is_null_move,
+    rest_to_rest_bound,
+)
 from . import solvers
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
@@ -24,6 +32,7 @@ from .sampler import Motion
 from .transcription import build, casadi, finite_limits
 
 MAX_ROUNDS = 4
+REFERENCE_FLOOR_S = 0.2  # s: the shortest T chosen without a quintic to take it from
 SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
 _CHECK_SCALE = {
     Check.JOINT_VELOCITY: "velocity",
@@ -269,7 +278,16 @@ def _reference(
     from ..quintic import QuinticBackend
 
     opt = problem.options
+    bound = _lower_bound(problem)
     if opt.duration is not None and objective != "min_time":
+        if bound is not None and opt.duration < bound[0] * (1 - 1e-9):
+            T_low, limit, joint = bound
+            why = (
+                f"T = {opt.duration:.4f} s is shorter than any motion from rest to rest allows: "
+                f"the {limit.replace('_', ' ')} limit of {joint} needs at least {T_low:.4f} s"
+            )
+            info = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}
+            return BackendOutput(Status.INFEASIBLE, None, why, info)
         return float(opt.duration)
     q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
     if q.duration is not None and q.status == Status.OK:
@@ -278,11 +296,35 @@ def _reference(
         return BackendOutput(q.status, None, q.message, {"reference": "quintic", **q.details})
     if objective == "min_time":
         return 1.0  # a start for the search; the quintic found none along the straight path
-    raise FieldError(
-        ("options", "duration"),
-        f"{objective} needs a duration: the quintic "
-        f"found no reference T ({q.message}); give options.duration",
-    )
+    # no quintic to take T from (its straight path leaves the workspace, or no retargeting
+    # quintic): the free pose may still get there; T is twice the rest-to-rest bound
+    T_low = bound[0] if bound is not None else 0.0
+    return max(2.0 * T_low, REFERENCE_FLOOR_S, opt.min_duration)
+
+
+def _lower_bound(problem: PlanningProblem) -> tuple[float, str, str] | None:
+    """From rest, a bound no motion beats: the joints must move from their start to their goal
+    angles (the IK of both poses), each at best by its own limits' bang-bang profile
+    (kit.rest_to_rest_bound). None from a moving start, or where a pose is out of reach."""
+    if not problem.start.at_rest:
+        return None
+    z = np.zeros((2, 3))
+    st, g = problem.start, problem.goal
+    ends = map_euler_motion(
+        problem.robot,
+        problem.stance,
+        np.arange(2.0),
+        np.stack([st.position, g.position]),
+        z,
+        z,
+        np.stack([st.euler, g.euler]),
+        z,
+        z,
+    ).trajectory
+    dq = ends.q[1] - ends.q[0]
+    if not np.all(np.isfinite(dq)):
+        return None
+    return rest_to_rest_bound(problem, dq)
 
 
 def solver_status(
