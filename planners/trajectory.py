@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 
@@ -53,19 +54,15 @@ class Trajectory:
     breaks: np.ndarray | None = field(default=None, repr=False)
     foot_forces: np.ndarray | None = field(default=None, repr=False)
 
+    BODY: ClassVar[tuple[str, ...]] = (
+        "position", "velocity", "acceleration", "euler", "omega", "omega_dot",
+    )  # fmt: skip
+    JOINTS: ClassVar[tuple[str, ...]] = ("q", "qd", "qdd")
+
     def __post_init__(self) -> None:
         n, m = len(self.t), len(self.support)
-        for name, shape in (
-            ("position", (n, 3)),
-            ("velocity", (n, 3)),
-            ("acceleration", (n, 3)),
-            ("euler", (n, 3)),
-            ("omega", (n, 3)),
-            ("omega_dot", (n, 3)),
-            ("q", (n, m, 3)),
-            ("qd", (n, m, 3)),
-            ("qdd", (n, m, 3)),
-        ):
+        shapes = {**dict.fromkeys(self.BODY, (n, 3)), **dict.fromkeys(self.JOINTS, (n, m, 3))}
+        for name, shape in shapes.items():
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != shape:
                 raise FieldError(("trajectory", name), f"must be shaped {shape}, got {arr.shape}")
@@ -79,6 +76,15 @@ class Trajectory:
             object.__setattr__(self, "foot_forces", f)
         if n < 1 or np.any(np.diff(self.t) <= 0):
             raise FieldError(("trajectory", "t"), "must be non-empty and strictly increasing")
+
+    def take(self, index: slice | np.ndarray) -> Trajectory:
+        """The samples at ``index`` (a slice or an index array along time), foot forces too;
+        ``breaks`` are kept."""
+        names = ("t", *self.BODY, *self.JOINTS)
+        taken = {k: getattr(self, k)[index] for k in names}
+        if self.foot_forces is not None:
+            taken["foot_forces"] = self.foot_forces[index]
+        return replace(self, **taken)
 
     @property
     def n(self) -> int:

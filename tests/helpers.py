@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from planners.paths import PosturePath, quintic_s
@@ -29,6 +31,4 @@ def quintic_trajectory(
 
 def with_(traj: Trajectory, **arrays) -> Trajectory:
     """A copy of ``traj`` with some arrays replaced."""
-    fields = {k: getattr(traj, k) for k in traj.__dataclass_fields__}
-    fields.update(arrays)
-    return Trajectory(**fields)
+    return dataclasses.replace(traj, **arrays)

@@ -59,25 +59,7 @@ def rows():
     traj = ob.Motion(pr, nlp, w, x0, B, T)(np.linspace(0.0, T, N + 1))
     # the warm start is the quintic at the nodes, with jerks from differences: the motion is
     # exact at each interval's start, so nodes 0 … N − 1 are compared
-    return pr, _first(traj), list(zip(nlp.labels, g, strict=True))
-
-
-def _first(traj):
-    from dataclasses import replace
-
-    names = (
-        "t",
-        "position",
-        "velocity",
-        "acceleration",
-        "euler",
-        "omega",
-        "omega_dot",
-        "q",
-        "qd",
-        "qdd",
-    )
-    return replace(traj, **{k: getattr(traj, k)[:N] for k in names})
+    return pr, traj.take(slice(N)), list(zip(nlp.labels, g, strict=True))
 
 
 def _node(by_label: list[tuple[str, float]], what: str) -> np.ndarray:

@@ -11,7 +11,7 @@ from helpers import quintic_trajectory, with_
 
 from planners import Stance, get_preset
 from planners.rotations import euler_to_matrix
-from planners.trajectory import map_body_motion, map_euler_motion
+from planners.trajectory import Trajectory, map_body_motion, map_euler_motion
 
 PHX = get_preset("phantomx")
 STANCE = Stance.default(PHX)
@@ -76,24 +76,22 @@ def test_times_must_strictly_increase_and_one_sample_is_allowed() -> None:
     t[3] = t[2] - 1e-3  # going back
     with pytest.raises(ValueError, match="strictly increasing"):
         with_(TRAJ, t=t)
-    names = (
-        "t",
-        "position",
-        "velocity",
-        "acceleration",
-        "euler",
-        "omega",
-        "omega_dot",
-        "q",
-        "qd",
-        "qdd",
-    )
-    one = {k: getattr(TRAJ, k)[:1] for k in names}
-    single = with_(TRAJ, **one)
+    single = TRAJ.take(slice(1))
     assert single.n == 1 and single.duration == 0.0
-    empty = {k: v[:0] for k, v in one.items()}
     with pytest.raises(ValueError, match="non-empty"):
-        with_(TRAJ, **empty)
+        TRAJ.take(slice(0))
+
+
+def test_take_keeps_the_chosen_samples_of_every_field() -> None:
+    forces = np.arange(TRAJ.n * len(TRAJ.support) * 3, dtype=float)
+    traj = with_(TRAJ, foot_forces=forces.reshape(TRAJ.n, len(TRAJ.support), 3))
+    index = np.array([0, 2, TRAJ.n - 1])
+    taken = traj.take(index)
+    for name in ("t", *Trajectory.BODY, *Trajectory.JOINTS, "foot_forces"):
+        np.testing.assert_array_equal(getattr(taken, name), getattr(traj, name)[index])
+    assert taken.support == traj.support and taken.n == 3
+    with pytest.raises(ValueError, match="strictly increasing"):
+        traj.take(index[::-1])  # samples out of order are not a trajectory
 
 
 def test_duration_is_last_minus_first() -> None:

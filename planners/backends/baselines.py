@@ -8,6 +8,7 @@ sample where it happens.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -63,7 +64,7 @@ class StepBackend:
         # the rates a controller sees: backward differences of the jump
         qd = np.concatenate([np.zeros_like(traj.q[:1]), np.diff(traj.q, axis=0) / dt])
         qdd = np.concatenate([np.zeros_like(traj.q[:1]), np.diff(qd, axis=0) / dt])
-        traj = Trajectory(**{**_fields(traj), "qd": qd, "qdd": qdd})
+        traj = replace(traj, qd=qd, qdd=qdd)
         return BackendOutput(Status.OK, traj, "baseline", {"T": T, **_jumps(traj)})
 
 
@@ -117,7 +118,3 @@ def _samples(problem: PlanningProblem, T: float) -> np.ndarray:
     if n > opt.max_samples:
         raise SampleCapError(n, opt.max_samples, T, opt.dt)
     return time_grid(T, opt.dt)
-
-
-def _fields(traj: Trajectory) -> dict[str, Any]:
-    return {k: getattr(traj, k) for k in traj.__dataclass_fields__}
