@@ -127,6 +127,17 @@ def test_api_key_with_sdk() -> None:
 
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMEDRIVER = shutil.which("chromedriver")
+# no sandbox (root in CI), no GPU, and nothing that reaches the network on its own
+QUIET_CHROMIUM = (
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
 
 
 @pytest.mark.skipif(CHROMIUM is None and not os.environ.get("CI"), reason="no chromium here")
@@ -137,13 +148,7 @@ def test_docs_page_renders_in_headless_chromium(url) -> None:
             [
                 CHROMIUM,
                 "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
+                *QUIET_CHROMIUM,
                 f"--user-data-dir={profile}",
                 "--virtual-time-budget=15000",
                 "--dump-dom",
@@ -160,9 +165,6 @@ def test_docs_page_renders_in_headless_chromium(url) -> None:
     assert "opblock" in dom  # Swagger UI rendered the operations, not just the shell
 
 
-CHROMEDRIVER = shutil.which("chromedriver")
-
-
 @pytest.mark.skipif(CHROMEDRIVER is None and not os.environ.get("CI"), reason="no chromedriver")
 def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
     """Click "Try it out" then "Execute" on every POST operation of /docs in headless Chromium
@@ -176,17 +178,7 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
 
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
-    for flag in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--window-size=1400,1000",
-    ):
+    for flag in ("--headless=new", *QUIET_CHROMIUM, "--window-size=1400,1000"):
         opts.add_argument(flag)
     with tempfile.TemporaryDirectory() as profile:
         opts.add_argument(f"--user-data-dir={profile}")
