@@ -137,7 +137,8 @@ def test_min_time_on_the_straight_path_is_near_toppra_and_beats_the_quintic(quin
     N, T = pr.options.of(OptimalOptions).nodes, res.duration
     h = T / N
     k = np.arange(N)
-    starts = _node_tau2(res, pr, h * k)
+    # just inside each interval: at a node itself t / h may round to the interval before
+    starts = _node_tau2(res, pr, h * k + 1e-12 * T)
     ends = _node_tau2(res, pr, h * (k + 1) - 1e-12 * T)
     assert res.details["copper_loss_nodes"] == pytest.approx(
         h / 2 * (starts + ends).sum(), rel=1e-8

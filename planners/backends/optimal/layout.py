@@ -80,8 +80,10 @@ class Nlp:
     node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
     n_rows: int = 0  # constraint rows per node
     solver: Any = None  # set by solvers.attach
+    warm_solver: Any = None  # Ipopt started from a primal-dual point (a later round)
     stop: Any = None  # the iteration callback that ends a solve at the deadline
     build_s: float = 0.0  # s: transcription and solver set-up (set by backend.nlp_for)
+    derivatives: dict[str, Any] = field(default_factory=dict)  # grad_f, jac_g, hess_lag
     extra: dict[str, Any] = field(default_factory=dict)
 
 

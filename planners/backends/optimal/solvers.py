@@ -29,6 +29,16 @@ ACTIVE_SET_TOL = 1e-9  # its relative step at convergence
 ACTIVE_SET_BACKOFF = 1e-7  # its active rows' distance inside their bound (rows are scaled to ±1)
 LOCK = threading.Lock()  # one solve per process at a time
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+WARM = {
+    "ipopt.warm_start_init_point": "yes",
+    "ipopt.mu_init": 1e-6,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.warm_start_bound_push": 1e-9,
+    "ipopt.warm_start_bound_frac": 1e-9,
+    "ipopt.warm_start_slack_bound_push": 1e-9,
+    "ipopt.warm_start_slack_bound_frac": 1e-9,
+    "ipopt.warm_start_mult_bound_push": 1e-9,
+}
 
 
 def check_solver(solver: str, objective: str) -> None:
@@ -45,11 +55,13 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
     ca = casadi()
     x, g, p = nlp.problem["x"], nlp.problem["g"], nlp.problem["p"]
     nlp.stop = _deadline_callback(ca, x.numel(), g.numel(), p.numel())
+    # the NLP's own derivative functions (per node, mapped): nothing is expanded or derived here
+    own = {**nlp.derivatives, "expand": False, "calc_lam_p": False}
     ipopt = {
+        **own,
         "ipopt.print_level": 0,
         "print_time": False,
         "ipopt.sb": "yes",
-        "expand": True,
         "ipopt.max_iter": 300,
         "ipopt.tol": 1e-8,
         "ipopt.acceptable_tol": 1e-6,
@@ -59,11 +71,14 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
     }
     if solver in ("auto", "ipopt") and objective == "min_jerk":
         ipopt["ipopt.hessian_approximation"] = "limited-memory"
+        del ipopt["hess_lag"]
     if solver in ("auto", "ipopt", "ipopt_exact"):
         nlp.solver = ca.nlpsol("optimal", "ipopt", nlp.problem, ipopt)
+        # a second round starts from the first's primal-dual point (its limits barely moved)
+        nlp.warm_solver = ca.nlpsol("optimal_warm", "ipopt", nlp.problem, {**ipopt, **WARM})
     elif solver == "sqpmethod":
         opts = {
-            "expand": True,
+            **own,
             "print_time": False,
             "error_on_fail": False,
             "qpsol": "qrqp",
@@ -203,8 +218,9 @@ def run_nlp_solver(
     with LOCK:
         t0 = time.perf_counter()
         nlp.stop.deadline = deadline  # the solver stops at its next iteration past it
-        sol = nlp.solver(**args)
-        stats = nlp.solver.stats()
+        solver = nlp.warm_solver if "lam_g0" in args and nlp.warm_solver else nlp.solver
+        sol = solver(**args)
+        stats = solver.stats()
         solve_s = time.perf_counter() - t0
     status = str(stats.get("return_status", "unknown"))
     w = np.asarray(sol["x"]).ravel()

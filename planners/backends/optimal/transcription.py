@@ -172,121 +172,244 @@ def _joint_rows(
 
 def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> Nlp:
     """The NLP of this structure (no solver yet: :func:`planners.backends.optimal.solvers
-    .attach`). Variables: Y (order·dy × N+1), U (dy × N), [T], [Z (nz × N+1)]."""
+    .attach`). Variables w: vec Y (order·dy × N+1), vec U (dy × N), [T], [vec Z (nz × N+1)].
+
+    The node rows are one small SX function mapped over the nodes, and so are their first and
+    second derivatives (:func:`_derivatives`): CasADi differentiates one node, not N + 1 copies,
+    so the build time and memory do not grow with N, and the solver evaluates the same SX code
+    per node that a fully expanded graph would."""
     ca = casadi()
     m = problem.stance.n
     energy = objective == "min_energy"
+    free_time = objective == "min_time"
     nz = 3 * m - 6 if energy else 0
-    SX = ca.SX
     P = Layout(m, d, dy)
-    p = SX.sym("p", P.size)
-    s = {
-        "y": SX.sym("y", dy),
-        "yd": SX.sym("yd", dy),
-        "ydd": SX.sym("ydd", dy),
-        "u": SX.sym("u", dy),
-        "z": SX.sym("z", max(nz, 1)),
-    }
-    rows, tau2_node = _node_rows(ca, problem, d, dy, energy, P, p, s)
-    node = ca.Function(
-        "node", [s["y"], s["yd"], s["ydd"], s["u"], s["z"], p], [ca.vertcat(*rows.exprs), tau2_node]
-    )
     order = control_order(objective, finite_limits(problem.limits)[0], dy)
-    Y, U = SX.sym("Y", order * dy, N + 1), SX.sym("U", dy, N)
-    T = SX.sym("T") if objective == "min_time" else P.get(p, "T")
-    Z = SX.sym("Z", max(nz, 1), N + 1)
-    g, J, labels, lbg, ubg, copper = _transcribe(
-        ca, node, rows, P, p, (Y, U, T, Z), objective, order, dy, N, d
-    )
-    parts = [ca.vec(Y), ca.vec(U)] + ([T] if objective == "min_time" else [])
-    parts += [ca.vec(Z)] if energy else []
-    w = ca.vertcat(*parts)
+    node, rows = _node_function(ca, problem, d, dy, energy, P)
+    n_Y, n_U = order * dy * (N + 1), dy * N
+    nw = n_Y + n_U + (1 if free_time else 0) + nz * (N + 1)
+    sel, n_eval = _node_selection(ca, order, dy, nz, N, n_Y, n_U + (1 if free_time else 0))
+    rest = _rest(ca, P, objective, order, dy, N, d, nw, n_Y, n_U)
+    MX = ca.MX
+    w, p = MX.sym("w", nw), MX.sym("p", P.size)
+    V = ca.reshape(ca.mtimes(sel, w), node.size1_in(0), n_eval)  # one column per node
+    R = node.map(n_eval)(V, p)[0]  # (n_rows, n_eval)
+    tau2 = _tau2_function(ca, node).map(n_eval)(V, p)  # (1, n_eval), without the rows' work
+    dyn, f_rest = rest(w, p)
+    T = w[n_Y + n_U] if free_time else P.get(p, "T")
+    h = T / N
+    wq = _quadrature(order, N)  # copper loss ∫ Σ τ² dt ≈ h Σ wq τ²
+    copper = h * ca.mtimes(tau2, ca.DM(wq))
+    f = f_rest + (copper / P.get(p, "E_ref") if energy else 0)
+    g = ca.vertcat(dyn, ca.vec(R))
+    labels, lbg, ubg = _row_labels(rows, order, dy, N)
     nlp = Nlp(
-        {"x": w, "p": p, "f": J, "g": g},
+        {"x": w, "p": p, "f": f, "g": g},
         labels,
         lbg,
         ubg,
         dy,
         nz,
         N,
-        objective == "min_time",
+        free_time,
         ca.Function("energy", [w, p], [copper]),
         P,
         order,
         n_rows=len(rows.exprs),
     )
+    c_f = h / P.get(p, "E_ref") * ca.DM(wq).T if energy else None  # (1, n_eval): ∂f/∂τ²_e
+    nlp.derivatives = _derivatives(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
     if objective == "min_jerk" and order == 3:
-        nlp.g_fn = ca.Function("g", [w, p], [g, J])
-        state = [s["y"], s["yd"], s["ydd"], s["u"]]
-        nlp.node_jac = ca.Function(
-            "node_jac", [*state, p], [ca.jacobian(ca.vertcat(*rows.exprs), ca.vertcat(*state))]
-        )
+        nlp.g_fn = ca.Function("g", [w, p], [g, f])
+        v = ca.SX.sym("v", node.size1_in(0))
+        pv = ca.SX.sym("p", P.size)
+        J_state = ca.jacobian(node(v, pv)[0], v)[:, : 4 * dy]  # by (y, ẏ, ÿ, u)
+        state = [ca.SX.sym(n, dy) for n in ("y", "yd", "ydd", "u")]
+        full = ca.vertcat(*state, ca.SX.zeros(node.size1_in(0) - 4 * dy))
+        nlp.node_jac = ca.Function("node_jac", [*state, pv], [ca.substitute(J_state, v, full)])
     return nlp
 
 
-def _transcribe(
+def _node_function(
+    ca: Any, problem: PlanningProblem, d: int, dy: int, energy: bool, P: Layout
+) -> tuple[Any, _Rows]:
+    """One node's rows and Σ τ² as an SX function of its variables v = (y, ẏ, ÿ, u, z) and p."""
+    m = problem.stance.n
+    nz = 3 * m - 6 if energy else 0
+    SX = ca.SX
+    p = SX.sym("p", P.size)
+    sizes = {"y": dy, "yd": dy, "ydd": dy, "u": dy, "z": max(nz, 1)}
+    v = SX.sym("v", sum(sizes.values()))
+    s, k = {}, 0
+    for name, n in sizes.items():
+        s[name] = v[k : k + n]
+        k += n
+    rows, tau2 = _node_rows(ca, problem, d, dy, energy, P, p, s)
+    return ca.Function("node", [v, p], [ca.vertcat(*rows.exprs), tau2]), rows
+
+
+def _tau2_function(ca: Any, node: Any) -> Any:
+    v, p = ca.SX.sym("v", node.size1_in(0)), ca.SX.sym("p", node.size1_in(1))
+    return ca.Function("tau2", [v, p], [node(v, p)[1]])
+
+
+def _node_selection(
+    ca: Any, order: int, dy: int, nz: int, N: int, n_Y: int, n_UT: int
+) -> tuple[Any, int]:
+    """The sparse 0/1 matrix ``(n_v · n_eval, nw)`` that stacks each evaluation's node
+    variables v = (y, ẏ, ÿ, u, z) from w (an empty row: an input the evaluation holds at 0),
+    and n_eval. Jerk controls: one evaluation per node (the last node takes the last
+    interval's jerk). Acceleration controls: each interval at its start and at its end, ÿ its
+    acceleration."""
+    o = order * dy
+    U0, Z0 = n_Y, n_Y + n_UT
+    cols: list[list[int]] = []  # per evaluation: w index per entry of v (−1: zero)
+    if order == 3:
+        for k in range(N + 1):
+            z = [Z0 + k * nz + i for i in range(nz)] if nz else [-1]
+            u = [U0 + min(k, N - 1) * dy + i for i in range(dy)]
+            cols.append([k * o + i for i in range(3 * dy)] + u + z)
+    else:
+        for end in (0, 1):
+            for k in range(N):
+                acc = [U0 + k * dy + i for i in range(dy)]
+                state = [(k + end) * o + i for i in range(2 * dy)]
+                cols.append(state + acc + [-1] * (dy + max(nz, 1)))
+    idx = np.array(cols).ravel()  # row e·n_v + i → its w index
+    rows = np.flatnonzero(idx >= 0)
+    nw = n_Y + n_UT + nz * (N + 1)
+    sp = ca.Sparsity.triplet(len(idx), nw, rows.tolist(), idx[rows].tolist())
+    return ca.DM(sp, 1.0), len(cols)
+
+
+def _quadrature(order: int, N: int) -> np.ndarray:
+    """Weights of Σ τ² over the evaluations, (n_eval,): the trapezoid over the nodes, or each
+    interval's two ends."""
+    if order == 3:
+        wq = np.ones(N + 1)
+        wq[[0, -1]] = 0.5
+        return wq
+    return np.full(2 * N, 0.5)
+
+
+def _rest(
     ca: Any,
-    node: Any,
-    rows: _Rows,
     P: Layout,
-    p: Any,
-    var: tuple[Any, ...],
     objective: str,
     order: int,
     dy: int,
     N: int,
     d: int,
-) -> tuple[Any, Any, list[str], np.ndarray, np.ndarray, Any]:
-    """Exact integration between nodes, the node rows mapped over the nodes, and the objective:
-    (g, J, row labels, lbg, ubg, copper loss)."""
-    Y, U, T, Z = var
+    nw: int,
+    n_Y: int,
+    n_U: int,
+) -> Any:
+    """Everything but the node rows, as one SX function (w, p) → (dynamics rows, objective
+    without the copper loss): exact integration between nodes, the jerk cost, [T]."""
+    SX = ca.SX
+    w, p = SX.sym("w", nw), SX.sym("p", P.size)
+    Y = ca.reshape(w[:n_Y], order * dy, N + 1)
+    U = ca.reshape(w[n_Y : n_Y + n_U], dy, N)
+    T = w[n_Y + n_U] if objective == "min_time" else P.get(p, "T")
     h = T / N
-    nz = Z.shape[0]
-    dyn = []
-    for k in range(N):
-        y, yd, u = Y[:dy, k], Y[dy : 2 * dy, k], U[:, k]
-        if order == 3:
-            ydd = Y[2 * dy :, k]
-            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * ydd + h**3 / 6 * u))
-            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * ydd + h**2 / 2 * u))
-            dyn.append(Y[2 * dy :, k + 1] - (ydd + h * u))
-        else:  # u is the acceleration
-            dyn.append(Y[:dy, k + 1] - (y + h * yd + h**2 / 2 * u))
-            dyn.append(Y[dy : 2 * dy, k + 1] - (yd + h * u))
+    y, yd, u = Y[:dy, :-1], Y[dy : 2 * dy, :-1], U
+    if order == 3:
+        ydd = Y[2 * dy :, :-1]
+        dyn = [
+            Y[:dy, 1:] - (y + h * yd + h**2 / 2 * ydd + h**3 / 6 * u),
+            Y[dy : 2 * dy, 1:] - (yd + h * ydd + h**2 / 2 * u),
+            Y[2 * dy :, 1:] - (ydd + h * u),
+        ]
+    else:  # u is the acceleration
+        dyn = [Y[:dy, 1:] - (y + h * yd + h**2 / 2 * u), Y[dy : 2 * dy, 1:] - (yd + h * u)]
+    # one interval's rows together, as the stage-wise solvers want them
+    dyn_rows = ca.vec(ca.vertcat(*dyn))
     B = ca.reshape(P.get(p, "B"), d, dy)
     wts = P.get(p, "weights")  # (d,) jerk weights
     if order == 3:
-        U_ext = ca.horzcat(U, U[:, -1])  # the last node's jerk: the last interval's
-        g_nodes, tau2 = node.map(N + 1)(Y[:dy, :], Y[dy : 2 * dy, :], Y[2 * dy :, :], U_ext, Z, p)
         jerk_cost = h * ca.sumsqr(ca.diag(wts) @ (B @ U))
-        wq = np.ones(N + 1)
-        wq[[0, -1]] = 0.5
-        copper = h * ca.dot(ca.DM(wq), tau2.T)
-        labels = [f"{lab} at node {k}" for k in range(N + 1) for lab in rows.labels]
-    else:  # every interval's constant acceleration checked at both of its ends
-        g_nodes, tau2 = node.map(2 * N)(
-            ca.horzcat(Y[:dy, :-1], Y[:dy, 1:]),
-            ca.horzcat(Y[dy:, :-1], Y[dy:, 1:]),
-            ca.horzcat(U, U),
-            ca.DM.zeros(dy, 2 * N),
-            ca.DM.zeros(nz, 2 * N),
-            p,
-        )
+    else:
         jerk_cost = ca.sumsqr(ca.diag(wts) @ (B @ ca.diff(U, 1, 1))) / h
-        copper = h / 2 * ca.sum2(tau2)
-        labels = [f"{lab} at the start of interval {k}" for k in range(N) for lab in rows.labels]
-        labels += [f"{lab} at the end of interval {k}" for k in range(N) for lab in rows.labels]
-    T_ref, J_ref, E_ref = (P.get(p, n) for n in ("T_ref", "J_ref", "E_ref"))
+    T_ref, J_ref = P.get(p, "T_ref"), P.get(p, "J_ref")
     if objective == "min_jerk":
         J = jerk_cost / J_ref
     elif objective == "min_energy":
-        J = copper / E_ref + REG_ENERGY * jerk_cost / J_ref
+        J = REG_ENERGY * jerk_cost / J_ref
     else:
         J = T / T_ref + REG_TIME * jerk_cost / J_ref
+    return ca.Function("rest", [w, p], [dyn_rows, J])
+
+
+def _row_labels(
+    rows: _Rows, order: int, dy: int, N: int
+) -> tuple[list[str], np.ndarray, np.ndarray]:
     n_eval = N + 1 if order == 3 else 2 * N
     n_dyn = order * dy * N
+    if order == 3:
+        labels = [f"{lab} at node {k}" for k in range(N + 1) for lab in rows.labels]
+    else:
+        labels = [f"{lab} at the start of interval {k}" for k in range(N) for lab in rows.labels]
+        labels += [f"{lab} at the end of interval {k}" for k in range(N) for lab in rows.labels]
     lbg = np.concatenate([np.zeros(n_dyn), np.tile(rows.lo, n_eval)])
     ubg = np.concatenate([np.zeros(n_dyn), np.tile(rows.hi, n_eval)])
     if not len(labels) == len(rows.exprs) * n_eval:
         raise RuntimeError("optimal: the row labels do not match the rows")
-    return ca.vertcat(*dyn, ca.vec(g_nodes)), J, ["dynamics"] * n_dyn + labels, lbg, ubg, copper
+    return ["dynamics"] * n_dyn + labels, lbg, ubg
+
+
+def _derivatives(
+    ca: Any, node: Any, rest: Any, sel: Any, sym: tuple[Any, ...], n_dyn: int
+) -> dict[str, Any]:
+    """The solver's ``grad_f``, ``jac_g`` and ``hess_lag`` functions, assembled from one node's
+    SX derivatives mapped over the evaluations and the (small) rest's own: the block-diagonal
+    node parts are carried to w by the selection matrix (Sᵀ D S)."""
+    w, p, V, f, g, c_f = sym
+    SX, MX = ca.SX, ca.MX
+    n_v, n_eval = V.shape
+    n_rows = node.size1_out(0)
+    v, pv = SX.sym("v", n_v), SX.sym("p", p.numel())
+    rows_v, tau2_v = node(v, pv)
+    mu, c = SX.sym("mu", n_rows), SX.sym("c")
+    # values and derivatives from one pass over each node (no second evaluation of its IK)
+    node_jac = ca.Function("node_jac", [v, pv], [rows_v, ca.jacobian(rows_v, v)])
+    node_grad = ca.Function("node_grad", [v, pv], [tau2_v, ca.gradient(tau2_v, v)])
+    lagrangian = ca.dot(mu, rows_v) + (c * tau2_v if c_f is not None else 0)
+    node_hess = ca.Function("node_hess", [v, pv, mu, c], [ca.hessian(lagrangian, v)[0]])
+    ws, ps = SX.sym("w", w.numel()), SX.sym("p", p.numel())
+    dyn_s, f_s = rest(ws, ps)
+    sf, lam_d = SX.sym("sigma"), SX.sym("lam_dyn", n_dyn)
+    rest_jac = ca.Function("rest_jac", [ws, ps], [ca.jacobian(dyn_s, ws)])
+    rest_grad = ca.Function("rest_grad", [ws, ps], [ca.gradient(f_s, ws)])
+    rest_hess = ca.Function(
+        "rest_hess", [ws, ps, sf, lam_d], [ca.hessian(sf * f_s + ca.dot(lam_d, dyn_s), ws)[0]]
+    )
+    S = sel
+
+    def blocks(M: Any) -> Any:  # (r, n_v · n_eval) → block diagonal (r · n_eval, n_v · n_eval)
+        return ca.diagcat(*ca.horzsplit(M, M.shape[1] // n_eval))
+
+    dyn, f_rest = rest(w, p)
+    grad = rest_grad(w, p)
+    if c_f is not None:
+        tau2, G = node_grad.map(n_eval)(V, p)  # (1, n_eval), (n_v, n_eval)
+        f = f_rest + ca.mtimes(c_f, tau2.T)
+        grad = grad + ca.mtimes(S.T, ca.vec(G * ca.repmat(c_f, n_v, 1)))
+    R, J = node_jac.map(n_eval)(V, p)
+    g = ca.vertcat(dyn, ca.vec(R))
+    jac = ca.vertcat(rest_jac(w, p), ca.mtimes(blocks(J), S))
+    lam_f, lam_g = MX.sym("lam_f"), MX.sym("lam_g", g.numel())
+    mu_all = ca.reshape(lam_g[n_dyn:], n_rows, n_eval)
+    c_all = lam_f * c_f if c_f is not None else MX.zeros(1, n_eval)
+    D = blocks(node_hess.map(n_eval)(V, p, mu_all, c_all))
+    H = rest_hess(w, p, lam_f, lam_g[:n_dyn]) + ca.mtimes(S.T, ca.mtimes(D, S))
+    return {
+        "grad_f": ca.Function("nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(
+            "nlp_hess_l",
+            [w, p, lam_f, lam_g],
+            [ca.triu(H)],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+    }
