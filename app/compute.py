@@ -142,6 +142,7 @@ class ComputeGate:
         self._retry_after = retry_after
         self._stopping = False
         self.on_wait: Callable[[str, float], None] | None = None  # metrics hook: lane, seconds
+        self.on_result: Callable[[Any], None] | None = None  # metrics hook: each job's result
 
     @property
     def in_flight(self) -> int:
@@ -152,18 +153,25 @@ class ComputeGate:
         """No room for one more light request (readiness answers 503 then)."""
         return self.lanes["light"].state().full
 
-    async def warm_up(self) -> None:
-        """Start every worker of every lane now rather than on the first requests."""
+    async def warm_up(self, settings: Any = None) -> None:
+        """Start every worker of every lane now rather than on the first requests, each
+        warming its lane's back-ends (:func:`app.jobs.warm_up`)."""
         from .jobs import warm_up
 
         loop = asyncio.get_running_loop()
-        await asyncio.gather(
+        results = await asyncio.gather(
             *(
-                loop.run_in_executor(lane.executor(), warm_up)
-                for lane in self.lanes.values()
+                loop.run_in_executor(lane.executor(), warm_up, name, settings)
+                for name, lane in self.lanes.items()
                 for _ in range(lane.workers)
             )
         )
+        for r in results:
+            self._seen(r)
+
+    def _seen(self, result: Any) -> None:
+        if self.on_result is not None:
+            self.on_result(result)
 
     def _reject(self, lane: LanePool, reason: str, retry: float, why: str) -> SaturatedError:
         return SaturatedError(max(self._retry_after, math.ceil(retry)), why, lane.name, reason)
@@ -265,6 +273,7 @@ class ComputeGate:
                     self._retry_after, "the server is shutting down; retry"
                 ) from None
             raise
+        self._seen(result)
         return result, ticket
 
     @property

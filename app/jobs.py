@@ -7,13 +7,16 @@ request the core refused (exceptions do not cross the process boundary; values d
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from hexapose_client import models as m
 from pydantic import ValidationError
+
+from planners.backends.optimal import CACHE as NLP_CACHE
 
 from . import service
 from .convert import RequestError, clean_errors, jsonable
@@ -25,6 +28,7 @@ class JobResult:
     body: bytes = b""
     errors: list[dict[str, Any]] | None = None
     labels: dict[str, str] = field(default_factory=dict)  # for metrics
+    cache: dict[str, int] = field(default_factory=dict)  # the worker's NLP cache, for metrics
 
 
 Job = Callable[[str, Settings, float], JobResult]
@@ -34,12 +38,19 @@ def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) 
     """``arrival``: the request's ``time.monotonic()`` on arrival (the machine's clock, shared by
     the worker processes), so that its wait in the queue counts against its budget."""
     spent = 0.0 if arrival is None else max(0.0, time.monotonic() - arrival)
+    NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
     try:
-        return fn(req_json, settings, spent)
+        out = fn(req_json, settings, spent)
     except RequestError as e:
-        return JobResult(errors=e.errors)
+        out = JobResult(errors=e.errors)
     except ValidationError as e:  # the worker's re-parse can hit limits the route's did not
-        return JobResult(errors=jsonable(clean_errors(e.errors())))
+        out = JobResult(errors=jsonable(clean_errors(e.errors())))
+    return replace(out, cache=cache_stats())
+
+
+def cache_stats() -> dict[str, int]:
+    """This worker's NLP cache (the optimal back-end's), with the worker's pid."""
+    return {"worker": os.getpid(), **NLP_CACHE.stats()}
 
 
 def _plan(req_json: str, settings: Settings, spent: float) -> JobResult:
@@ -79,10 +90,21 @@ def workspace_job(req_json: str, settings: Settings, arrival: float | None = Non
     return _guarded(_workspace, req_json, settings, arrival)
 
 
-def warm_up() -> bool:
-    """Run once in each new worker process: every back-end's imports are done (its
-    ``warm_up``), so the first plan of each is fast."""
-    from planners.planning import warm_up_backends
+def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobResult:
+    """Run once in each new worker process: the back-ends of its lane (all without one) do
+    what their first request would otherwise pay for (their ``warm_up``: imports, the optimal
+    back-end's default NLPs), so the first plan of each is fast."""
+    from planners.planning import backend_names, get_backend, warm_up_backends
 
-    warm_up_backends()
-    return True
+    if settings is not None:
+        NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
+    names = None
+    if lane is not None:
+        heavy = set(settings.heavy_backends) if settings is not None else set()
+        names = [
+            n
+            for n in backend_names()
+            if (n in heavy or get_backend(n).info.heavy) == (lane == "heavy")
+        ]
+    warm_up_backends(names)
+    return JobResult(cache=cache_stats())

@@ -209,7 +209,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        await app.state.gate.warm_up()
+        await app.state.gate.warm_up(settings)
         _second_signal_stops(app.state.gate)
         yield
         app.state.gate.shutdown()
@@ -238,6 +238,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.metrics = metrics = Metrics()
     gate.on_wait = lambda lane, s: metrics.queue_wait.labels(lane).observe(s)
+    gate.on_result = metrics.record_cache
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> SafeJSONResponse:

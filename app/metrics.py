@@ -2,12 +2,30 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+
+CACHE_GAUGES = {
+    "entries": "built NLPs held by the optimal back-end's cache",
+    "bytes": "their estimated memory",
+    "max_bytes": "the cache's bound (setting nlp_cache_mb)",
+    "hits": "requests that found their NLP built",
+    "misses": "NLPs built",
+    "evictions": "NLPs evicted to stay within the bound",
+}
 
 
 class Metrics:
     def __init__(self) -> None:
         self.registry = CollectorRegistry()
+        # per worker process, as its last job left it (counts are that worker's totals)
+        self.nlp_cache = {
+            k: Gauge(
+                f"hexapose_nlp_cache_{k}", f"per worker: {doc}", ["worker"], registry=self.registry
+            )
+            for k, doc in CACHE_GAUGES.items()
+        }
         self.requests = Counter(
             "hexapose_http_requests_total",
             "HTTP requests",
@@ -52,3 +70,12 @@ class Metrics:
             ["backend", "status"],
             registry=self.registry,
         )
+
+    def record_cache(self, result: Any) -> None:
+        """A job's report of its worker's NLP cache (``JobResult.cache``)."""
+        stats = getattr(result, "cache", None)
+        if not stats:
+            return
+        worker = str(stats["worker"])
+        for k, gauge in self.nlp_cache.items():
+            gauge.labels(worker).set(stats[k])

@@ -44,6 +44,12 @@ class Settings(BaseSettings):
     max_budget_s: float = Field(30.0, gt=0)
     max_compare_backends: int = Field(8, ge=1)
     max_batch_items: int = Field(200, ge=1, description="items of one POST /v1/batch")
+    nlp_cache_mb: int = Field(
+        1024,
+        ge=16,
+        description="per worker process: the optimal back-end's built NLPs (about 50 MB each at "
+        "40 nodes, 100-150 MB at 200), least recently used evicted beyond this",
+    )
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"
     )

@@ -1,12 +1,16 @@
 """The ``optimal`` back-end (CasADi/Ipopt): build time, warm solve times, and what each objective
 gives against the quintic and TOPP-RA.
 
-Run: ``python bench/bench_optimal.py [--repeats 5]``. Case: phantomx, E = (3°, 6°, −7°) from
-rest, N = 40, one core. Per objective: the cold NLP build (first call in a fresh cache), the
-warm back-end time p50/p95 (a new request of the same structure: the quintic reference, Ipopt
-warm-started from it, the tightening rounds; ``plan()``'s own verification excluded), Ipopt
-iterations, and the plan's T, copper loss ∫ Σ τ² dt, energy ∫ Σ |τ q̇| dt and peak joint jerk on
-the verifier's grid, with the quintic's and TOPP-RA's. Target: warm ``min_jerk`` p50 ≤ 30 ms.
+Run: ``python bench/bench_optimal.py [--repeats 5] [--nodes 40,200]``. Case: phantomx,
+E = (3°, 6°, −7°) from rest, N = 40 (or ``--nodes``), one core. Per objective: the cold NLP
+build (first call in a fresh cache), the warm back-end time p50/p95 (a new request of the same
+structure: the quintic reference, Ipopt warm-started from it, the tightening rounds;
+``plan()``'s own verification excluded), Ipopt iterations, and the plan's T, copper loss
+∫ Σ τ² dt, energy ∫ Σ |τ q̇| dt and peak joint jerk on the verifier's grid, with the quintic's
+and TOPP-RA's; ``RSS MB``: the resident memory the cold request added (the structure's build
+and its first solve; after the first row it can be low, as the cleared cache's freed memory is
+reused). Targets (issue #20): warm p50 at N = 40 ``min_jerk`` ≤ 15 ms, ``min_energy`` ≤ 100 ms,
+``min_time`` ≤ 150 ms; build ≤ 1 s at N = 40, ≤ 5 s at N = 200; ≤ 300 MB per N = 200 structure.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 
 from planners import get_preset
 from planners.backends import optimal
+from planners.backends.optimal.cache import resident_bytes
 from planners.metrics import trajectory_metrics
 from planners.planning import PlanningProblem, get_backend, plan, verification_grid
 
@@ -43,6 +48,7 @@ def main() -> None:
         default="min_jerk,min_energy,min_time,min_time_path",
         help="comma-separated; min_time_path is min_time with follow_path",
     )
+    ap.add_argument("--nodes", default="40", help="comma-separated node counts")
     args = ap.parse_args()
     _common.pin_one_core()
     robot = get_preset("phantomx")
@@ -59,12 +65,18 @@ def main() -> None:
         "min_time": ("min_time", {}),
         "min_time_path": ("min_time", {"follow_path": True}),
     }
-    for objective, extra in (cases[c] for c in args.objectives.split(",")):
-        pr = PlanningProblem.create(robot, goal, objective=objective, budget_s=120.0, **extra)
+    runs = [(c, int(n)) for n in args.nodes.split(",") for c in args.objectives.split(",")]
+    for case, nodes in runs:
+        objective, extra = cases[case]
+        pr = PlanningProblem.create(
+            robot, goal, objective=objective, budget_s=120.0, nodes=nodes, **extra
+        )
         optimal.CACHE.clear()
+        rss0 = resident_bytes()
         t0 = time.perf_counter()
         out = backend.solve(pr, time.perf_counter() + 120.0)
         cold = time.perf_counter() - t0
+        rss = (resident_bytes() - rss0) / 2**20
         build = out.details.get("build_s", float("nan"))
         _, p50, ts = _common.timed(
             lambda pr=pr: backend.solve(pr, time.perf_counter() + 120.0), args.repeats
@@ -75,6 +87,7 @@ def main() -> None:
         rows.append(
             {
                 "plan": f"optimal {label}",
+                "N": nodes,
                 "status": res.status.value,
                 **_figures(res, pr),
                 "build s": build,
@@ -84,10 +97,14 @@ def main() -> None:
                 "iterations": res.details.get("iterations"),
                 "rounds": res.details.get("rounds"),
                 "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
+                "RSS MB": rss,
             }
         )
     _common.report("optimal", rows)
-    print("target: warm min_jerk p50 <= 30 ms on one core (N = 40)")
+    print(
+        "targets (N = 40, one core): warm p50 min_jerk <= 15 ms, min_energy <= 100 ms, "
+        "min_time <= 150 ms; build <= 1 s (N = 40), <= 5 s (N = 200); <= 300 MB per N = 200"
+    )
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import importlib
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cache
 from importlib.metadata import entry_points
@@ -117,10 +117,11 @@ def get_backend(name: str) -> Registered:
     return _factory(name)()
 
 
-def warm_up_backends() -> None:
-    """Let every back-end load what it imports lazily (a worker's start, not its first
-    request): the optional ``warm_up()`` of each back-end class."""
-    for name in backend_names():
+def warm_up_backends(names: Iterable[str] | None = None) -> None:
+    """Let every back-end (or those named) load what it imports lazily and prepare what its
+    first request would pay for (a worker's start, not its first request): the optional
+    ``warm_up()`` of each back-end class."""
+    for name in backend_names() if names is None else names:
         warm = getattr(get_backend(name), "warm_up", None)
         if callable(warm):
             warm()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -18,7 +18,6 @@ from ...verify import verify
 from ...workspace import check_pose
 from ..kit import (
     TIGHTEN_MARGIN,
-    PostureEnds,
     failure_values,
     hold,
     is_null_move,
@@ -29,7 +28,8 @@ from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
 from .options import OptimalOptions
 from .sampler import Motion
-from .transcription import build, casadi, finite_limits
+from .structures import Setup, build_too_late, nlp_for, prepare, structure_key
+from .transcription import casadi
 
 MAX_ROUNDS = 4
 REFERENCE_FLOOR_S = 0.2  # s: the shortest T chosen without a quintic to take it from
@@ -55,7 +55,12 @@ class OptimalBackend:
     options: ClassVar[type[BackendOptions]] = OptimalOptions
 
     def warm_up(self) -> None:
-        casadi()  # its import (0.16 s); NLPs are built by the first request of a structure
+        """CasADi's import and the default robot's default structures (:func:`prepare`), so that
+        a fresh worker's first request of each objective finds its NLP built."""
+        from ...presets import DEFAULT_ROBOT, get_preset
+
+        casadi()
+        prepare(get_preset(DEFAULT_ROBOT))
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         own = problem.options.of(OptimalOptions)
@@ -74,84 +79,13 @@ class OptimalBackend:
         ref = _reference(problem, setup, own.objective, deadline)
         if isinstance(ref, BackendOutput):
             return ref
+        key = structure_key(problem, setup.d, setup.dy, own)
+        if key not in CACHE:
+            late = build_too_late(own.nodes, deadline)
+            if late is not None:
+                return late
         nlp, hit = nlp_for(problem, setup.d, setup.dy, own)
         return _rounds(problem, own, setup, nlp, hit, ref, deadline)
-
-
-@dataclass(frozen=True)
-class Setup:
-    """The posture coordinates at start and goal (the kit's :class:`PostureEnds`) and the map
-    x = x0 + B y (B = I, or the straight path with follow_path)."""
-
-    ends: PostureEnds
-    B: np.ndarray
-
-    @property
-    def x0(self) -> np.ndarray:
-        return self.ends.x0
-
-    @property
-    def d(self) -> int:
-        return self.ends.d
-
-    @property
-    def dy(self) -> int:
-        return int(self.B.shape[1])
-
-    @classmethod
-    def of(cls, problem: PlanningProblem, own: OptimalOptions) -> Setup:
-        if own.follow_path and not problem.start.at_rest:
-            raise FieldError(
-                ("options", "follow_path"),
-                "follow_path starts at rest; a moving start needs the free pose "
-                "(follow_path false)",
-            )
-        ends = PostureEnds.of(problem)
-        B = (ends.x1 - ends.x0)[:, None] if own.follow_path else np.eye(ends.d)
-        return cls(ends, B)
-
-    @property
-    def y_start(self) -> np.ndarray:
-        """(y, ẏ, ÿ) at the start, ``(3 dy,)``."""
-        lsq = np.linalg.lstsq
-        return np.concatenate(
-            [
-                np.zeros(self.dy),
-                lsq(self.B, self.ends.v0, rcond=None)[0],
-                lsq(self.B, self.ends.a0, rcond=None)[0],
-            ]
-        )
-
-    @property
-    def y_goal(self) -> np.ndarray:
-        return np.ones(1) if self.dy == 1 else self.ends.x1 - self.ends.x0  # dy = 1: follow_path
-
-
-def structure_key(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> tuple:
-    """What an NLP depends on beyond its parameters."""
-    return (
-        own.nodes,
-        d,
-        dy,
-        own.objective,
-        own.solver,
-        problem.stance.support,
-        problem.robot.model_dump_json(),
-        finite_limits(problem.limits),
-    )
-
-
-def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> tuple[Nlp, bool]:
-    """The NLP (with its solver) of this structure from the cache, built on a miss: (nlp, hit)."""
-
-    def make() -> Nlp:
-        t0 = time.perf_counter()
-        nlp = build(problem, d, dy, own.objective, own.nodes)
-        nlp = solvers.attach(nlp, own.solver, own.objective)
-        nlp.build_s = time.perf_counter() - t0  # the transcription and the solver's set-up
-        return nlp
-
-    return CACHE.get(structure_key(problem, d, dy, own), make)
 
 
 def _rounds(

@@ -83,6 +83,7 @@ class Nlp:
     warm_solver: Any = None  # Ipopt started from a primal-dual point (a later round)
     stop: Any = None  # the iteration callback that ends a solve at the deadline
     build_s: float = 0.0  # s: transcription and solver set-up (set by backend.nlp_for)
+    nbytes: int = 0  # estimated memory held (set by the cache)
     derivatives: dict[str, Any] = field(default_factory=dict)  # grad_f, jac_g, hess_lag
     extra: dict[str, Any] = field(default_factory=dict)
 

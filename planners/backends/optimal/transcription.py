@@ -18,6 +18,7 @@ from ...limits import Limits
 from ...planning import PlanningProblem
 from ...robot import JOINT_NAMES
 from . import model
+from .derivatives import assemble, node_selection, quadrature
 from .layout import Layout, Nlp
 
 REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
@@ -188,7 +189,7 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     node, rows = _node_function(ca, problem, d, dy, energy, P)
     n_Y, n_U = order * dy * (N + 1), dy * N
     nw = n_Y + n_U + (1 if free_time else 0) + nz * (N + 1)
-    sel, n_eval = _node_selection(ca, order, dy, nz, N, n_Y, n_U + (1 if free_time else 0))
+    sel, n_eval = node_selection(ca, order, dy, nz, N, n_Y, n_U + (1 if free_time else 0))
     rest = _rest(ca, P, objective, order, dy, N, d, nw, n_Y, n_U)
     MX = ca.MX
     w, p = MX.sym("w", nw), MX.sym("p", P.size)
@@ -198,7 +199,7 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     dyn, f_rest = rest(w, p)
     T = w[n_Y + n_U] if free_time else P.get(p, "T")
     h = T / N
-    wq = _quadrature(order, N)  # copper loss ∫ Σ τ² dt ≈ h Σ wq τ²
+    wq = quadrature(order, N)  # copper loss ∫ Σ τ² dt ≈ h Σ wq τ²
     copper = h * ca.mtimes(tau2, ca.DM(wq))
     f = f_rest + (copper / P.get(p, "E_ref") if energy else 0)
     g = ca.vertcat(dyn, ca.vec(R))
@@ -218,7 +219,7 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
         n_rows=len(rows.exprs),
     )
     c_f = h / P.get(p, "E_ref") * ca.DM(wq).T if energy else None  # (1, n_eval): ∂f/∂τ²_e
-    nlp.derivatives = _derivatives(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
+    nlp.derivatives = assemble(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
     if objective == "min_jerk" and order == 3:
         nlp.g_fn = ca.Function("g", [w, p], [g, f])
         v = ca.SX.sym("v", node.size1_in(0))
@@ -251,45 +252,6 @@ def _node_function(
 def _tau2_function(ca: Any, node: Any) -> Any:
     v, p = ca.SX.sym("v", node.size1_in(0)), ca.SX.sym("p", node.size1_in(1))
     return ca.Function("tau2", [v, p], [node(v, p)[1]])
-
-
-def _node_selection(
-    ca: Any, order: int, dy: int, nz: int, N: int, n_Y: int, n_UT: int
-) -> tuple[Any, int]:
-    """The sparse 0/1 matrix ``(n_v · n_eval, nw)`` that stacks each evaluation's node
-    variables v = (y, ẏ, ÿ, u, z) from w (an empty row: an input the evaluation holds at 0),
-    and n_eval. Jerk controls: one evaluation per node (the last node takes the last
-    interval's jerk). Acceleration controls: each interval at its start and at its end, ÿ its
-    acceleration."""
-    o = order * dy
-    U0, Z0 = n_Y, n_Y + n_UT
-    cols: list[list[int]] = []  # per evaluation: w index per entry of v (−1: zero)
-    if order == 3:
-        for k in range(N + 1):
-            z = [Z0 + k * nz + i for i in range(nz)] if nz else [-1]
-            u = [U0 + min(k, N - 1) * dy + i for i in range(dy)]
-            cols.append([k * o + i for i in range(3 * dy)] + u + z)
-    else:
-        for end in (0, 1):
-            for k in range(N):
-                acc = [U0 + k * dy + i for i in range(dy)]
-                state = [(k + end) * o + i for i in range(2 * dy)]
-                cols.append(state + acc + [-1] * (dy + max(nz, 1)))
-    idx = np.array(cols).ravel()  # row e·n_v + i → its w index
-    rows = np.flatnonzero(idx >= 0)
-    nw = n_Y + n_UT + nz * (N + 1)
-    sp = ca.Sparsity.triplet(len(idx), nw, rows.tolist(), idx[rows].tolist())
-    return ca.DM(sp, 1.0), len(cols)
-
-
-def _quadrature(order: int, N: int) -> np.ndarray:
-    """Weights of Σ τ² over the evaluations, (n_eval,): the trapezoid over the nodes, or each
-    interval's two ends."""
-    if order == 3:
-        wq = np.ones(N + 1)
-        wq[[0, -1]] = 0.5
-        return wq
-    return np.full(2 * N, 0.5)
 
 
 def _rest(
@@ -355,61 +317,3 @@ def _row_labels(
     if not len(labels) == len(rows.exprs) * n_eval:
         raise RuntimeError("optimal: the row labels do not match the rows")
     return ["dynamics"] * n_dyn + labels, lbg, ubg
-
-
-def _derivatives(
-    ca: Any, node: Any, rest: Any, sel: Any, sym: tuple[Any, ...], n_dyn: int
-) -> dict[str, Any]:
-    """The solver's ``grad_f``, ``jac_g`` and ``hess_lag`` functions, assembled from one node's
-    SX derivatives mapped over the evaluations and the (small) rest's own: the block-diagonal
-    node parts are carried to w by the selection matrix (Sᵀ D S)."""
-    w, p, V, f, g, c_f = sym
-    SX, MX = ca.SX, ca.MX
-    n_v, n_eval = V.shape
-    n_rows = node.size1_out(0)
-    v, pv = SX.sym("v", n_v), SX.sym("p", p.numel())
-    rows_v, tau2_v = node(v, pv)
-    mu, c = SX.sym("mu", n_rows), SX.sym("c")
-    # values and derivatives from one pass over each node (no second evaluation of its IK)
-    node_jac = ca.Function("node_jac", [v, pv], [rows_v, ca.jacobian(rows_v, v)])
-    node_grad = ca.Function("node_grad", [v, pv], [tau2_v, ca.gradient(tau2_v, v)])
-    lagrangian = ca.dot(mu, rows_v) + (c * tau2_v if c_f is not None else 0)
-    node_hess = ca.Function("node_hess", [v, pv, mu, c], [ca.hessian(lagrangian, v)[0]])
-    ws, ps = SX.sym("w", w.numel()), SX.sym("p", p.numel())
-    dyn_s, f_s = rest(ws, ps)
-    sf, lam_d = SX.sym("sigma"), SX.sym("lam_dyn", n_dyn)
-    rest_jac = ca.Function("rest_jac", [ws, ps], [ca.jacobian(dyn_s, ws)])
-    rest_grad = ca.Function("rest_grad", [ws, ps], [ca.gradient(f_s, ws)])
-    rest_hess = ca.Function(
-        "rest_hess", [ws, ps, sf, lam_d], [ca.hessian(sf * f_s + ca.dot(lam_d, dyn_s), ws)[0]]
-    )
-    S = sel
-
-    def blocks(M: Any) -> Any:  # (r, n_v · n_eval) → block diagonal (r · n_eval, n_v · n_eval)
-        return ca.diagcat(*ca.horzsplit(M, M.shape[1] // n_eval))
-
-    dyn, f_rest = rest(w, p)
-    grad = rest_grad(w, p)
-    if c_f is not None:
-        tau2, G = node_grad.map(n_eval)(V, p)  # (1, n_eval), (n_v, n_eval)
-        f = f_rest + ca.mtimes(c_f, tau2.T)
-        grad = grad + ca.mtimes(S.T, ca.vec(G * ca.repmat(c_f, n_v, 1)))
-    R, J = node_jac.map(n_eval)(V, p)
-    g = ca.vertcat(dyn, ca.vec(R))
-    jac = ca.vertcat(rest_jac(w, p), ca.mtimes(blocks(J), S))
-    lam_f, lam_g = MX.sym("lam_f"), MX.sym("lam_g", g.numel())
-    mu_all = ca.reshape(lam_g[n_dyn:], n_rows, n_eval)
-    c_all = lam_f * c_f if c_f is not None else MX.zeros(1, n_eval)
-    D = blocks(node_hess.map(n_eval)(V, p, mu_all, c_all))
-    H = rest_hess(w, p, lam_f, lam_g[:n_dyn]) + ca.mtimes(S.T, ca.mtimes(D, S))
-    return {
-        "grad_f": ca.Function("nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        "hess_lag": ca.Function(
-            "nlp_hess_l",
-            [w, p, lam_f, lam_g],
-            [ca.triu(H)],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
-    }
