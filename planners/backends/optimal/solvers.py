@@ -172,13 +172,16 @@ def _fatrop(ca: Any, nlp: Nlp) -> _Reordered:
 
 
 def _deadline_callback(ca: Any, nx: int, ng: int, npar: int) -> Any:
-    """An iteration callback that asks the solver to stop once ``deadline`` has passed (the
-    request's budget: ``max_cpu_time`` is fixed when the solver is built)."""
+    """An iteration callback that asks the solver to stop when its next iteration would end past
+    ``deadline`` (the request's budget: ``max_cpu_time`` is fixed when the solver is built): the
+    next is taken to last as long as the one just done (the first: the solver's set-up), so a
+    solve ends about at the deadline, not one iteration after it."""
 
     class Deadline(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
             self.deadline = math.inf
+            self.last = 0.0  # when the previous iteration ended (or the solve began)
             self.construct("deadline", {})
 
         def get_n_in(self) -> int:
@@ -206,7 +209,9 @@ def _deadline_callback(ca: Any, nx: int, ng: int, npar: int) -> Any:
             return ca.Sparsity(0, 0)
 
         def eval(self, arg: Any) -> list[int]:
-            return [1 if time.perf_counter() > self.deadline else 0]
+            now = time.perf_counter()
+            step, self.last = now - self.last, now
+            return [1 if now + step > self.deadline else 0]
 
     return Deadline()
 
@@ -217,7 +222,7 @@ def run_nlp_solver(
     """One solve: (w, objective, status, iterations, seconds, λ_x, λ_g)."""
     with LOCK:
         t0 = time.perf_counter()
-        nlp.stop.deadline = deadline  # the solver stops at its next iteration past it
+        nlp.stop.deadline, nlp.stop.last = deadline, t0  # it stops before passing it
         solver = nlp.warm_solver if "lam_g0" in args and nlp.warm_solver else nlp.solver
         sol = solver(**args)
         stats = solver.stats()
