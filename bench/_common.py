@@ -14,10 +14,19 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 RESULTS = Path(__file__).parent / "results"
+# smoke mode (HEXAPOSE_BENCH_SMOKE=1, as the test suite runs every script): one repeat of each
+# timing, the small sizes a script gives for it, results under results/smoke/ (not the figures)
+SMOKE = os.environ.get("HEXAPOSE_BENCH_SMOKE") == "1"
+
+
+def sized(full: Any, smoke: Any) -> Any:
+    """``full``, or ``smoke`` in smoke mode."""
+    return smoke if SMOKE else full
 
 
 def best_of(fn: Callable[[], Any], repeats: int = 5) -> float:
     """Best wall time of ``repeats`` calls, seconds (after one warm-up call)."""
+    repeats = sized(repeats, 1)
     fn()
     best = float("inf")
     for _ in range(repeats):
@@ -29,6 +38,7 @@ def best_of(fn: Callable[[], Any], repeats: int = 5) -> float:
 
 def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, float, list[float]]:
     """(best, median, all) wall times of ``repeats`` calls, seconds, after one warm-up call."""
+    repeats = sized(repeats, 1)
     fn()
     ts = []
     for _ in range(repeats):
@@ -50,9 +60,15 @@ def report(name: str, rows: list[dict[str, Any]]) -> Path:
     print("  ".join(k.ljust(w) for k, w in zip(keys, widths, strict=True)))
     for r in rows:
         print("  ".join(_fmt(r.get(k, "")).ljust(w) for k, w in zip(keys, widths, strict=True)))
-    RESULTS.mkdir(exist_ok=True)
-    out = RESULTS / f"{name}.json"
-    meta = {"python": platform.python_version(), "machine": platform.machine(), "cpus": 1}
+    where = RESULTS / "smoke" if SMOKE else RESULTS
+    where.mkdir(parents=True, exist_ok=True)
+    out = where / f"{name}.json"
+    meta = {
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "cpus": 1,
+        "smoke": SMOKE,
+    }
     out.write_text(json.dumps({"bench": name, "meta": meta, "rows": rows}, indent=2))
     print(f"wrote {out}")
     return out

@@ -64,7 +64,7 @@ def main() -> None:
         big = json.dumps({"goal": GOAL, "options": {"min_duration": 2.0, "dt": 0.0002}}).encode()
         socks = [raw_post(port, big) for _ in range(24)]
         peak, t0 = base, time.monotonic()
-        while time.monotonic() - t0 < 15:
+        while time.monotonic() - t0 < _common.sized(15, 1):
             peak = max(peak, rss_mb({proc.pid} | descendants(proc.pid)))
             time.sleep(0.2)
         refused = sum(

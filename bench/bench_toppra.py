@@ -51,7 +51,7 @@ def main() -> None:
     rows = []
     backend = get_backend("toppra")
     T_quintic = plan(PlanningProblem.create(robot, goal)).details["T"]
-    for n in (100, 200, 400):
+    for n in _common.sized((100, 200, 400), (100,)):
         pr = PlanningProblem.create(robot, goal, gridpoints=n, dt=0.001)
         b_best, _, _ = _common.timed(lambda pr=pr, n=n: bare(pr, n), 20)
         s_best, s_med, _ = _common.timed(

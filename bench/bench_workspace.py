@@ -19,7 +19,7 @@ def main() -> None:
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
     rows = []
-    for n, repeats in ((41, 15), (101, 3)):
+    for n, repeats in _common.sized(((41, 15), (101, 3)), ((11, 1),)):
         a = np.radians(np.linspace(-20.0, 20.0, n))
         grid = GridSpec(a, a, a)
         t = _common.best_of(lambda grid=grid: map_workspace(robot, stance, grid), repeats)

@@ -82,6 +82,14 @@ def test_the_assembled_derivatives_are_casadis_of_the_whole_problem(case) -> Non
         scale = np.abs(hess_ref).max()
         np.testing.assert_allclose(hess, hess_ref, rtol=1e-9, atol=1e-12 * scale)
         assert np.abs(hess_ref).max() > 0 and np.abs(np.triu(hess_ref, 1)).max() > 0
+        # CasADi's SQP takes the full Hessian and f, ∇f, g, ∂g/∂w from one function
+        full = np.array(d["sqp"]["hess_lag"](w, p, lf, lg))
+        np.testing.assert_allclose(full, hess + np.triu(hess, 1).T, rtol=1e-12, atol=0)
+        f_s, grad_s, g_s, jac_s = (np.array(a) for a in d["sqp"]["jac_fg"](w, p))
+        np.testing.assert_allclose(grad_s.ravel(), grad, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(jac_s, jac, rtol=1e-12, atol=0)
+        assert f_s.item() == float(d["grad_f"](w, p)[0])
+        np.testing.assert_array_equal(g_s, np.array(d["jac_g"](w, p)[0]))
         # the values the functions return with their derivatives are the problem's own
         f_g = ca.Function("fg", [x, pp], [f, g])(w, p)
         assert float(d["grad_f"](w, p)[0]) == pytest.approx(float(f_g[0]), rel=1e-12)
@@ -172,3 +180,20 @@ def test_each_evaluation_reads_its_own_node_variables(case) -> None:
 def _problem(case: str) -> PlanningProblem:
     objective, extra = CASES[case]
     return PlanningProblem.create(PHX, G, objective=objective, nodes=N, **extra)
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "ipopt_exact", "sqpmethod", "fatrop"])
+def test_every_solver_is_built_from_the_nlp_and_agrees_with_ipopt(solver) -> None:
+    """Each ``options.solver`` builds over the NLP (its own derivative functions, or fatrop's
+    expanded stage-wise problem) and finds the same min_jerk plan as Ipopt's exact Hessian."""
+    from planners.planning import plan, verification_grid
+
+    def joints(name: str):
+        pr = PlanningProblem.create(PHX, G, objective="min_jerk", nodes=10, solver=name)
+        res = plan(pr, "optimal")
+        assert res.ok, (name, res.status, res.message)
+        assert res.details["round_log"][0]["solver"] == ("ipopt" if "ipopt" in name else name)
+        return res.motion(verification_grid(res.duration)).q
+
+    ref = joints("ipopt_exact")
+    np.testing.assert_allclose(joints(solver), ref, atol=1e-6)

@@ -94,14 +94,23 @@ def assemble(
     c_all = lam_f * c_f if c_f is not None else MX.zeros(1, n_eval)
     D = blocks(node_hess.map(n_eval)(V, p, mu_all, c_all))
     H = rest_hess(w, p, lam_f, lam_g[:n_dyn]) + ca.mtimes(S.T, ca.mtimes(D, S))
-    return {
+    lag_in = ["x", "p", "lam_f", "lam_g"]
+    return {  # Ipopt's (an upper triangle), then CasADi's SQP's (jac_fg, a full Hessian)
         "grad_f": ca.Function("nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"]),
         "jac_g": ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(
-            "nlp_hess_l",
-            [w, p, lam_f, lam_g],
-            [ca.triu(H)],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
+            "nlp_hess_l", [w, p, lam_f, lam_g], [ca.triu(H)], lag_in, ["triu_hess_gamma_x_x"]
         ),
+        "sqp": {
+            "jac_fg": ca.Function(
+                "nlp_jac_fg",
+                [w, p],
+                [f, grad, g, jac],
+                ["x", "p"],
+                ["f", "grad_f_x", "g", "jac_g_x"],
+            ),
+            "hess_lag": ca.Function(
+                "nlp_hess_l", [w, p, lam_f, lam_g], [H], lag_in, ["hess_gamma_x_x"]
+            ),
+        },
     }

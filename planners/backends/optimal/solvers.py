@@ -56,7 +56,9 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
     x, g, p = nlp.problem["x"], nlp.problem["g"], nlp.problem["p"]
     nlp.stop = _deadline_callback(ca, x.numel(), g.numel(), p.numel())
     # the NLP's own derivative functions (per node, mapped): nothing is expanded or derived here
-    own = {**nlp.derivatives, "expand": False, "calc_lam_p": False}
+    derivatives = dict(nlp.derivatives)
+    sqp = derivatives.pop("sqp", {})
+    own = {**derivatives, "expand": False, "calc_lam_p": False}
     ipopt = {
         **own,
         "ipopt.print_level": 0,
@@ -78,7 +80,9 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
         nlp.warm_solver = ca.nlpsol("optimal_warm", "ipopt", nlp.problem, {**ipopt, **WARM})
     elif solver == "sqpmethod":
         opts = {
-            **own,
+            **sqp,
+            "expand": False,
+            "calc_lam_p": False,
             "print_time": False,
             "error_on_fail": False,
             "qpsol": "qrqp",
@@ -161,13 +165,13 @@ def _fatrop(ca: Any, nlp: Nlp) -> _Reordered:
         "fatrop": {"print_level": 0, "tol": 1e-8},
         "iteration_callback": nlp.stop,
     }
-    x = nlp.problem["x"]
-    problem = {
-        "x": x[perm.tolist()],
-        "p": nlp.problem["p"],
-        "f": nlp.problem["f"],
-        "g": g[gperm.tolist()],
-    }
+    x, p = nlp.problem["x"], nlp.problem["p"]
+    fg = ca.Function("fg", [x, p], [nlp.problem["f"], g])
+    xs = ca.MX.sym("x", x.numel())  # x in stage order: x = xs[inverse]
+    inverse = np.empty(len(perm), dtype=int)
+    inverse[perm] = np.arange(len(perm))
+    f_s, g_s = fg(xs[inverse.tolist()], p)
+    problem = {"x": xs, "p": p, "f": f_s, "g": g_s[gperm.tolist()]}
     return _Reordered(ca.nlpsol("optimal", "fatrop", problem, opts), perm, gperm)
 
 
