@@ -40,13 +40,7 @@ def test_a_fresh_servers_first_request_of_each_objective_is_ok_within_the_defaul
         ({"objective": "min_time", "follow_path": True}, None),
         ({"objective": "min_energy"}, [0.0, 0.0, 0.01]),  # with translation: the d = 6 NLP
     ]
-    with live_server() as url:
-        m0 = httpx.get(url + "/metrics").text
-        built = _metric(m0, "hexapose_nlp_cache_misses")
-        assert built == 8  # four objectives × (pose with, without translation)
-        assert _metric(m0, "hexapose_nlp_cache_bytes") <= _metric(
-            m0, "hexapose_nlp_cache_max_bytes"
-        )
+    with live_server() as url:  # the heavy worker's warm-up goes on behind /healthz
         for options, shift in cases:
             goal: dict = {"euler": GOAL}
             if shift is not None:
@@ -59,7 +53,11 @@ def test_a_fresh_servers_first_request_of_each_objective_is_ok_within_the_defaul
             assert out["report"]["feasible"] is True
             assert out["details"]["cache"] == "hit", options  # built at start, not now
         m1 = httpx.get(url + "/metrics").text
-        assert _metric(m1, "hexapose_nlp_cache_misses") == built  # nothing built since
+        # four objectives × (pose with, without translation), all built at the start
+        assert _metric(m1, "hexapose_nlp_cache_misses") == 8
+        assert _metric(m1, "hexapose_nlp_cache_bytes") <= _metric(
+            m1, "hexapose_nlp_cache_max_bytes"
+        )
         assert _metric(m1, "hexapose_nlp_cache_hits") >= len(cases)
         assert _metric(m1, "hexapose_nlp_cache_evictions") == 0
 
