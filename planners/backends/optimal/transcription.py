@@ -176,9 +176,9 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     .attach`). Variables w: vec Y (order·dy × N+1), vec U (dy × N), [T], [vec Z (nz × N+1)].
 
     The node rows are one small SX function mapped over the nodes, and so are their first and
-    second derivatives (:func:`_derivatives`): CasADi differentiates one node, not N + 1 copies,
-    so the build time and memory do not grow with N, and the solver evaluates the same SX code
-    per node that a fully expanded graph would."""
+    second derivatives (:func:`.derivatives.assemble`): CasADi differentiates one node, not N + 1
+    copies, so the build time and memory do not grow with N, and the solver evaluates the same SX
+    code per node that a fully expanded graph would."""
     ca = casadi()
     m = problem.stance.n
     energy = objective == "min_energy"
