@@ -37,12 +37,14 @@ from ..kit import (
     violation_message,
 )
 from .path import (
+    X_REF_CEILING,
     X_REF_FLOOR,
     JointPath,
     Profile,
     constraints,
     joint_path,
     load_toppra,
+    path_scale,
     velocity_bounds,
 )
 
@@ -70,7 +72,16 @@ class _Search:
     sd0: float  # the start's path speed
     scale: dict[str, float] = field(default_factory=dict)
     rounds: list[dict[str, Any]] = field(default_factory=list)
-    data: Any = None  # toppra's problem data of the last round
+    data: Any = None  # toppra's problem data of the last round (its path coordinate s = k σ)
+
+    @property
+    def k(self) -> float:
+        """toppra's path coordinate is s = k σ (:func:`.path.path_scale`)."""
+        return path_scale(self.d1, self.problem.limits.acceleration)
+
+    def x_ref_clipped(self, x_ref: np.ndarray) -> np.ndarray:
+        """ṡ² where the torque-speed line is linearised, in σ, kept within toppra's range in s."""
+        return np.clip(x_ref, X_REF_FLOOR / self.k**2, X_REF_CEILING / self.k**2)
 
 
 class ToppraBackend:
@@ -142,7 +153,7 @@ def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Profil
         x_ref = np.min(
             np.where(np.abs(search.d1) > 0, (v_rest / np.abs(search.d1)) ** 2, np.inf), axis=1
         )
-    x_ref = np.clip(x_ref, X_REF_FLOOR, 1e6)
+    x_ref = search.x_ref_clipped(x_ref)
     best: Profile | None = None
     rounds = search.rounds
     while len(rounds) < MAX_ROUNDS:
@@ -165,7 +176,7 @@ def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Profil
             best = profile
         if used.get("torque_speed", 0.0) < 0.99 or gain <= 1e-4 * profile.duration:
             break  # the line is not what binds, or re-linearising no longer gains
-        x_ref = np.clip(profile.sd**2, X_REF_FLOOR, 1e6)  # re-linearise where it now runs
+        x_ref = search.x_ref_clipped(profile.sd**2)  # re-linearise where it now runs
     if best is None:
         why = f"a limit was still exceeded after {MAX_ROUNDS} tightening rounds"
         return BackendOutput(Status.SOLVER_FAILED, None, why, {**details, "rounds": rounds})
@@ -176,15 +187,17 @@ def _one_round(
     toppra: Any, search: _Search, x_ref: np.ndarray, details: dict[str, Any]
 ) -> Profile | BackendOutput:
     """One TOPP-RA solve at the current scales: the profile (at least MIN_T long), or why not."""
-    lim, jp, grid, rounds = search.problem.limits, search.jp, search.grid, search.rounds
+    lim, rounds = search.problem.limits, search.rounds
+    k = search.k  # toppra works in s = k σ
+    jp, grid = search.jp.scaled(k), search.grid * k
     try:
         instance = toppra.algorithm.TOPPRA(
-            constraints(toppra, jp, lim, grid, search.tau, search.scale, x_ref),
+            constraints(toppra, jp, lim, grid, search.tau, search.scale, x_ref * k**2),
             jp,
             gridpoints=grid,
             solver_wrapper="seidel",
         )
-        _, sd_vec, _ = instance.compute_parameterization(search.sd0, 0.0)  # sdd, sd, v
+        _, sd_vec, _ = instance.compute_parameterization(search.sd0 * k, 0.0)  # sdd, ṡ, v
     except (TypeError, ValueError, ArithmeticError, RuntimeError) as e:
         # toppra signals some failures with `raise "string"` (a TypeError)
         return BackendOutput(
@@ -200,7 +213,7 @@ def _one_round(
         )
         info = {**details, "rounds": rounds, "return_code": code}
         return BackendOutput(Status.INFEASIBLE, None, f"toppra: {why} ({code})", info)
-    profile = Profile.of(grid, np.asarray(sd_vec, dtype=float))
+    profile = Profile.of(search.grid, np.asarray(sd_vec, dtype=float) / k)  # σ̇ = ṡ / k
     if profile.duration < MIN_T:
         profile = profile.scaled(MIN_T / profile.duration)
     return profile
@@ -219,7 +232,7 @@ def _finish(
         round_log=search.rounds,
         scale=search.scale,
         T_optimal=T_opt,
-        phase_plane=_phase_plane(search.grid, search.data, profile, search.d1, v),
+        phase_plane=_phase_plane(search, profile, v),
     )
     if opt.duration is not None:
         if opt.duration < T_opt * (1.0 - 1e-9):
@@ -302,16 +315,20 @@ def _torque_at_rest(
     return msg, info
 
 
-def _phase_plane(
-    grid: np.ndarray, data: Any, profile: Profile, d1: np.ndarray, v_grid: np.ndarray
-) -> dict[str, Any]:
+def _phase_plane(search: _Search, profile: Profile, v_grid: np.ndarray) -> dict[str, Any]:
     """σ grid; the maximum velocity curve of the velocity and torque-speed limits,
     min_j v_j(σ) / |q'_j(σ)|; the controllable set's upper bound from toppra (what the end at
-    rest and the acceleration limits allow); and the chosen ṡ(σ)."""
+    rest and the acceleration limits allow; toppra's ṡ² in its own s, back in σ); and the
+    chosen σ̇(σ)."""
+    grid, d1 = search.grid, search.d1
     with np.errstate(divide="ignore"):
         mvc = np.min(np.where(np.abs(d1) > 0, v_grid / np.abs(d1), np.inf), axis=1)
-    K = getattr(data, "K", None)
-    ctrl = np.sqrt(np.maximum(K[:, 1], 0.0)) if K is not None else np.full(len(grid), np.nan)
+    K = getattr(search.data, "K", None)
+    ctrl = (
+        np.sqrt(np.maximum(K[:, 1], 0.0)) / search.k
+        if K is not None
+        else np.full(len(grid), np.nan)
+    )
     return {
         "sigma": grid.tolist(),
         "sd_max": [v if math.isfinite(v) else None for v in mvc.tolist()],

@@ -4,6 +4,7 @@ gridpoint profile toppra returns (:class:`Profile`), evaluated in closed form.""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -15,7 +16,8 @@ from ...paths import PosturePath
 from ...planning import PlanningProblem
 from ..kit import INF, path_derivatives
 
-X_REF_FLOOR = 1e-8  # (1/s²) the smallest ṡ² the torque-speed line is linearised at
+X_REF_FLOOR = 1e-8  # (1/s²) the smallest ṡ² the torque-speed line is linearised at, in s
+X_REF_CEILING = 1e6  # … and the largest
 
 
 def load_toppra() -> Any:
@@ -26,18 +28,38 @@ def load_toppra() -> Any:
     return toppra
 
 
-class JointPath:
-    """The exact joint path of the support legs, σ ∈ [0, 1] → ``(dof,)`` (dof = 3 m), as a
-    toppra geometric path (:func:`joint_path` makes it a subclass of toppra's
-    ``AbstractGeometricPath``). Evaluations are cached per σ array: toppra asks for orders 0, 1
-    and 2 at the same gridpoints."""
+class _Evaluations:
+    """The last path evaluation, ``(q, q', q'', τ0, τ_s̈, τ_ṡ²)`` at one σ array: toppra asks for
+    orders 0, 1 and 2 at the same gridpoints. Shared by a path and its scaled views."""
 
-    def __init__(self, problem: PlanningProblem, path: PosturePath) -> None:
-        self.problem, self.path = problem, path
+    def __init__(self) -> None:
+        self.key: np.ndarray | None = None
+        self.val: tuple[np.ndarray, ...] = ()
+
+
+class JointPath:
+    """The exact joint path of the support legs, s ∈ [0, scale] → ``(dof,)`` (dof = 3 m) with
+    σ = s / scale, as a toppra geometric path (:func:`joint_path` makes it a subclass of
+    toppra's ``AbstractGeometricPath``); scale 1 is σ itself. toppra is given a view scaled so
+    that the ṡ² it works with is about 1 (:func:`path_scale`): for a tiny motion in σ, ṡ² would
+    be ~1e13 and its LPs fail. Derivatives and torque terms are by s."""
+
+    def __init__(
+        self,
+        problem: PlanningProblem,
+        path: PosturePath,
+        scale: float = 1.0,
+        evaluations: _Evaluations | None = None,
+    ) -> None:
+        self.problem, self.path, self.scale = problem, path, scale
         self.m = problem.stance.n
-        self._key: np.ndarray | None = None
-        self._val: tuple[np.ndarray, ...] = ()
+        self._cache = evaluations if evaluations is not None else _Evaluations()
         self.tau: np.ndarray | None = None
+
+    def scaled(self, scale: float) -> JointPath:
+        """The same path over s ∈ [0, scale] (a power of two: s / scale is then exactly the σ
+        of the unscaled path, so the two share their evaluations)."""
+        return type(self)(self.problem, self.path, scale, self._cache)
 
     def evaluate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q, q', q'', τ0) at ``s (k,)``, each ``(k, dof)`` (τ0: torques at rest)."""
@@ -50,16 +72,21 @@ class JointPath:
         return tau0, tau_a, tau_b
 
     def _evaluate(self, s: np.ndarray) -> tuple[np.ndarray, ...]:
-        if self._key is None or self._key.shape != s.shape or not np.array_equal(self._key, s):
-            pd = path_derivatives(self.problem, self.path, s)
+        sigma, c = s / self.scale, self._cache
+        if c.key is None or c.key.shape != sigma.shape or not np.array_equal(c.key, sigma):
+            pd = path_derivatives(self.problem, self.path, sigma)
             if pd.q is None or pd.tau_sdd is None or pd.tau_sd2 is None:
                 raise RuntimeError("path_derivatives gave no joint path or torque terms")
-            k = len(s)
-            self._key = s.copy()
-            self._val = tuple(
+            k = len(sigma)
+            c.key = sigma.copy()
+            c.val = tuple(
                 a.reshape(k, -1) for a in (pd.q, pd.d1, pd.d2, pd.tau, pd.tau_sdd, pd.tau_sd2)
             )
-        return self._val
+        if self.scale == 1.0:
+            return c.val
+        q, d1, d2, tau, tau_a, tau_b = c.val
+        k1, k2 = 1.0 / self.scale, 1.0 / self.scale**2  # d/ds = (1 / scale) d/dσ
+        return q, d1 * k1, d2 * k2, tau, tau_a * k1, tau_b * k2
 
     def __call__(self, path_positions: Any, order: int = 0) -> np.ndarray:
         s = np.asarray(path_positions, dtype=float)
@@ -72,7 +99,19 @@ class JointPath:
 
     @property
     def path_interval(self) -> np.ndarray:
-        return np.array([0.0, 1.0])
+        return np.array([0.0, self.scale])
+
+
+def path_scale(d1: np.ndarray, accel: np.ndarray) -> float:
+    """The power of two nearest √(D / a) for D the largest |dq/dσ| ``d1 (k, dof)`` and a the
+    largest acceleration limit ``accel (3,)`` (1 where either is not a positive number): in
+    s = σ × this, the ṡ² that the acceleration limits allow over the path is about 1, whatever
+    the motion's size (a 1e-6 rad motion has ṡ² ~ 1e13 in σ)."""
+    peak = float(np.max(np.abs(d1))) if d1.size else 0.0
+    a = float(np.max(accel)) if np.size(accel) else 0.0
+    if not (peak > 0.0 and math.isfinite(peak) and a > 0.0 and math.isfinite(a)):
+        return 1.0
+    return float(2.0 ** round(0.5 * math.log2(peak / a)))
 
 
 @cache
