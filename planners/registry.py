@@ -50,6 +50,7 @@ _REGISTRY: dict[str, str | Factory] = {
     "toppra": "planners.backends.toppra:ToppraBackend",
     "ruckig": "planners.backends.ruckig:RuckigBackend",
     "optimal": "planners.backends.optimal:OptimalBackend",
+    "auto": "planners.backends.auto:AutoBackend",
     "step": "planners.backends.baselines:StepBackend",
     "linear": "planners.backends.baselines:LinearBackend",
 }
