@@ -1,0 +1,80 @@
+"""A fresh service's first answers: ``hexapose serve`` started anew, then the time from its start
+to its first answered plan, and each objective's first ``optimal`` request (every cache cold).
+
+Run: ``python bench/bench_start.py [--starts 3]``. Per start: seconds from the process's start
+to ``/healthz`` answering, to the first quintic plan answered (sent as soon as the port
+accepts), and then the latency and status of the first request of each ``optimal`` objective
+(default budget). Target (issue #22): first plan under 3 s; issue #20: every first ``optimal``
+request ``ok`` within the default budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import _common
+import httpx
+
+GOAL = {"euler": [0.05, 0.1, -0.12]}
+OBJECTIVES = [
+    ("min_jerk", {"objective": "min_jerk"}),
+    ("min_energy", {"objective": "min_energy"}),
+    ("min_time", {"objective": "min_time"}),
+    ("min_time path", {"objective": "min_time", "follow_path": True}),
+]
+
+
+def _port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def one_start() -> dict[str, float | str]:
+    port = _port()
+    url = f"http://127.0.0.1:{port}"
+    t0 = time.monotonic()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
+        env={**os.environ, "HEXAPOSE_PORT": str(port)},
+    )
+    row: dict[str, float | str] = {}
+    try:
+        while True:
+            try:
+                r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"}, timeout=30)
+                break
+            except httpx.TransportError:
+                if proc.poll() is not None or time.monotonic() - t0 > 60:
+                    raise RuntimeError("the service did not start") from None
+                time.sleep(0.02)
+        row["first plan s"] = time.monotonic() - t0
+        row["first plan"] = r.json()["status"]
+        for name, options in OBJECTIVES:
+            body = {"goal": GOAL, "backend": "optimal", "options": options, "output": "none"}
+            t1 = time.monotonic()
+            r = httpx.post(url + "/v1/plan", json=body, timeout=60)
+            row[f"{name} s"] = time.monotonic() - t1
+            row[name] = r.json().get("status", str(r.status_code))
+    finally:
+        proc.terminate()
+        proc.wait(20)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--starts", type=int, default=3)
+    args = ap.parse_args()
+    rows = [{"start": k + 1, **one_start()} for k in range(_common.sized(args.starts, 1))]
+    _common.report("start", rows)
+    print("targets: first plan < 3 s (issue #22); every first optimal request ok (issue #20)")
+
+
+if __name__ == "__main__":
+    main()
