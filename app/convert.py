@@ -183,8 +183,8 @@ def build_problem(req: m.PlanRequest, settings: Settings, spent: float = 0.0) ->
     sample_output = req.output != "none"
     stance = build_stance(robot, req.stance)
     cap = sample_cap(settings, req.output, 3 * stance.n)
-    if o.duration is not None and sample_output:
-        n = output_sample_count(o.duration, o.dt)
+    if o.duration is not None and sample_output and o.n_points is None:  # n_points: checked
+        n = output_sample_count(o.duration, o.dt)  # against the cap by PlanOptions
         if n > cap:
             raise sample_cap_error(SampleCapError(n, cap, o.duration, o.dt), settings)
     values = o.model_dump()
@@ -195,6 +195,7 @@ def build_problem(req: m.PlanRequest, settings: Settings, spent: float = 0.0) ->
             duration=o.duration,
             min_duration=o.min_duration,
             dt=o.dt,
+            n_points=o.n_points,
             budget_s=max(budget(o.budget_s, settings) - spent, 1e-6),
             max_samples=cap,
             sample_output=sample_output,

@@ -23,6 +23,14 @@ PLAN = {
         "tilt and lift, trajectory as columns at 20 ms",
         {"goal": {"euler": [0.0, 0.05, 0.0], "position": [0.0, 0.0, 0.1]}, "options": {"dt": 0.02}},
     ),
+    "n_points": _ex(
+        "exactly 50 samples for a controller, the last at T",
+        {"goal": {"euler": [0.05, 0.07, -0.1]}, "options": {"n_points": 50}},
+    ),
+    "auto": _ex(
+        "the auto portfolio: the first verified plan, every attempt in details",
+        {"goal": {"euler": [0.05, 0.07, -0.1]}, "backend": "auto", "output": "none"},
+    ),
     "infeasible": _ex(
         "too far: 200 with status infeasible and the cause", {"goal": {"euler": [0.0, 0.7, 0.0]}}
     ),

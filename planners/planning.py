@@ -135,17 +135,20 @@ def verification_grid(T: float, n_breaks: int = 0) -> np.ndarray:
     return np.linspace(0.0, T, min(n, VERIFY_MAX_INTERVALS) + 1)
 
 
-def output_sample_count(T: float, dt: float) -> int:
+def output_sample_count(T: float, dt: float, n_points: int | None = None) -> int:
     """Samples of :func:`output_grid` (both ends included), computed without allocating (any
     finite T; past 1e15 samples the count is capped there, far over every cap)."""
+    if n_points is not None:
+        return n_points
     if not T / dt < 1e15:
         return 10**15
     return max(1, math.ceil(T / dt - 1e-9)) + 1
 
 
-def output_grid(T: float, dt: float) -> np.ndarray:
-    """Uniform samples on [0, T] with period ≤ dt and both ends included."""
-    return np.linspace(0.0, T, output_sample_count(T, dt))
+def output_grid(T: float, dt: float, n_points: int | None = None) -> np.ndarray:
+    """Uniform samples on [0, T] with period ≤ dt (or ``n_points`` of them), both ends included:
+    strictly increasing for T > 0, the last exactly T."""
+    return np.linspace(0.0, T, output_sample_count(T, dt, n_points))
 
 
 @dataclass(frozen=True)
@@ -220,15 +223,16 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
         if not (math.isfinite(T) and T <= MAX_T):  # no duration a servo follows helps
             return _too_long(info.name, T, details, time.perf_counter() - t0)
         if opt.sample_output:  # decided before anything of that size exists
-            n_out = output_sample_count(T, opt.dt)
+            n_out = output_sample_count(T, opt.dt, opt.n_points)
             if n_out > opt.max_samples:
                 raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
         dense = out.motion(verification_grid(T, out.n_breaks))
         report = verify(problem.robot, problem.stance, dense, problem.limits)
         if opt.sample_output:
-            t_out = output_grid(T, opt.dt)
+            t_out = output_grid(T, opt.dt, opt.n_points)
             traj = out.motion(t_out)
             details["dt"] = float(t_out[1] - t_out[0]) if len(t_out) > 1 else 0.0
+            details["n_points"] = len(t_out)
         else:
             traj = dense
         details["verified_on"] = {

@@ -61,6 +61,8 @@ class PlanOptions:
         duration: a fixed transition time T (s); None asks for the minimal one.
         min_duration: a floor on the minimal T (s).
         dt: output sample period (s).
+        n_points: the output's number of samples instead (both ends included, ≥ 2): uniform on
+            [0, T], strictly increasing, the last exactly at T; None samples at ``dt``.
         budget_s: compute budget (s); past it the result is ``budget_exceeded``.
         max_samples: cap on the output's samples (decided before sampling).
         sample_output: False: no output samples (the dense verified grid is returned).
@@ -73,6 +75,7 @@ class PlanOptions:
     duration: float | None = None
     min_duration: float = 0.0
     dt: float = 0.01
+    n_points: int | None = None
     budget_s: float = 10.0
     max_samples: int = 1_000_000
     sample_output: bool = True
@@ -87,6 +90,14 @@ class PlanOptions:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise FieldError(("options", name), f"must be a positive number, got {v!r}")
+        if self.n_points is not None and not (
+            isinstance(self.n_points, int) and 2 <= self.n_points <= self.max_samples
+        ):
+            raise FieldError(
+                ("options", "n_points"),
+                f"must be a whole number of samples from 2 to {self.max_samples}, "
+                f"got {self.n_points!r}",
+            )
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise FieldError(("options", "duration"), f"must be > 0 s, got {self.duration!r}")
         if not (math.isfinite(self.min_duration) and self.min_duration >= 0):

@@ -157,6 +157,7 @@ FLAGS: dict[tuple[str, ...], str] = {
     ("robot",): "--robot",
     ("stance",): "--support",
     ("options", "dt"): "--dt",
+    ("options", "n_points"): "--n-points",
     ("options", "duration"): "--duration",
     ("options", "path"): "--path",
     ("options", "budget_s"): "--budget",

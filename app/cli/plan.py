@@ -135,6 +135,10 @@ def plan_cmd(
     path: Annotated[str, typer.Option(help="euler or geodesic")] = "euler",
     duration: Annotated[float | None, typer.Option(help="fixed T, seconds")] = None,
     dt: Annotated[float, typer.Option(help="output sample period, seconds")] = 0.01,
+    n_points: Annotated[
+        int | None,
+        typer.Option(help="output samples instead of --dt (both ends included, the last at T)"),
+    ] = None,
     support: SupportOpt = None,
     budget: BudgetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the API's JSON response")] = False,
@@ -170,7 +174,8 @@ def plan_cmd(
     shared = {
         "path": path,
         "duration": duration,
-        "dt": dt,
+        "dt": dt if n_points is None else None,  # one or the other
+        "n_points": n_points,
         "budget_s": budget,
         **backend_values(backend_options),
     }

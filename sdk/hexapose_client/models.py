@@ -92,7 +92,22 @@ class PlanOptionsBase(_Model):
     duration: PositiveSeconds | None = Field(None, description="fixed T (s); null = minimal")
     min_duration: float = Field(0.0, ge=0, le=3600)
     dt: float = Field(0.01, ge=1e-4, le=1.0, description="output sample period (s)")
+    n_points: int | None = Field(
+        None,
+        ge=2,
+        le=1_000_000,
+        description="output samples instead of dt: uniform on [0, T], both ends included, "
+        "strictly increasing, the last exactly at T",
+    )
     budget_s: float | None = Field(None, gt=0, description="compute budget; default from server")
+
+    @model_validator(mode="after")
+    def _dt_or_n_points(self) -> PlanOptionsBase:
+        # n_points replaces dt; a dt other than its default beside it is a contradiction
+        default = type(self).model_fields["dt"].default
+        if self.n_points is not None and self.dt != default:
+            raise ValueError("give options.dt or options.n_points, not both")
+        return self
 
 
 class PlanOptions(PlanOptionsBase):
