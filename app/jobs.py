@@ -29,6 +29,7 @@ class JobResult:
     errors: list[dict[str, Any]] | None = None
     labels: dict[str, str] = field(default_factory=dict)  # for metrics
     cache: dict[str, int] = field(default_factory=dict)  # the worker's NLP cache, for metrics
+    timings: dict[str, float] = field(default_factory=dict)  # s by stage: Server-Timing
 
 
 Job = Callable[[str, Settings, float], JobResult]
@@ -55,8 +56,8 @@ def cache_stats() -> dict[str, int]:
 
 def _plan(req_json: str, settings: Settings, spent: float) -> JobResult:
     req = m.PlanRequest.model_validate_json(req_json)
-    body, labels = service.plan_body(req, settings, spent)
-    return JobResult(body, labels=labels)
+    body, labels, timings = service.plan_body(req, settings, spent)
+    return JobResult(body, labels=labels, timings=timings)
 
 
 def _compare(req_json: str, settings: Settings, spent: float) -> JobResult:

@@ -162,6 +162,8 @@ class PlanResult:
     compute_time: float  # s, back-end plus verification
     motion: Motion | None = field(default=None, repr=False, compare=False)
     duration: float | None = None
+    # seconds by stage: "backend", "verification", "output" (sampling the answer)
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -196,21 +198,11 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
     """Plan with the named back-end and verify the result with the shared verifier."""
     impl = get_backend(backend)
     info = impl.info
-    if problem.options.path not in info.paths:
-        raise FieldError(
-            ("options", "path"),
-            f"backend {backend!r} supports paths {list(info.paths)}, not {problem.options.path!r}",
-        )
-    if not problem.start.at_rest and not info.moving_start:
-        movers = [b.name for b in list_backends() if b.moving_start]
-        raise FieldError(
-            ("start",),
-            f"backend {backend!r} needs a start at rest (start rates must be "
-            f"zero); back-ends that start moving: {', '.join(movers)}",
-        )
+    _check_fits(problem, info)
     opt = problem.options
     t0 = time.perf_counter()
     out = impl.solve(problem, t0 + opt.budget_s)
+    timings = {"backend": time.perf_counter() - t0, "verification": 0.0, "output": 0.0}
     report = None
     status = out.status
     message = out.message
@@ -226,8 +218,11 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             n_out = output_sample_count(T, opt.dt, opt.n_points)
             if n_out > opt.max_samples:
                 raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
+        t1 = time.perf_counter()
         dense = out.motion(verification_grid(T, out.n_breaks))
         report = verify(problem.robot, problem.stance, dense, problem.limits)
+        t2 = time.perf_counter()
+        timings["verification"] = t2 - t1
         if opt.sample_output:
             t_out = output_grid(T, opt.dt, opt.n_points)
             traj = out.motion(t_out)
@@ -235,13 +230,16 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
             details["n_points"] = len(t_out)
         else:
             traj = dense
+        timings["output"] = time.perf_counter() - t2
         details["verified_on"] = {
             "grid": "dense",
             "samples": dense.n,
             "period_s": dense.duration / (dense.n - 1),
         }
     elif traj is not None:
+        t1 = time.perf_counter()
         report = verify(problem.robot, problem.stance, traj, problem.limits)
+        timings["verification"] = time.perf_counter() - t1
         details["verified_on"] = {"grid": "output", "samples": traj.n}  # a baseline's samples
     if report is not None and status == Status.OK and not report.feasible:
         status = Status.INFEASIBLE
@@ -255,8 +253,34 @@ def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
     if status == Status.BUDGET_EXCEEDED:  # no half-checked trajectory leaves a spent budget
         traj = None
     return PlanResult(
-        info.name, status, message, traj, report, details, elapsed, out.motion, out.duration
+        info.name,
+        status,
+        message,
+        traj,
+        report,
+        details,
+        elapsed,
+        out.motion,
+        out.duration,
+        timings,
     )
+
+
+def _check_fits(problem: PlanningProblem, info: BackendInfo) -> None:
+    """A request a back-end cannot take (its path kind, a moving start) is refused, naming it."""
+    if problem.options.path not in info.paths:
+        raise FieldError(
+            ("options", "path"),
+            f"backend {info.name!r} supports paths {list(info.paths)}, "
+            f"not {problem.options.path!r}",
+        )
+    if not problem.start.at_rest and not info.moving_start:
+        movers = [b.name for b in list_backends() if b.moving_start]
+        raise FieldError(
+            ("start",),
+            f"backend {info.name!r} needs a start at rest (start rates must be "
+            f"zero); back-ends that start moving: {', '.join(movers)}",
+        )
 
 
 def _too_long(backend: str, T: float, details: dict[str, Any], elapsed: float) -> PlanResult:

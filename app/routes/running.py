@@ -16,6 +16,7 @@ from planners.planning import get_backend
 from ..compute import ComputeGate, SaturatedError, Ticket
 from ..jobs import JobResult
 from ..responses import SafeJSONResponse
+from ..service.planning import server_timing
 from ..settings import Settings
 
 CHUNK = 256 * 1024  # bytes per body message
@@ -30,7 +31,8 @@ class HeldResponse(Response):
             body, status = SafeJSONResponse({"detail": result.errors}).body, 422
         else:
             body, status = result.body, 200
-        super().__init__(body, status_code=status, media_type="application/json")
+        headers = {"Server-Timing": server_timing(result.timings)} if result.timings else None
+        super().__init__(body, status_code=status, media_type="application/json", headers=headers)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         """Send the body in chunks: the server waits for the client to read each one (its write

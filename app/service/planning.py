@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from hexapose_client import models as m
+from pydantic import BaseModel
 
 from planners.metrics import trajectory_metrics
 from planners.planning import (
@@ -18,6 +19,7 @@ from planners.planning import (
     backend_names,
 )
 from planners.planning import plan as plan_problem
+from planners.provenance import effective_options, sha256_json, versions
 
 from ..convert import (
     RequestError,
@@ -62,9 +64,32 @@ def run(problem: PlanningProblem, backend: str, settings: Settings) -> PlanResul
 def plan(req: m.PlanRequest, settings: Settings, spent: float = 0.0) -> PlanOutcome:
     """Plan one request with its back-end, with what is left of its budget after ``spent``
     seconds (its wait in the queue)."""
+    t0 = time.perf_counter()
     problem = build_problem(req, settings, spent)
+    problem_s = time.perf_counter() - t0
     res = run(problem, req.backend, settings)
-    return PlanOutcome(plan_response(res, req.output, problem), res, problem)
+    resp = plan_response(res, req.output, problem)
+    resp.provenance = provenance(req, problem, res, problem_s)
+    return PlanOutcome(resp, res, problem)
+
+
+def provenance(
+    req: BaseModel, problem: PlanningProblem, res: PlanResult, problem_s: float
+) -> m.Provenance:
+    """How this answer was made (docs/api.md, "Provenance")."""
+    return m.Provenance(
+        versions=versions(),
+        robot_sha256=sha256_json(problem.robot.model_dump(mode="json")),
+        request_sha256=sha256_json(req.model_dump(mode="json")),
+        options=jsonable(effective_options(problem, res.backend)),
+        verified_on=jsonable(res.details.get("verified_on")),
+        timings_s={"problem": problem_s, **res.timings},
+    )
+
+
+def server_timing(timings: dict[str, float]) -> str:
+    """An HTTP ``Server-Timing`` header's value: each stage's duration in milliseconds."""
+    return ", ".join(f"{name};dur={1e3 * s:.3f}" for name, s in timings.items())
 
 
 def never_started(backend: str, spent: float, total: float) -> m.PlanResponse:
@@ -79,23 +104,25 @@ def never_started(backend: str, spent: float, total: float) -> m.PlanResponse:
 
 def plan_body(
     req: m.PlanRequest, settings: Settings, spent: float = 0.0
-) -> tuple[bytes, dict[str, str]]:
-    """The JSON body of :func:`plan` and its metric labels. The budget covers the whole request
-    from its arrival, ``spent`` seconds ago (the queue), to its serialisation: past it, the
-    answer is ``budget_exceeded`` without a trajectory."""
+) -> tuple[bytes, dict[str, str], dict[str, float]]:
+    """The JSON body of :func:`plan`, its metric labels and its seconds by stage (for the
+    ``Server-Timing`` header: the body's own ``provenance.timings_s`` and its serialisation).
+    The budget covers the whole request from its arrival, ``spent`` seconds ago (the queue), to
+    its serialisation: past it, the answer is ``budget_exceeded`` without a trajectory."""
     t0 = time.perf_counter() - spent
     total = budget(req.options.budget_s, settings)
     if total - spent <= 0.0:
         resp = never_started(req.backend, spent, total)
-        return resp.model_dump_json(exclude_none=True).encode(), {
-            "backend": req.backend,
-            "status": resp.status,
-        }
+        labels = {"backend": req.backend, "status": resp.status}
+        return resp.model_dump_json(exclude_none=True).encode(), labels, {"queue": spent}
     out = plan(req, settings, spent)
     resp = out.response
     if spent > 0:
         resp.details["queue_wait_s"] = spent
+    t_ser = time.perf_counter()
     body = resp.model_dump_json(exclude_none=True).encode()
+    timings = {"queue": spent, **(resp.provenance.timings_s if resp.provenance else {})}
+    timings["serialisation"] = time.perf_counter() - t_ser
     elapsed = time.perf_counter() - t0
     if elapsed > total and resp.status != "budget_exceeded":
         resp = m.PlanResponse(
@@ -105,12 +132,15 @@ def plan_body(
             message=f"took {elapsed:.3f} s of a {total:g} s budget (waiting {spent:.3f} s, "
             f"planning {out.result.compute_time:.3f} s, the rest serialising the output)",
             compute_time_s=elapsed,
+            provenance=resp.provenance,
         )
         body = resp.model_dump_json(exclude_none=True).encode()
-    return body, {"backend": resp.backend, "status": resp.status}
+    return body, {"backend": resp.backend, "status": resp.status}, timings
 
 
-def _row(problem: PlanningProblem, name: str, res: PlanResult | None) -> m.CompareRow:
+def _row(
+    problem: PlanningProblem, name: str, res: PlanResult | None, prov: m.Provenance | None = None
+) -> m.CompareRow:
     row: dict[str, Any] = {
         "backend": name,
         "status": "budget_exceeded" if res is None else res.status.value,
@@ -123,6 +153,7 @@ def _row(problem: PlanningProblem, name: str, res: PlanResult | None) -> m.Compa
         "rms_jerk": None,
         "energy_j": None,
         "min_stability_margin_m": None,
+        "provenance": None if prov is None else prov.model_dump(mode="json"),
     }
     if res is not None and res.trajectory is not None:
         mt = trajectory_metrics(problem.robot, problem.stance, res.trajectory, problem.limits)
@@ -142,7 +173,9 @@ def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.
     for i, name in enumerate(req.backends):
         check_backend(name, ["backends", i])
     deadline = time.perf_counter() - spent + budget(req.options.budget_s, settings)
+    t0 = time.perf_counter()
     problem = build_problem(req, settings, spent)
+    problem_s = time.perf_counter() - t0
     rows = []
     for i, name in enumerate(req.backends):
         share = (deadline - time.perf_counter()) / (len(req.backends) - i)
@@ -150,5 +183,6 @@ def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.
             rows.append(_row(problem, name, None))
             continue
         opts = replace(problem.options, budget_s=share)
-        rows.append(_row(problem, name, run(replace(problem, options=opts), name, settings)))
+        res = run(replace(problem, options=opts), name, settings)
+        rows.append(_row(problem, name, res, provenance(req, problem, res, problem_s)))
     return m.CompareResponse(rows=rows)

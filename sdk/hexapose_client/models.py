@@ -272,6 +272,25 @@ class Report(_Model):
 Status = Literal["ok", "infeasible", "limits_too_tight", "budget_exceeded", "solver_failed"]
 
 
+class Provenance(_Model):
+    """How an answer was made: the same request on the same versions gives the same answer,
+    byte for byte, apart from ``timings_s`` and ``compute_time_s``."""
+
+    versions: dict[str, str] = Field(description="hexapose and its numeric libraries")
+    robot_sha256: str = Field(description="SHA-256 of the robot description (canonical JSON)")
+    request_sha256: str = Field(description="SHA-256 of the validated request (canonical JSON)")
+    options: dict[str, Any] = Field(
+        description="the options the back-end ran with: shared and its own, defaults filled in"
+    )
+    verified_on: dict[str, Any] | None = Field(
+        None, description="the verifier's grid: dense (samples, period) or the output's samples"
+    )
+    timings_s: dict[str, float] = Field(
+        description="seconds by stage: problem, backend, verification, output; serialisation "
+        "follows the body, so it is in the Server-Timing header with every stage"
+    )
+
+
 class PlanResponse(_Model):
     backend: str
     status: Status
@@ -281,6 +300,7 @@ class PlanResponse(_Model):
     report: Report | None = None
     trajectory: TrajectoryColumns | None = None
     ros: JointTrajectory | None = None
+    provenance: Provenance | None = None
 
     def state_at(self, t: float) -> StartState:
         """The body's state at time ``t`` as a new request's ``start`` (retargeting): exact at
@@ -332,6 +352,7 @@ class CompareRow(_Model):
     min_stability_margin_m: float | None
     compute_time_s: float
     message: str
+    provenance: Provenance | None = None
 
 
 class CompareResponse(_Model):
