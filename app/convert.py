@@ -196,6 +196,7 @@ def build_problem(req: m.PlanRequest, settings: Settings, spent: float = 0.0) ->
             min_duration=o.min_duration,
             dt=o.dt,
             n_points=o.n_points,
+            on_infeasible=o.on_infeasible,
             budget_s=max(budget(o.budget_s, settings) - spent, 1e-6),
             max_samples=cap,
             sample_output=sample_output,

@@ -34,6 +34,10 @@ PLAN = {
     "infeasible": _ex(
         "too far: 200 with status infeasible and the cause", {"goal": {"euler": [0.0, 0.7, 0.0]}}
     ),
+    "closest": _ex(
+        "too far, so plan to the closest feasible pose of the motion",
+        {"goal": {"euler": [0.0, 0.7, 0.0]}, "options": {"on_infeasible": "closest"}},
+    ),
 }
 COMPARE = {
     "default": _ex("the default back-ends on one tilt", {"goal": {"euler": [0.05, 0.07, -0.1]}}),

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any, Protocol
 
@@ -195,7 +195,40 @@ class PlanResult:
 
 
 def plan(problem: PlanningProblem, backend: str = "quintic") -> PlanResult:
-    """Plan with the named back-end and verify the result with the shared verifier."""
+    """Plan with the named back-end and verify the result with the shared verifier; with
+    ``options.on_infeasible = "closest"`` a goal out of reach along the path is replaced by the
+    farthest feasible pose of the requested motion (:func:`_closest`)."""
+    res = _plan(problem, backend)
+    if problem.options.on_infeasible == "closest" and res.status == Status.INFEASIBLE:
+        return _closest(problem, backend, res) or res
+    return res
+
+
+def _closest(problem: PlanningProblem, backend: str, res: PlanResult) -> PlanResult | None:
+    """The plan to the closest feasible goal along the request's straight path (the back-end's
+    ``details.violation.closest``: σ* − 1e-4), or None where there is none or it fails too."""
+    violation = res.details.get("violation") or {}
+    closest = violation.get("closest")
+    left = problem.options.budget_s - res.compute_time
+    if not closest or left <= 0:
+        return None
+    goal = BodyState(position=np.asarray(closest["position"]), euler=np.asarray(closest["euler"]))
+    opts = problem.options.replace(on_infeasible="report", budget_s=left)
+    again = _plan(replace(problem, goal=goal, options=opts), backend)
+    if not again.ok:
+        return None
+    stopped = {k: violation.get(k) for k in ("constraint", "leg", "joint", "fraction", "values")}
+    details = {**again.details, "reduced_goal": {**closest, "stopped_by": stopped}}
+    why = "; ".join(violation.get("values") or []) or str(violation.get("constraint"))
+    message = (
+        f"the goal is out of reach along the path ({why}); planned to the closest feasible "
+        f"pose, σ = {closest['fraction']:.4f} of the requested motion"
+    )
+    compute = res.compute_time + again.compute_time
+    return replace(again, message=message, details=details, compute_time=compute)
+
+
+def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
     impl = get_backend(backend)
     info = impl.info
     _check_fits(problem, info)

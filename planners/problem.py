@@ -63,6 +63,9 @@ class PlanOptions:
         dt: output sample period (s).
         n_points: the output's number of samples instead (both ends included, ≥ 2): uniform on
             [0, T], strictly increasing, the last exactly at T; None samples at ``dt``.
+        on_infeasible: ``"report"`` (a goal out of reach along the path is ``infeasible``) or
+            ``"closest"`` (then the plan goes to the farthest feasible pose of the requested
+            motion, ``details["reduced_goal"]`` saying so).
         budget_s: compute budget (s); past it the result is ``budget_exceeded``.
         max_samples: cap on the output's samples (decided before sampling).
         sample_output: False: no output samples (the dense verified grid is returned).
@@ -76,6 +79,7 @@ class PlanOptions:
     min_duration: float = 0.0
     dt: float = 0.01
     n_points: int | None = None
+    on_infeasible: str = "report"
     budget_s: float = 10.0
     max_samples: int = 1_000_000
     sample_output: bool = True
@@ -85,6 +89,11 @@ class PlanOptions:
         if self.path not in ("euler", "geodesic"):
             raise FieldError(
                 ("options", "path"), f"must be 'euler' or 'geodesic', got {self.path!r}"
+            )
+        if self.on_infeasible not in ("report", "closest"):
+            raise FieldError(
+                ("options", "on_infeasible"),
+                f"must be 'report' or 'closest', got {self.on_infeasible!r}",
             )
         for name in ("dt", "budget_s"):
             v = getattr(self, name)

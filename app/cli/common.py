@@ -158,6 +158,7 @@ FLAGS: dict[tuple[str, ...], str] = {
     ("stance",): "--support",
     ("options", "dt"): "--dt",
     ("options", "n_points"): "--n-points",
+    ("options", "on_infeasible"): "--on-infeasible",
     ("options", "duration"): "--duration",
     ("options", "path"): "--path",
     ("options", "budget_s"): "--budget",

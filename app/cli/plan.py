@@ -31,6 +31,18 @@ from .common import (
 from .files import figure_from_outcome, figure_from_response, joined, write_outputs
 from .report import print_report
 
+NPointsOpt = Annotated[
+    int | None,
+    typer.Option(help="output samples instead of --dt (both ends included, the last at T)"),
+]
+OnInfeasibleOpt = Annotated[
+    str,
+    typer.Option(
+        help="report (a goal out of reach is infeasible) or closest (plan to the farthest "
+        "feasible pose of the motion)"
+    ),
+]
+
 
 def plan_request(
     goal: Goal,
@@ -49,6 +61,8 @@ def plan_request(
     finite("--dt", shared.get("dt"), positive=True)
     if shared.get("path", "euler") not in ("euler", "geodesic"):
         fail(f"--path: must be euler or geodesic (got {shared['path']!r})")
+    if shared.get("on_infeasible", "report") not in ("report", "closest"):
+        fail(f"--on-infeasible: must be report or closest (got {shared['on_infeasible']!r})")
     r = load_robot(robot)
     try:
         return cls(
@@ -135,10 +149,8 @@ def plan_cmd(
     path: Annotated[str, typer.Option(help="euler or geodesic")] = "euler",
     duration: Annotated[float | None, typer.Option(help="fixed T, seconds")] = None,
     dt: Annotated[float, typer.Option(help="output sample period, seconds")] = 0.01,
-    n_points: Annotated[
-        int | None,
-        typer.Option(help="output samples instead of --dt (both ends included, the last at T)"),
-    ] = None,
+    n_points: NPointsOpt = None,
+    on_infeasible: OnInfeasibleOpt = "report",
     support: SupportOpt = None,
     budget: BudgetOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="print the API's JSON response")] = False,
@@ -176,6 +188,7 @@ def plan_cmd(
         "duration": duration,
         "dt": dt if n_points is None else None,  # one or the other
         "n_points": n_points,
+        "on_infeasible": on_infeasible,
         "budget_s": budget,
         **backend_values(backend_options),
     }

@@ -26,7 +26,12 @@ from ..planning import (
 from ..planning import output_grid as time_grid
 from ..robot import JOINT_NAMES
 from ..trajectory import Trajectory
-from .kit import check_straight_path, map_path, path_derivatives, straight_path
+from .kit import (
+    map_path,
+    path_derivatives,
+    straight_path,
+)
+from .violation import check_straight_path
 
 
 def _jumps(traj: Trajectory) -> dict[str, Any]:

@@ -47,13 +47,12 @@ from ..trajectory import Trajectory, map_euler_motion
 from ..verify import verify
 from .kit import (
     MIN_T,
-    check_straight_path,
     map_path,
     path_derivatives,
     start_euler_rates,
     straight_path,
-    violation_message,
 )
+from .violation import check_straight_path, violation_message
 
 DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
 SAFETY = 1e-7  # relative: T* (1 + SAFETY) covers the O(h³) peak refinement; ratio 1 − 1e-7

@@ -296,7 +296,7 @@ def _ranges(robot: Any, it: Item, batch: Batch) -> dict[str, Any]:
     """Each body axis's feasible interval from the standing pose with the others held: the
     straight path to ±``span`` along the axis, bisected to 1e-9 of it (``path_limit``), and the
     check, leg and joint that bind at each end (``ranges_binding``, JSON)."""
-    from ..backends.kit import describe_failures
+    from ..backends.violation import describe_failures
     from ..stance import Stance
     from ..workspace import path_limit
 

@@ -99,6 +99,11 @@ class PlanOptionsBase(_Model):
         description="output samples instead of dt: uniform on [0, T], both ends included, "
         "strictly increasing, the last exactly at T",
     )
+    on_infeasible: Literal["report", "closest"] = Field(
+        "report",
+        description="a goal out of reach along the path: report it infeasible, or plan to the "
+        "closest feasible pose of the requested motion (details.reduced_goal)",
+    )
     budget_s: float | None = Field(None, gt=0, description="compute budget; default from server")
 
     @model_validator(mode="after")

@@ -18,11 +18,11 @@ from ...verify import verify
 from ...workspace import check_pose
 from ..kit import (
     TIGHTEN_MARGIN,
-    failure_values,
     hold,
     is_null_move,
     rest_to_rest_bound,
 )
+from ..violation import failure_values
 from . import solvers
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start

@@ -20,7 +20,16 @@ from ...planning import (
     verification_grid,
 )
 from ...robot import JOINT_NAMES
-from ..kit import INF, MIN_T, PostureEnds, hold, is_null_move, rate_ratios, rescale
+from ..kit import (
+    INF,
+    MIN_T,
+    PostureEnds,
+    hold,
+    is_null_move,
+    rate_ratios,
+    rescale,
+)
+from ..violation import check_straight_path, violation_message
 from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
 
@@ -59,6 +68,11 @@ class RuckigBackend:
         }
         if is_null_move(problem):
             return hold(problem, details)
+        if st.at_rest:  # phase-synchronised from rest: the straight path, checked as the quintic's
+            violation = check_straight_path(problem)
+            if violation is not None:
+                info = {**details, "violation": violation}
+                return BackendOutput(Status.INFEASIBLE, None, violation_message(violation), info)
         refused = _torque_at_rest(problem, ends)
         if refused is not None:
             return BackendOutput(

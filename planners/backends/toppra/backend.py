@@ -26,7 +26,6 @@ from ...robot import JOINT_NAMES
 from ...trajectory import Trajectory
 from ..kit import (
     MIN_T,
-    check_straight_path,
     hold,
     map_path,
     rate_ratios,
@@ -34,8 +33,8 @@ from ..kit import (
     rest_to_rest_bound,
     start_path_speed,
     straight_path,
-    violation_message,
 )
+from ..violation import check_straight_path, violation_message
 from .path import (
     X_REF_CEILING,
     X_REF_FLOOR,
