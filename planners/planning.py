@@ -41,6 +41,7 @@ from .registry import (
     warm_up_backends,
 )
 from .registry import get_backend as registry_get
+from .report import Check
 from .trajectory import Trajectory
 from .verify import FeasibilityReport, verify
 
@@ -274,6 +275,8 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
         report = verify(problem.robot, problem.stance, traj, problem.limits)
         timings["verification"] = time.perf_counter() - t1
         details["verified_on"] = {"grid": "output", "samples": traj.n}  # a baseline's samples
+    if report is not None and opt.duration is not None and not report.feasible:
+        message = _limit_scales(report, opt.duration, details, message)
     if report is not None and status == Status.OK and not report.feasible:
         status = Status.INFEASIBLE
         message = (message + "; " if message else "") + report.summary()
@@ -314,6 +317,35 @@ def _check_fits(problem: PlanningProblem, info: BackendInfo) -> None:
             f"backend {info.name!r} needs a start at rest (start rates must be "
             f"zero); back-ends that start moving: {', '.join(movers)}",
         )
+
+
+LIMIT_OF_CHECK = {  # a rate check → the limit class whose scale relieves it
+    Check.JOINT_VELOCITY: "velocity",
+    Check.JOINT_ACCELERATION: "acceleration",
+    Check.JOINT_JERK: "jerk",
+    Check.JOINT_TORQUE: "torque",
+    Check.TORQUE_SPEED: "tau_stall",
+}
+
+
+def _limit_scales(
+    report: FeasibilityReport, T: float, details: dict[str, Any], message: str
+) -> str:
+    """A fixed T that fails rate checks: by how much each limit class would have to grow to admit
+    it (the worst ratio on the verifier's grid: exact there, as every such check is |value| ≤
+    scale × limit), in ``details["limit_scales"]`` and the message."""
+    scales = {
+        LIMIT_OF_CHECK[c.name]: c.worst.ratio
+        for c in report.failed
+        if c.name in LIMIT_OF_CHECK and c.worst is not None
+    }
+    others = [str(c.name) for c in report.failed if c.name not in LIMIT_OF_CHECK]
+    if not scales:
+        return message
+    details["limit_scales"] = {"T": T, "scales": scales, "not_relieved_by_limits": others}
+    text = ", ".join(f"{k} ×{v:.4g}" for k, v in scales.items())
+    why = f"to admit T = {T:.4g} s the limits would need {text}"
+    return f"{message}; {why}" if message else why
 
 
 def _too_long(backend: str, T: float, details: dict[str, Any], elapsed: float) -> PlanResult:

@@ -102,7 +102,9 @@ class QuinticBackend:
                 None,
                 f"no duration meets the limits: the quasi-static torque of {r['joint']} at path "
                 f"fraction σ = {r['tau']:.3f} is {abs(r['value_nm']):.3f} N·m, over its "
-                f"{r['limit_nm']:.3f} N·m limit even at rest",
+                f"{r['limit_nm']:.3f} N·m limit even at rest; torque limits above "
+                + ", ".join(f"{j} {v:.4g} N·m" for j, v in r["admitting_nm"].items())
+                + " would admit it (with a longer T)",
                 details,
             )
         opt, own = problem.options, problem.options.of(QuinticOptions)
@@ -203,6 +205,13 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
                 "tau": float(tau[k]),
                 "value_nm": float(pd.tau[k, leg, j]),
                 "limit_nm": float(min(lim.torque[j], lim.tau_stall[j])),
+                # what would admit the goal: each joint type's torque limit (and stall torque)
+                # above the largest quasi-static torque of its joints along the path
+                "admitting_nm": {
+                    JOINT_NAMES[i]: float(peak)
+                    for i, peak in enumerate(np.abs(pd.tau).max(axis=(0, 1)))
+                    if peak >= min(lim.torque[i], lim.tau_stall[i])
+                },
             },
             "null_move": False,
         }

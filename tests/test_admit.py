@@ -1,0 +1,57 @@
+"""Limits too tight, and what would admit the request: for a fixed T below the minimum, the
+scale of each limit class that admits it (and planning with those limits then succeeds); for
+a torque over its limit even at rest, the torque limits that admit the goal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners import get_preset
+from planners.limits import Limits
+from planners.planning import PlanningProblem, Status, plan
+
+PHX = get_preset("phantomx")
+G = np.radians([3.0, 6.0, -7.0])
+
+
+def test_a_short_fixed_T_says_how_much_each_limit_must_grow_and_that_suffices() -> None:
+    res = plan(PlanningProblem.create(PHX, G, duration=0.2))
+    assert res.status == Status.INFEASIBLE
+    info = res.details["limit_scales"]
+    assert info["T"] == 0.2 and info["not_relieved_by_limits"] == []
+    scales = info["scales"]
+    T_min = res.details["min_feasible_T"]
+    # the quintic is a time scaling: accelerations grow as (T_min / T)²
+    assert scales["acceleration"] == pytest.approx((T_min / 0.2) ** 2, rel=1e-3)
+    assert "acceleration ×" in res.message
+    base = Limits.from_robot(PHX)
+    grown = {
+        name: getattr(base, name) * scales.get(name, 1.0) * (1 + 1e-6)
+        for name in ("velocity", "acceleration", "jerk", "torque", "tau_stall")
+    }
+    again = plan(
+        PlanningProblem.create(PHX, G, duration=0.2, limits=Limits.from_robot(PHX, **grown))
+    )
+    assert again.ok, again.message
+    # and each scale is needed: a little less fails again
+    for name, k in scales.items():
+        less = {**grown, name: getattr(base, name) * k * (1 - 1e-3)}
+        short = PlanningProblem.create(PHX, G, duration=0.2, limits=Limits.from_robot(PHX, **less))
+        assert not plan(short).ok, name
+
+
+def test_a_torque_over_its_limit_at_rest_names_the_limits_that_admit_the_goal() -> None:
+    lim = Limits.from_robot(PHX, torque=np.full(3, 0.1))
+    res = plan(PlanningProblem.create(PHX, G, limits=lim))
+    assert res.status == Status.LIMITS_TOO_TIGHT
+    admit = res.details["bounds"]["torque_at_rest"]["admitting_nm"]
+    assert admit and all(v >= 0.1 for v in admit.values())
+    assert "would admit it" in res.message
+    raised = np.array([admit.get(j, 0.1) * 1.05 for j in ("coxa", "femur", "tibia")])
+    ok = plan(PlanningProblem.create(PHX, G, limits=Limits.from_robot(PHX, torque=raised)))
+    assert ok.ok, ok.message
+    lower = raised.copy()
+    lower[1] = admit["femur"] * 0.98  # below the femur's quasi-static peak: no T helps
+    tight = plan(PlanningProblem.create(PHX, G, limits=Limits.from_robot(PHX, torque=lower)))
+    assert tight.status == Status.LIMITS_TOO_TIGHT
