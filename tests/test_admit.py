@@ -55,3 +55,20 @@ def test_a_torque_over_its_limit_at_rest_names_the_limits_that_admit_the_goal() 
     lower[1] = admit["femur"] * 0.98  # below the femur's quasi-static peak: no T helps
     tight = plan(PlanningProblem.create(PHX, G, limits=Limits.from_robot(PHX, torque=lower)))
     assert tight.status == Status.LIMITS_TOO_TIGHT
+
+
+def test_toppra_squeezes_its_optimal_profile_into_a_short_T_and_says_what_it_needs() -> None:
+    res = plan(PlanningProblem.create(PHX, G, duration=0.2), "toppra")
+    assert res.status == Status.INFEASIBLE and res.trajectory is not None
+    assert res.trajectory.t[-1] == 0.2
+    scales = res.details["limit_scales"]["scales"]
+    T_opt = res.details["min_feasible_T"]
+    assert scales["acceleration"] == pytest.approx((T_opt / 0.2) ** 2, rel=1e-3)
+    base = Limits.from_robot(PHX)
+    # toppra starts 2e-5 inside every limit: grow by a little more than that
+    grown = {n: getattr(base, n) * scales.get(n, 1.0) * (1 + 1e-4) for n in scales}
+    again = plan(
+        PlanningProblem.create(PHX, G, duration=0.2, limits=Limits.from_robot(PHX, **grown)),
+        "toppra",
+    )
+    assert again.ok, again.message

@@ -87,3 +87,10 @@ def test_the_api_and_the_cli_take_n_points() -> None:
     out = CliRunner().invoke(cli, ["plan", "--yaw", "3", "--n-points", "4", "--json"])
     assert out.exit_code == 0, out.output
     assert json.loads(out.output)["details"]["n_points"] == 4
+
+
+@pytest.mark.parametrize("backend", ["quintic", "toppra", "ruckig", "auto"])
+@pytest.mark.parametrize("T", [0.5, 0.7, 1.3])
+def test_a_fixed_duration_ends_exactly_at_it(backend: str, T: float) -> None:
+    t, duration = _times(backend, duration=T)
+    assert duration == T and t[-1] == T

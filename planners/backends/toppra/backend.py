@@ -214,7 +214,7 @@ def _one_round(
         return BackendOutput(Status.INFEASIBLE, None, f"toppra: {why} ({code})", info)
     profile = Profile.of(search.grid, np.asarray(sd_vec, dtype=float) / k)  # σ̇ = ṡ / k
     if profile.duration < MIN_T:
-        profile = profile.scaled(MIN_T / profile.duration)
+        profile = profile.lasting(MIN_T)
     return profile
 
 
@@ -240,11 +240,22 @@ def _finish(
                 f"T = {opt.duration:.4f} s is shorter than the time-optimal {T_opt:.4f} s on "
                 "this path"
             )
-            return BackendOutput(Status.INFEASIBLE, None, why, details)
-        profile = profile.scaled(opt.duration / T_opt)  # uniform time scaling keeps limits
+            # the optimal profile squeezed into T, for plan() to verify: what it breaks, and
+            # by how much each limit would have to grow (details.limit_scales)
+            squeezed = profile.lasting(opt.duration)
+            return BackendOutput(
+                Status.INFEASIBLE,
+                None,
+                why,
+                details,
+                motion=_Motion(search.problem, path, squeezed),
+                duration=squeezed.duration,
+                n_breaks=len(squeezed.u) - 1,
+            )
+        profile = profile.lasting(opt.duration)  # uniform time scaling keeps limits
         details["t_search"] = "fixed: the optimal profile scaled uniformly in time"
     elif opt.min_duration > T_opt:
-        profile = profile.scaled(opt.min_duration / T_opt)
+        profile = profile.lasting(opt.min_duration)
         details["t_search"] = "min_duration: the optimal profile scaled uniformly in time"
     else:
         details["t_search"] = "time-optimal"

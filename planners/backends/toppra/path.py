@@ -198,6 +198,13 @@ class Profile:
         """The same path in k times the time: ṡ / k, s̈ / k² (every rate limit still holds)."""
         return Profile(self.s, self.sd / k, self.t * k, self.u / k**2)
 
+    def lasting(self, T: float) -> Profile:
+        """:meth:`scaled` to last exactly ``T`` (the last gridpoint's time is T itself, not
+        T_opt × (T / T_opt) rounded)."""
+        out = self.scaled(T / self.duration)
+        out.t[-1] = T
+        return out
+
 
 def velocity_bounds(
     lim: Limits, m: int, tau: np.ndarray, scale: dict[str, float], with_speed_line: bool = True
