@@ -49,6 +49,13 @@ def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) 
     return replace(out, cache=cache_stats())
 
 
+def is_heavy(name: str, heavy_backends: list[str]) -> bool:
+    """A back-end of the heavy lane: it declares itself heavy, or the settings name it."""
+    from planners.planning import get_backend
+
+    return name in heavy_backends or get_backend(name).info.heavy
+
+
 def cache_stats() -> dict[str, int]:
     """This worker's NLP cache (the optimal back-end's), with the worker's pid."""
     return {"worker": os.getpid(), **NLP_CACHE.stats()}
@@ -95,17 +102,13 @@ def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobRes
     """Run once in each new worker process: the back-ends of its lane (all without one) do
     what their first request would otherwise pay for (their ``warm_up``: imports, the optimal
     back-end's default NLPs), so the first plan of each is fast."""
-    from planners.planning import backend_names, get_backend, warm_up_backends
+    from planners.planning import backend_names, warm_up_backends
 
     if settings is not None:
         NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
     names = None
     if lane is not None:
-        heavy = set(settings.heavy_backends) if settings is not None else set()
-        names = [
-            n
-            for n in backend_names()
-            if (n in heavy or get_backend(n).info.heavy) == (lane == "heavy")
-        ]
+        extra = settings.heavy_backends if settings is not None else []
+        names = [n for n in backend_names() if is_heavy(n, extra) == (lane == "heavy")]
     warm_up_backends(names)
     return JobResult(cache=cache_stats())

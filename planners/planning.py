@@ -232,7 +232,9 @@ def _closest(problem: PlanningProblem, backend: str, res: PlanResult) -> PlanRes
 def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
     impl = get_backend(backend)
     info = impl.info
-    _check_fits(problem, info)
+    unfit = why_unfit(problem, info)
+    if unfit is not None:
+        raise FieldError(*unfit)
     opt = problem.options
     t0 = time.perf_counter()
     out = impl.solve(problem, t0 + opt.budget_s)
@@ -302,21 +304,22 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
     )
 
 
-def _check_fits(problem: PlanningProblem, info: BackendInfo) -> None:
-    """A request a back-end cannot take (its path kind, a moving start) is refused, naming it."""
+def why_unfit(problem: PlanningProblem, info: BackendInfo) -> tuple[tuple[str, ...], str] | None:
+    """Why a back-end cannot take this request (its path kind, a moving start) as the field and
+    the reason, or None: :func:`plan` refuses it, ``auto`` leaves the back-end out."""
     if problem.options.path not in info.paths:
-        raise FieldError(
-            ("options", "path"),
-            f"backend {info.name!r} supports paths {list(info.paths)}, "
-            f"not {problem.options.path!r}",
+        why = (
+            f"backend {info.name!r} supports paths {list(info.paths)}, not {problem.options.path!r}"
         )
+        return ("options", "path"), why
     if not problem.start.at_rest and not info.moving_start:
         movers = [b.name for b in list_backends() if b.moving_start]
-        raise FieldError(
-            ("start",),
+        why = (
             f"backend {info.name!r} needs a start at rest (start rates must be "
-            f"zero); back-ends that start moving: {', '.join(movers)}",
+            f"zero); back-ends that start moving: {', '.join(movers)}"
         )
+        return ("start",), why
+    return None
 
 
 LIMIT_OF_CHECK = {  # a rate check → the limit class whose scale relieves it

@@ -11,10 +11,8 @@ from typing import Any
 from fastapi import Request, Response
 from starlette.types import Receive, Scope, Send
 
-from planners.planning import get_backend
-
 from ..compute import ComputeGate, SaturatedError, Ticket
-from ..jobs import JobResult
+from ..jobs import JobResult, is_heavy
 from ..responses import SafeJSONResponse
 from ..service.planning import server_timing
 from ..settings import Settings
@@ -68,11 +66,7 @@ def _retry(request: Request, why: str) -> SafeJSONResponse:
 def backend_lane(names: list[str], settings: Settings) -> str:
     """The lane of a request on these back-ends: ``heavy`` when any of them is (it declares so,
     or the settings name it), else ``light``."""
-    heavy = set(settings.heavy_backends)
-    for name in names:
-        if name in heavy or get_backend(name).info.heavy:
-            return "heavy"
-    return "light"
+    return "heavy" if any(is_heavy(n, settings.heavy_backends) for n in names) else "light"
 
 
 def arrival(request: Request) -> float:

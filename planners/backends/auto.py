@@ -34,6 +34,7 @@ from ..planning import (
     Status,
     get_backend,
     verification_grid,
+    why_unfit,
 )
 from ..verify import verify
 
@@ -52,11 +53,7 @@ def portfolio(problem: PlanningProblem) -> list[str]:
     names = []
     for name in order:
         info = get_backend(name).info
-        if jerk and not info.jerk_limits:
-            continue
-        if problem.options.path not in info.paths:
-            continue
-        if not problem.start.at_rest and not info.moving_start:
+        if (jerk and not info.jerk_limits) or why_unfit(problem, info) is not None:
             continue
         names.append(name)
     return names
