@@ -54,6 +54,20 @@ WORKSPACE = {
         },
     ),
 }
+RANGES = {
+    "standing": _ex("each axis's interval from the standing pose", {}),
+    "tilted_four_legs": _ex(
+        "four support legs, body tilted and lowered",
+        {
+            "stance": {"support": ["RF", "RR", "LR", "LF"]},
+            "pose": {"position": [0.0, 0.0, 0.1], "euler": [0.0, 0.1, -0.05]},
+        },
+    ),
+    "infeasible": _ex(
+        "a pose outside the workspace: its failures, no intervals",
+        {"pose": {"euler": [0.0, 0.6, 0.0]}},
+    ),
+}
 FK = {
     "one_leg": _ex(
         "RF at its standing angles, feet also in the world",

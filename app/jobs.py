@@ -77,6 +77,11 @@ def _workspace(req_json: str, settings: Settings, spent: float) -> JobResult:
     return JobResult(out.model_dump_json(exclude_none=True).encode())
 
 
+def _ranges(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.ranges(m.RangesRequest.model_validate_json(req_json))
+    return JobResult(out.model_dump_json(exclude_none=True).encode())
+
+
 def _batch(req_json: str, settings: Settings, spent: float) -> JobResult:
     out = service.batch(m.SweepSpec.model_validate_json(req_json), settings, spent)
     return JobResult(out.model_dump_json().encode())
@@ -96,6 +101,10 @@ def compare_job(req_json: str, settings: Settings, arrival: float | None = None)
 
 def workspace_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
     return _guarded(_workspace, req_json, settings, arrival)
+
+
+def ranges_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_ranges, req_json, settings, arrival)
 
 
 def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobResult:

@@ -24,6 +24,7 @@ SMOKE_ARGS: dict[str, list[str]] = {
     "bench_optimal": ["--repeats", "1", "--nodes", "8"],
     "bench_optimal_solvers": ["--repeats", "1", "--objectives", "min_jerk"],
     "bench_plan": [],
+    "bench_ranges": [],
     "bench_ruckig": [],
     "bench_start": [],
     "bench_sweep": ["--items", "4"],

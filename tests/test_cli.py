@@ -40,6 +40,8 @@ def run(*args: str):
         (["fk", "--leg", "RF", "--q", "0,0"], "--q"),
         (["ik", "--leg", "RF", "--foot", "a,b,c"], "--foot"),
         (["workspace", "--n", "1"], "--n"),
+        (["ranges", "--euler", "0,1"], "--euler"),
+        (["ranges", "--support", "RF,RM"], "--support"),
         (["robots", "export", "hexbot"], "hexbot"),
     ],
 )
@@ -171,3 +173,24 @@ def test_retarget_draws_both_pieces_joined(tmp_path) -> None:
     assert (tmp_path / "j.png").read_bytes()[:4] == b"\x89PNG"
     r = run("plan", "--pitch", "40", "--retarget-at", "0.1")
     assert r.exit_code == 2 and "not ok" in r.stderr
+
+
+def test_ranges_prints_each_axis_in_degrees_and_mm_and_exits_1_when_infeasible() -> None:
+    from planners import Stance
+    from planners.workspace.ranges import posture_ranges
+
+    robot = get_preset("phantomx")
+    r = run("ranges", "--support", "RF,RR,LM", "--euler", "5,0,0")
+    assert r.exit_code == 0, r.output
+    res = posture_ranges(
+        robot,
+        Stance.default(robot, ["RF", "RR", "LM"]),
+        robot.default_body_position,
+        np.radians([5.0, 0.0, 0.0]),
+    )
+    yaw, z = res.ranges[0], res.ranges[5]
+    assert f"{np.degrees(yaw.high):.3f}°" in r.output  # degrees at the CLI's edge
+    assert f"{z.low * 1e3:.3f} mm" in r.output  # mm for the shifts
+    assert "RF.coxa" in r.output and "search span" not in r.output
+    r = run("ranges", "--euler", "0,35,0")
+    assert r.exit_code == 1 and "infeasible" in r.output and "LM.reach" in r.output

@@ -49,6 +49,12 @@ def test_sdk_sync_against_live_server(url) -> None:
         axis = models.Axis(min=-0.3, max=0.3, num=21)
         ws = c.workspace(models.WorkspaceRequest(grid=models.GridSpec(pitch=axis, roll=axis)))
         assert ws.status == "ok" and 0 < ws.feasible_fraction < 1
+        rg = c.ranges(models.RangesRequest(pose=models.Pose(euler=[0.0, 0.05, 0.0])))
+        assert rg.status == "ok" and rg.ranges is not None
+        pitch = rg.ranges["pitch"]
+        assert pitch.min < 0.05 < pitch.max and pitch.unit == "rad"
+        assert pitch.max_binding is not None and pitch.max_binding.check == "joint_position"
+        assert c.ranges({"pose": {"euler": [0, 0.6, 0]}}).status == "infeasible"
         with pytest.raises(UnprocessableEntityError) as e:
             c.plan({"goal": {"euler": [0, 0, 0]}, "robot": "hexbot"})
         assert e.value.status_code == 422 and e.value.body["detail"][0]["loc"] == ["body", "robot"]
@@ -166,9 +172,10 @@ def test_docs_page_renders_in_headless_chromium(url) -> None:
 
 
 @pytest.mark.skipif(CHROMEDRIVER is None and not os.environ.get("CI"), reason="no chromedriver")
-def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
-    """Click "Try it out" then "Execute" on every POST operation of /docs in headless Chromium
-    (Debian's chromium and chromedriver, driven by selenium); each example must answer 200."""
+def test_docs_try_it_out_executes_every_example_of_every_post_with_200(url) -> None:
+    """Click "Try it out" on every POST operation of /docs in headless Chromium (Debian's
+    chromium and chromedriver, driven by selenium), then choose each of its examples in turn
+    and "Execute": every example must answer 200."""
     assert CHROMIUM is not None and CHROMEDRIVER is not None, "CI installs chromium-driver"
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
@@ -176,10 +183,23 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
     from selenium.webdriver.support import expected_conditions as ec
     from selenium.webdriver.support.ui import WebDriverWait
 
+    from app.main import create_app
+
+    spec = create_app().openapi()
+    expected = {
+        (path, name)
+        for path, item in spec["paths"].items()
+        if "post" in item
+        for name in item["post"]["requestBody"]["content"]["application/json"].get(
+            "examples", {"(schema)": None}
+        )
+    }
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
     for flag in ("--headless=new", *QUIET_CHROMIUM, "--window-size=1400,1000"):
         opts.add_argument(flag)
+    statuses: dict[tuple[str, str], str] = {}
+    bodies: dict[tuple[str, str], str] = {}
     with tempfile.TemporaryDirectory() as profile:
         opts.add_argument(f"--user-data-dir={profile}")
         driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=opts)
@@ -189,8 +209,6 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
             wait = WebDriverWait(driver, 30)
             wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, ".opblock-post")))
             n_ops = len(driver.find_elements(By.CSS_SELECTOR, ".opblock-post"))
-            assert n_ops == 7, n_ops  # plan, compare, workspace, batch, fk, ik, pose estimate
-            statuses = {}
             for i in range(n_ops):
                 op = driver.find_elements(By.CSS_SELECTOR, ".opblock-post")[i]
                 path = op.find_element(By.CSS_SELECTOR, ".opblock-summary-path").text
@@ -200,20 +218,57 @@ def test_docs_try_it_out_executes_every_post_with_200(url) -> None:
                     lambda o: o.find_element(By.CSS_SELECTOR, "button.try-out__btn")
                 )
                 driver.execute_script("arguments[0].click();", btn)
-                exe = WebDriverWait(op, 10).until(
-                    lambda o: o.find_element(By.CSS_SELECTOR, "button.execute")
-                )
-                driver.execute_script("arguments[0].click();", exe)
-                cell = WebDriverWait(op, 60).until(
-                    lambda o: o.find_element(
-                        By.CSS_SELECTOR, ".live-responses-table tbody .response-col_status"
-                    )
-                )
-                statuses[path] = cell.text.strip().split()[0]
+                statuses.update(_execute_each_example(driver, op, path, bodies))
             driver.save_screenshot(str(Path(profile) / "docs.png"))
         finally:
             driver.quit()
-    assert len(statuses) == 7 and all(v == "200" for v in statuses.values()), statuses
+    assert set(statuses) == expected, set(statuses) ^ expected
+    assert all(v == "200" for v in statuses.values()), statuses
+    # each example was really chosen: the two ranges examples answer differently
+    assert '"infeasible"' in bodies[("/v1/workspace/ranges", "infeasible")]
+    assert '"infeasible"' not in bodies[("/v1/workspace/ranges", "standing")]
+
+
+def _execute_each_example(driver, op, path, bodies) -> dict:
+    """Choose each example of the operation ``op`` (in Try-it-out mode) and Execute it; the
+    status of each response by (path, example name), its text into ``bodies``."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select, WebDriverWait
+
+    out = {}
+    choices = op.find_elements(
+        By.CSS_SELECTOR, ".opblock-section-request-body .examples-select select"
+    )
+    names = (
+        [o.get_attribute("value") for o in Select(choices[0]).options] if choices else ["(schema)"]
+    )
+    for name in names:
+        if choices:
+            select = op.find_element(
+                By.CSS_SELECTOR, ".opblock-section-request-body .examples-select select"
+            )
+            Select(select).select_by_value(name)
+        clear = op.find_elements(By.CSS_SELECTOR, "button.btn-clear")
+        if clear:  # the previous example's response: gone before this one is executed
+            driver.execute_script("arguments[0].click();", clear[0])
+            WebDriverWait(op, 10).until(
+                lambda o: not o.find_elements(By.CSS_SELECTOR, ".live-responses-table")
+            )
+        exe = WebDriverWait(op, 10).until(
+            lambda o: o.find_element(By.CSS_SELECTOR, "button.execute")
+        )
+        driver.execute_script("arguments[0].click();", exe)
+        cell = WebDriverWait(op, 60).until(
+            lambda o: o.find_element(
+                By.CSS_SELECTOR, ".live-responses-table tbody .response-col_status"
+            )
+        )
+        out[(path, name)] = cell.text.strip().split()[0]
+        body = op.find_element(
+            By.CSS_SELECTOR, ".live-responses-table tbody .response-col_description"
+        )
+        bodies[(path, name)] = body.get_attribute("textContent") or ""
+    return out
 
 
 def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:
@@ -261,6 +316,9 @@ def test_cli_through_a_live_service(url, tmp_path) -> None:
     assert r.exit_code == 1 and "infeasible" in r.output
     r = runner.invoke(cli, ["fk", "--leg", "RF", "--q", "45,0,-90", "--url", url])
     assert r.exit_code == 0 and "0.08273" in r.output
+    here = runner.invoke(cli, ["ranges", "--euler", "3,0,0"])
+    there = runner.invoke(cli, ["ranges", "--euler", "3,0,0", "--url", url])
+    assert there.exit_code == 0 and there.output == here.output and "RF.coxa" in there.output
     r = runner.invoke(cli, ["compare", "--yaw", "3", "--url", url])
     assert r.exit_code == 0 and "quintic" in r.output
     r = runner.invoke(cli, ["plan", "--backend", "nope", "--url", url])  # the service's 422

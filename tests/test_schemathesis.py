@@ -34,6 +34,7 @@ SEMANTIC_422 = {
     "POST /v1/plan",
     "POST /v1/plan/compare",
     "POST /v1/workspace",
+    "POST /v1/workspace/ranges",
     "POST /v1/kinematics/fk",
     "POST /v1/kinematics/ik",
     "POST /v1/pose/estimate",

@@ -28,7 +28,7 @@ from .plan import compare_cmd, plan_cmd
 from .robots import robots_cli
 from .serve import serve_cmd
 from .sweep import sweep_cmd
-from .workspace import workspace_cmd
+from .workspace import ranges_cmd, workspace_cmd
 
 
 class ContractGroup(TyperGroup):
@@ -111,6 +111,7 @@ def build_cli() -> typer.Typer:
     cli.command("fk")(fk_cmd)
     cli.command("ik")(ik_cmd)
     cli.command("workspace")(workspace_cmd)
+    cli.command("ranges")(ranges_cmd)
     cli.command("sweep")(sweep_cmd)
     cli.add_typer(robots_cli, name="robots")
     return cli

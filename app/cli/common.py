@@ -215,6 +215,17 @@ def call_remote(fn: Any, *args: Any) -> Any:
         fail(f"--url: cannot reach the service ({e})", EXIT_UNREACHABLE)
 
 
+def through(op: str, req: Any, url: str | None) -> Any:
+    """The service layer's ``op`` (a function of the request alone) through a running service
+    (``url``, by the SDK's method of the same name) or in-process, with the same answer."""
+    if url:
+        with remote(url) as c:
+            return call_remote(getattr(c, op), req)
+    from .. import service
+
+    return local(getattr(service, op), req)
+
+
 def local(fn: Any, *args: Any) -> Any:
     """A service-layer call in-process, its request errors as the one-line contract."""
     from ..convert import RequestError

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any
+from typing import Annotated
 
 import typer
 from hexapose_client import models as m
@@ -14,24 +14,12 @@ from planners import JOINT_NAMES
 from .common import (
     RobotOpt,
     UrlOpt,
-    call_remote,
     console,
     leg_name,
-    local,
     numbers,
-    remote,
     robot_ref,
+    through,
 )
-
-
-def _kinematics(op: str, req: Any, url: str | None) -> Any:
-    """``fk`` or ``ik`` through the service (``url``) or in-process, with the same answer."""
-    if url:
-        with remote(url) as c:
-            return call_remote(getattr(c, op), req)
-    from .. import service
-
-    return local(getattr(service, op), req)
 
 
 def fk_cmd(
@@ -44,7 +32,7 @@ def fk_cmd(
     leg = leg_name(leg)
     angles = dict(zip(JOINT_NAMES, (math.radians(a) for a in numbers("--q", q, 3)), strict=True))
     req = m.FKRequest(robot=robot_ref(robot), q={leg: m.JointValues(**angles)})  # type: ignore[dict-item]
-    foot = _kinematics("fk", req, url).feet[leg]
+    foot = through("fk", req, url).feet[leg]
     table = Table("frame", "x (m)", "y (m)", "z (m)", title=f"{leg} foot")
     for name, v in (("hip", foot.hip), ("body", foot.body)):
         table.add_row(name, *(f"{c:.5f}" for c in v))
@@ -61,7 +49,7 @@ def ik_cmd(
     leg = leg_name(leg)
     p = numbers("--foot", foot, 3)
     req = m.IKRequest(robot=robot_ref(robot), feet_hip={leg: p})  # type: ignore[dict-item]
-    sol = _kinematics("ik", req, url).legs[leg]
+    sol = through("ik", req, url).legs[leg]
     if sol.q is None:
         console.print(f"{leg}: [red]unreachable[/red] ({sol.reason})")
         raise typer.Exit(1)

@@ -1,4 +1,5 @@
-"""``hexapose workspace``: the θ–φ slice of the posture workspace Q_N as a PNG."""
+"""``hexapose workspace``: the θ–φ slice of the posture workspace Q_N as a PNG; ``hexapose
+ranges``: each body axis's feasible interval around a pose."""
 
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from .common import (
     remote,
     robot_ref,
     support_legs,
+    through,
     write_file,
 )
 
@@ -109,3 +111,43 @@ def _draw_locally(req: m.WorkspaceRequest, r: object, out: Path, marks: object) 
         f"ψ = {yaw:g}°: {ws.feasible_fraction:.0%} feasible"
     )
     write_file("--out", out, workspace_slice_png(ws, title=title, goal=marks))  # type: ignore[arg-type]
+
+
+def ranges_cmd(
+    euler: Annotated[str, typer.Option(help="ψ,θ,φ of the pose in degrees")] = "0,0,0",
+    position: Annotated[
+        str | None, typer.Option(help="x,y,z of the body in metres (default: standing)")
+    ] = None,
+    robot: RobotOpt = "phantomx",
+    support: SupportOpt = None,
+    url: UrlOpt = None,
+) -> None:
+    """Each body axis's feasible interval around a pose with the other five held (angles in
+    degrees, shifts in mm), and the check, leg and joint that bind past each end. Exit 1 if the
+    pose itself is infeasible."""
+    e = [math.radians(v) for v in numbers("--euler", euler, 3)]
+    pos = None if position is None else numbers("--position", position, 3)
+    try:
+        req = m.RangesRequest(
+            robot=robot_ref(robot),
+            stance=m.StanceSpec(support=support_legs(support)),  # type: ignore[arg-type]
+            pose=m.Pose(position=pos, euler=e),
+        )
+    except ValueError as err:
+        fail(f"--support: {err}")
+    resp: m.RangesResponse = through("ranges", req, url)
+    if resp.ranges is None:
+        console.print(f"[red]the pose is infeasible[/red]: {', '.join(resp.failures)}")
+        raise typer.Exit(1)
+    table = Table("axis", "min", "at", "max", "bound below by", "bound above by")
+    for axis, r in resp.ranges.items():
+        scale, unit = (math.degrees(1.0), "°") if r.unit == "rad" else (1e3, " mm")
+        ends = [f"{v * scale:.3f}{unit}" for v in (r.min, r.value, r.max)]
+        table.add_row(axis, *ends, _bound(r.min_binding), _bound(r.max_binding))
+    console.print(table)
+
+
+def _bound(b: m.Binding | None) -> str:
+    if b is None:
+        return "search span"
+    return f"{b.check} ({b.joint or b.leg})" if b.leg else b.check

@@ -1,4 +1,4 @@
-"""POST /v1/workspace."""
+"""POST /v1/workspace and /v1/workspace/ranges."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hexapose_client import models as m
 from .. import examples
 from ..convert import budget
 from ..deps import GateDep, SettingsDep
-from ..jobs import workspace_job
+from ..jobs import ranges_job, workspace_job
 from ..responses import POST_COMPUTE
 from .base import v1_router
 from .running import run_job
@@ -37,4 +37,25 @@ async def workspace(
         settings,
         lane="heavy" if points > settings.heavy_grid_points else "light",
         budget_s=budget(req.budget_s, settings),
+    )
+
+
+@router.post("/workspace/ranges", response_model=m.RangesResponse, response_model_exclude_none=True)
+async def posture_ranges(
+    request: Request,
+    req: Annotated[m.RangesRequest, examples.body(examples.RANGES)],
+    settings: SettingsDep,
+    gate: GateDep,
+) -> Response:
+    """Each body axis's feasible interval (ψ, θ, φ, x, y, z) around a pose with the other five
+    held, each end with the check, leg and joint that bind past it; a pose that is itself
+    infeasible answers status `infeasible` with its failures."""
+    return await run_job(
+        request,
+        gate,
+        ranges_job,
+        req.model_dump_json(),
+        settings,
+        lane="light",
+        budget_s=budget(None, settings),
     )

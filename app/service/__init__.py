@@ -8,7 +8,7 @@ from .batch import batch
 from .catalog import backends, robot_description, robots
 from .kinematics import fk, ik, pose_estimate
 from .planning import PlanOutcome, check_backend, compare, plan, plan_body
-from .workspace import workspace
+from .workspace import ranges, workspace
 
 __all__ = [
     "PlanOutcome",
@@ -21,6 +21,7 @@ __all__ = [
     "plan",
     "plan_body",
     "pose_estimate",
+    "ranges",
     "robot_description",
     "robots",
     "workspace",

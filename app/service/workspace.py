@@ -9,10 +9,12 @@ import numpy as np
 from hexapose_client import models as m
 
 from planners.workspace import GridSpec, map_workspace
+from planners.workspace.ranges import Binding, binding_of, default_spans, posture_ranges
 
 from ..convert import (
     CapExceededError,
     RequestError,
+    body_state,
     budget,
     build_limits,
     build_stance,
@@ -81,4 +83,54 @@ def workspace(
         compute_time_s=time.perf_counter() - t0,
         png_base64=png,
         mask_bits_base64=mask,
+    )
+
+
+RANGES_TOL = 1e-9  # rad or m: how close each end is to its boundary
+
+
+def _binding(b: Binding | None) -> m.Binding | None:
+    if b is None:
+        return None
+    return m.Binding(check=b.check, leg=b.leg, joint=b.joint, failures=list(b.failures))  # type: ignore[arg-type]
+
+
+def ranges(req: m.RangesRequest) -> m.RangesResponse:
+    """Each body axis's feasible interval around the request's pose, the others held; the pose
+    infeasible → status ``infeasible`` with its failures."""
+    t0 = time.perf_counter()
+    robot = resolve_robot(req.robot)
+    stance = build_stance(robot, req.stance)
+    limits = build_limits(robot, req.limits)
+    bs = body_state(robot, req.pose, "pose")
+    spans = default_spans(robot)
+    spans[:3] = req.angle_span
+    if req.shift_span is not None:
+        spans[3:] = req.shift_span
+    res = posture_ranges(robot, stance, bs.position, bs.euler, limits, spans=spans, tol=RANGES_TOL)
+    axes = None
+    if res.feasible:
+        axes = {
+            r.axis: m.AxisRange(
+                value=r.value,
+                min=r.low,
+                max=r.high,
+                unit="rad" if k < 3 else "m",
+                min_binding=_binding(r.low_binding),
+                max_binding=_binding(r.high_binding),
+            )
+            for k, r in enumerate(res.ranges)
+        }
+    first = None
+    if not res.feasible:
+        first = _binding(binding_of(res.failures))
+    return m.RangesResponse(
+        status="ok" if res.feasible else "infeasible",
+        position=bs.position.tolist(),
+        euler=bs.euler.tolist(),
+        ranges=axes,  # type: ignore[arg-type]
+        failures=list(res.failures),
+        binding=first,
+        tolerance=RANGES_TOL,
+        compute_time_s=time.perf_counter() - t0,
     )

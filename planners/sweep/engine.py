@@ -289,34 +289,30 @@ def _workspace(robot: Any, it: Item, batch: Batch) -> dict[str, Any]:
     return {"status": "ok", "feasible_fraction": frac, "feasible_area_rad2": frac * (2 * rng) ** 2}
 
 
-AXES = ("yaw", "pitch", "roll", "x", "y", "z")
-
-
 def _ranges(robot: Any, it: Item, batch: Batch) -> dict[str, Any]:
-    """Each body axis's feasible interval from the standing pose with the others held: the
-    straight path to ±``span`` along the axis, bisected to 1e-9 of it (``path_limit``), and the
-    check, leg and joint that bind at each end (``ranges_binding``, JSON)."""
-    from ..backends.violation import describe_failures
+    """Each body axis's feasible interval from the standing pose with the others held, searched
+    to ±``span`` (:func:`planners.workspace.ranges.posture_ranges`), and the check, leg and
+    joint that bind at each end (``ranges_binding``, JSON)."""
     from ..stance import Stance
-    from ..workspace import path_limit
+    from ..workspace.ranges import posture_ranges
 
-    stance = Stance.default(robot, it.stance)
-    p0, e0 = robot.default_body_position, np.zeros(3)
     angle, shift = batch.ranges
+    res = posture_ranges(
+        robot,
+        Stance.default(robot, it.stance),
+        robot.default_body_position,
+        np.zeros(3),
+        spans=np.array([angle] * 3 + [shift] * 3),
+    )
+    if not res.feasible:
+        return {"status": "infeasible", "ranges_binding": json.dumps({"start": res.failures})}
     out: dict[str, Any] = {"status": "ok"}
     binding: dict[str, Any] = {}
-    for k, axis in enumerate(AXES):
-        span = angle if k < 3 else shift
-        for sign, end in ((-1.0, "min"), (1.0, "max")):
-            d = np.zeros(6)
-            d[k] = sign * span
-            res = path_limit(robot, stance, (p0, e0), (p0 + d[3:], e0 + d[:3]), samples=201)
-            out[f"{axis}_{end}"] = sign * span * res.fraction
-            if not res.start_feasible:
-                out["status"] = "infeasible"
-            if res.fraction < 1.0:
-                f = describe_failures(res)
-                binding[f"{axis}_{end}"] = {key: f[key] for key in ("constraint", "leg", "joint")}
+    for r in res.ranges:
+        out[f"{r.axis}_min"], out[f"{r.axis}_max"] = r.low - r.value, r.high - r.value
+        for end, b in (("min", r.low_binding), ("max", r.high_binding)):
+            if b is not None:
+                binding[f"{r.axis}_{end}"] = {"constraint": b.check, "leg": b.leg, "joint": b.joint}
     out["ranges_binding"] = json.dumps(binding, sort_keys=True)
     return out
 

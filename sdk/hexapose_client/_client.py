@@ -121,6 +121,14 @@ class Client(_Base):
             "POST", "/v1/workspace", m.WorkspaceResponse, _dump(request), timeout=timeout
         )
 
+    def ranges(
+        self, request: m.RangesRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.RangesResponse:
+        """Each body axis's feasible interval around a pose, and what binds at each end."""
+        return self._call(
+            "POST", "/v1/workspace/ranges", m.RangesResponse, _dump(request), timeout=timeout
+        )
+
     def batch(
         self, request: m.SweepSpec | dict[str, Any], *, timeout: float | None = None
     ) -> m.BatchResponse:
@@ -219,6 +227,14 @@ class AsyncClient(_Base):
     ) -> m.WorkspaceResponse:
         return await self._call(
             "POST", "/v1/workspace", m.WorkspaceResponse, _dump(request), timeout=timeout
+        )
+
+    async def ranges(
+        self, request: m.RangesRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.RangesResponse:
+        """Each body axis's feasible interval around a pose, and what binds at each end."""
+        return await self._call(
+            "POST", "/v1/workspace/ranges", m.RangesResponse, _dump(request), timeout=timeout
         )
 
     async def fk(self, request: m.FKRequest | dict[str, Any]) -> m.FKResponse:

@@ -412,6 +412,66 @@ class WorkspaceResponse(_Model):
     )
 
 
+class RangesRequest(_Model):
+    """Each body axis's feasible interval around a pose with the other five held."""
+
+    robot: RobotRef = "phantomx"
+    stance: StanceSpec = Field(default_factory=StanceSpec)
+    limits: LimitsOverride | None = None
+    pose: Pose = Field(
+        default_factory=lambda: Pose(euler=[0.0, 0.0, 0.0]),
+        description="the body pose the intervals are around (default: standing level)",
+    )
+    angle_span: float = Field(
+        3.141592653589793,
+        ge=1e-6,
+        le=3.141592653589793,
+        description="how far ψ, θ and φ are searched each way (rad)",
+    )
+    shift_span: float | None = Field(
+        None,
+        ge=1e-6,
+        le=2.0,
+        description="how far x, y and z are searched each way (m; default twice the leg's "
+        "reach, past which no foot can be reached)",
+    )
+
+
+class Binding(_Model):
+    """What fails just past an end: the verifier's check, its leg and joint (null where the check
+    is not per leg or joint) and every failure there (`LEG.what` or `stability`)."""
+
+    check: str
+    leg: LegName | None = None
+    joint: str | None = None
+    failures: list[str]
+
+
+class AxisRange(_Model):
+    """One axis's feasible interval `[min, max]` (absolute values, rad or m) around the pose's
+    `value`; a binding of null: the interval meets the search span there."""
+
+    value: float
+    min: float
+    max: float
+    unit: Literal["rad", "m"]
+    min_binding: Binding | None = None
+    max_binding: Binding | None = None
+
+
+class RangesResponse(_Model):
+    status: Literal["ok", "infeasible"] = Field(
+        description="infeasible: the pose itself fails (`failures`) and there are no intervals"
+    )
+    position: Vec3
+    euler: Vec3
+    ranges: dict[Literal["yaw", "pitch", "roll", "x", "y", "z"], AxisRange] | None = None
+    failures: list[str] = Field(default_factory=list)
+    binding: Binding | None = Field(None, description="the first failure, when infeasible")
+    tolerance: float = Field(description="each end is within this of the boundary (rad or m)")
+    compute_time_s: float
+
+
 class FKRequest(_Model):
     robot: RobotRef = "phantomx"
     q: dict[LegName, JointValues] = Field(min_length=1)
