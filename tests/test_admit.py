@@ -72,3 +72,58 @@ def test_toppra_squeezes_its_optimal_profile_into_a_short_T_and_says_what_it_nee
         "toppra",
     )
     assert again.ok, again.message
+
+
+def _grown(scales: dict[str, float], factor: float, jerk_base: np.ndarray | None = None) -> dict:
+    base = Limits.from_robot(PHX)
+    out = {n: getattr(base, n) * scales.get(n, 1.0) * factor for n in LIMIT_CLASSES}
+    if jerk_base is not None:  # a defaulted jerk limit: the scale is of that default
+        out["jerk"] = jerk_base * scales.get("jerk", 1.0) * factor
+    return out
+
+
+LIMIT_CLASSES = ("velocity", "acceleration", "jerk", "torque", "tau_stall")
+
+
+def test_ruckig_from_rest_squeezes_its_minimum_and_names_its_own_jerk_limit() -> None:
+    from planners.backends.ruckig import DEFAULT_JERK_RAMP_S
+
+    res = plan(PlanningProblem.create(PHX, G, duration=0.2), "ruckig")
+    assert res.status == Status.INFEASIBLE and res.trajectory is not None
+    assert res.trajectory.t[-1] == 0.2
+    info = res.details["limit_scales"]
+    k = res.details["min_feasible_T"] / 0.2
+    scales = info["scales"]
+    assert scales["jerk"] > k**2 and "default" in info["bases"]["jerk"]  # jerks grow as k³
+    jerk_default = Limits.from_robot(PHX).acceleration / DEFAULT_JERK_RAMP_S
+    again = PlanningProblem.create(
+        PHX, G, duration=0.2, limits=Limits.from_robot(PHX, **_grown(scales, 1.0, jerk_default))
+    )
+    assert plan(again, "ruckig").ok
+    less = PlanningProblem.create(
+        PHX, G, duration=0.2, limits=Limits.from_robot(PHX, **_grown(scales, 0.97, jerk_default))
+    )
+    assert not plan(less, "ruckig").ok
+
+
+@pytest.mark.parametrize("objective", ["min_jerk", "min_energy"])
+def test_optimal_below_its_bound_gives_the_scales_that_admit_the_quintic_at_T(objective) -> None:
+    res = plan(PlanningProblem.create(PHX, G, duration=0.2, objective=objective), "optimal")
+    assert res.status == Status.INFEASIBLE and "rest to rest" in res.message
+    info = res.details["limit_scales"]
+    assert "quintic" in info["basis"] and info["scales"]
+    grown = Limits.from_robot(PHX, **_grown(info["scales"], 1 + 1e-6))
+    again = PlanningProblem.create(
+        PHX, G, duration=0.2, objective=objective, limits=grown, budget_s=30
+    )
+    res2 = plan(again, "optimal")
+    assert res2.ok and res2.trajectory is not None, res2.message
+    assert res2.trajectory.t[-1] == pytest.approx(0.2, abs=1e-12)
+
+
+def test_auto_says_what_would_admit_a_short_T_from_its_first_candidate() -> None:
+    res = plan(PlanningProblem.create(PHX, G, duration=0.2), "auto")
+    assert res.status == Status.INFEASIBLE and res.details["of"] == "toppra"
+    assert [a["backend"] for a in res.details["attempts"]] == ["toppra", "quintic", "ruckig"]
+    direct = plan(PlanningProblem.create(PHX, G, duration=0.2), "toppra")
+    assert res.details["limit_scales"] == direct.details["limit_scales"]

@@ -70,3 +70,22 @@ def test_the_api_takes_on_infeasible() -> None:
         assert 0 < r.json()["details"]["reduced_goal"]["fraction"] < 1
         r = api.post("/v1/plan", json={"goal": body["goal"], "options": {"on_infeasible": "x"}})
         assert r.status_code == 422 and r.json()["detail"][0]["loc"][-1] == "on_infeasible"
+
+
+def test_optimal_reduces_a_goal_outside_the_workspace_along_the_requested_motion() -> None:
+    """The free pose needs no straight path, but a goal outside Q_N has no motion to it: the
+    closest pose is where the straight path first leaves Q_N, the goal's own failures kept."""
+    res = plan(PlanningProblem.create(PHX, FAR, budget_s=20), "optimal")
+    assert res.status == Status.INFEASIBLE
+    v = res.details["violation"]
+    assert v["at"] == "goal" and v["at_goal"]["failures"] and v["constraint"] and v["leg"]
+    frac = v["closest"]["fraction"]
+    assert frac == pytest.approx(v["fraction"] - 1e-4, abs=1e-12)
+    assert _feasible(FAR * frac) and not _feasible(FAR * (v["fraction"] + 1e-4))
+    reduced = plan(
+        PlanningProblem.create(PHX, FAR, budget_s=20, on_infeasible="closest"), "optimal"
+    )
+    assert reduced.ok and reduced.report is not None and reduced.report.feasible, reduced.message
+    assert reduced.details["reduced_goal"]["fraction"] == frac
+    assert reduced.trajectory is not None
+    np.testing.assert_allclose(reduced.trajectory.euler[-1], FAR * frac, atol=1e-7)

@@ -88,7 +88,7 @@ class AutoBackend:
                 details = {**out.details, "chosen": name, "attempts": attempts}
                 return replace(out, details=details)
             if first is None:
-                first = replace(out, status=Status(status))
+                first = replace(out, status=Status(status), details={**out.details, "of": name})
         why = "; ".join(f"{a['backend']}: {a['status']} ({a['reason']})" for a in attempts)
         info = {"attempts": attempts}
         if first is None:  # nothing answered: refused all, or no time
@@ -96,7 +96,9 @@ class AutoBackend:
             status = Status.BUDGET_EXCEEDED if spent else Status.INFEASIBLE
             return BackendOutput(status, None, f"no back-end could plan this: {why}", info)
         message = f"no back-end of the portfolio found a verified plan: {why}"
-        return BackendOutput(first.status, None, message, {**first.details, **info})
+        # the first answer's details and motion (if it gave one: a fixed T too short), for
+        # plan() to verify and say what would admit it (details.limit_scales; ``of`` says whose)
+        return replace(first, message=message, details={**first.details, **info})
 
 
 def _attempt(name: str, status: str, seconds: float, reason: str) -> dict[str, Any]:

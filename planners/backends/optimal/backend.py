@@ -22,7 +22,7 @@ from ..kit import (
     is_null_move,
     rest_to_rest_bound,
 )
-from ..violation import failure_values
+from ..violation import check_straight_path, failure_values
 from . import solvers
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
@@ -190,16 +190,25 @@ def _solve_once(
 
 
 def _check_ends(problem: PlanningProblem) -> BackendOutput | None:
-    """A start or goal pose outside the workspace is ``infeasible`` with what fails there."""
+    """A start or goal pose outside the workspace is ``infeasible`` with what fails there; for
+    the goal, with the closest feasible pose of the requested motion (``closest``, for
+    ``on_infeasible: "closest"``): where its straight path first leaves Q_N, as on the
+    straight-path back-ends (the free pose needs no straight path, but beyond that fraction
+    the motion's poses are not known to be reachable)."""
     for name, s in (("start", problem.start), ("goal", problem.goal)):
         pf = check_pose(problem.robot, problem.stance, s.position, s.euler, problem.limits)
         if pf.failures:
             values = failure_values(problem, pf)
+            violation: dict[str, Any] = {"at": name, "failures": list(pf.failures)}
+            violation["values"] = values
+            if name == "goal":  # where the straight path leaves Q_N, and what stops it there
+                along = check_straight_path(problem) or {}
+                violation = {**violation, **along, "at": "goal", "at_goal": violation}
             return BackendOutput(
                 Status.INFEASIBLE,
                 None,
                 f"the {name} pose is outside the workspace: " + "; ".join(values),
-                {"violation": {"at": name, "failures": list(pf.failures), "values": values}},
+                {"violation": violation},
             )
     return None
 
@@ -220,8 +229,17 @@ def _reference(
                 f"T = {opt.duration:.4f} s is shorter than any motion from rest to rest allows: "
                 f"the {limit.replace('_', ' ')} limit of {joint} needs at least {T_low:.4f} s"
             )
-            info = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}
-            return BackendOutput(Status.INFEASIBLE, None, why, info)
+            info: dict[str, Any] = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}
+            q = QuinticBackend().solve(problem, deadline)  # the quintic at T, for plan() to verify
+            if q.motion is None:
+                return BackendOutput(Status.INFEASIBLE, None, why, info)
+            info["own_limit_scales"] = {
+                "basis": "the quintic reference at T, which the NLP admits: enough for the "
+                "optimum, which may need less"
+            }
+            return BackendOutput(
+                Status.INFEASIBLE, None, why, info, motion=q.motion, duration=q.duration
+            )
         return float(opt.duration)
     q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
     if q.duration is not None and q.status == Status.OK:

@@ -101,7 +101,23 @@ class RuckigBackend:
                 f"T = {opt.duration:.4f} s is shorter than the jerk-limited minimum "
                 f"{profile.duration:.4f} s"
             )
-            return BackendOutput(Status.INFEASIBLE, None, why, details)
+            if not problem.start.at_rest:  # squeezing would change the start's rates
+                return BackendOutput(Status.INFEASIBLE, None, why, details)
+            # from rest, the minimum profile squeezed into T, for plan() to verify: what it
+            # breaks, and by how much each limit would have to grow (details.limit_scales)
+            squeezed = Motion(problem, profile.lasting(opt.duration), ends.d)
+            k = profile.duration / opt.duration  # jerks grow by k³, against its own limit too
+            used = next(r["ratios"] for r in rounds if r["T"] == profile.duration) or {}
+            details["own_limit_scales"] = {
+                "floor": {"jerk": used.get("jerk", 0.0) * k**3},
+                "margin": 1.0 / USE_TARGET,  # its search stops at this share of a limit
+                "basis": "ruckig's minimum profile squeezed into T, under ruckig's own jerk "
+                "limit and the share of the binding limit its search stops at",
+                **({} if jerk_given else {"bases": {"jerk": source}}),
+            }
+            return BackendOutput(
+                Status.INFEASIBLE, None, why, details, motion=squeezed, duration=opt.duration
+            )
         motion = Motion(problem, profile, ends.d)
         return BackendOutput(Status.OK, details=details, motion=motion, duration=profile.duration)
 

@@ -69,6 +69,13 @@ class Profile:
             t0, pad(1, False), pad(2, True), pad(3, False), pad(4, False), float(traj.duration)
         )
 
+    def lasting(self, T: float) -> Profile:
+        """The same motion, time-scaled uniformly to last ``T``: with k = duration / T, times
+        ÷ k, velocities × k, accelerations × k², jerks × k³ (from rest, the start stays at rest;
+        a moving start's rates would not)."""
+        k = self.duration / T
+        return Profile(self.t0 / k, self.j * k**3, self.p, self.v * k, self.a * k**2, T)
+
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, ẋ, ẍ ``(n, d)`` at times ``t (n,)``."""
         rows = np.arange(self.t0.shape[0])[:, None]
