@@ -25,6 +25,7 @@ from planners.planning import (
     output_sample_count,
 )
 from planners.trajectory import Trajectory
+from planners.vendor import vendor_columns
 from planners.verify import FeasibilityReport
 
 from .settings import Settings
@@ -298,13 +299,17 @@ def columns(traj: Trajectory) -> m.TrajectoryColumns:
     )
 
 
-def ros_trajectory(
-    traj: Trajectory, effort: np.ndarray, names: dict[str, str] | None
-) -> m.JointTrajectory:
+def ros_trajectory(traj: Trajectory, effort: np.ndarray, robot: Robot) -> m.JointTrajectory:
     """ROS ``trajectory_msgs/JointTrajectory`` shape: a header (frame id, zero stamp: the
-    trajectory starts when it is sent), the robot's own joint names where it has them, and the
+    trajectory starts when it is sent), the robot's own joint names where it has them, values
+    in its vendor joint space (``robot.joint_zero``: zero and sign per joint), and the
     quasi-static joint torques as ``effort``."""
-    q, qd, qdd, tau = _rows(traj.q), _rows(traj.qd), _rows(traj.qdd), _rows(effort)
+    zero, sign = vendor_columns(robot.joint_zero, traj.joint_names)
+    n = len(traj.t)
+    q = _rows(sign * (traj.q.reshape(n, -1) - zero))
+    qd, qdd = _rows(sign * traj.qd.reshape(n, -1)), _rows(sign * traj.qdd.reshape(n, -1))
+    tau = _rows(sign * np.asarray(effort).reshape(n, -1))
+    names = robot.joint_names
     points = []
     for k, t in enumerate(traj.t.tolist()):
         ns_total = round(t * 1e9)
@@ -337,7 +342,7 @@ def plan_response(res: PlanResult, output: str, problem: PlanningProblem) -> m.P
     ros = None
     if traj is not None and output in ("ros", "both"):
         tau = trajectory_torques(problem.robot, problem.stance, traj)
-        ros = ros_trajectory(traj, tau, problem.robot.joint_names)
+        ros = ros_trajectory(traj, tau, problem.robot)
     return m.PlanResponse(
         backend=res.backend,
         status=res.status.value,

@@ -3,6 +3,7 @@ each one (tested in headless Chromium). Values in SI units and radians."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from fastapi import Body
@@ -66,6 +67,15 @@ RANGES = {
     "infeasible": _ex(
         "a pose outside the workspace: its failures, no intervals",
         {"pose": {"euler": [0.0, 0.6, 0.0]}},
+    ),
+}
+ROBOT_IMPORT = {
+    "phantomx": _ex(
+        "the public PhantomX URDF (no foot link: its foot 133 mm down the tibia link's y axis)",
+        {
+            "urdf": (Path(__file__).parent / "data" / "phantomx.urdf").read_text(),
+            "foot": [0.0, 0.133, 0.0],
+        },
     ),
 }
 FK = {

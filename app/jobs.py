@@ -82,6 +82,15 @@ def _ranges(req_json: str, settings: Settings, spent: float) -> JobResult:
     return JobResult(out.model_dump_json(exclude_none=True).encode())
 
 
+def _import_robot(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.import_robot(m.RobotImportRequest.model_validate_json(req_json))
+    return JobResult(out.model_dump_json().encode())
+
+
+def import_robot_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_import_robot, req_json, settings, arrival)
+
+
 def _batch(req_json: str, settings: Settings, spent: float) -> JobResult:
     out = service.batch(m.SweepSpec.model_validate_json(req_json), settings, spent)
     return JobResult(out.model_dump_json().encode())

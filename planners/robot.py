@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from .geometry import convex_hull_ccw, edge_lines, signed_margin
+from .vendor import JointZero
 
 LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
@@ -152,6 +153,11 @@ class Robot(_Frozen):
         description="vendor joint names by hexapose name (e.g. 'RF.coxa': 'coxa_joint_RF'), for "
         "ROS output; None: the hexapose names",
     )
+    joint_zero: dict[str, JointZero] | None = Field(
+        None,
+        description="vendor zero and direction by hexapose joint name (planners.vendor), for "
+        "output in the vendor's joint space; None: the hexapose convention",
+    )
     sources: dict[str, str] = Field(default_factory=dict, description="where each number is from")
 
     @model_validator(mode="after")
@@ -208,11 +214,14 @@ class Robot(_Frozen):
                     f"body_outline: hip of leg {name} lies {d * 1000:.1f} mm inside the outline; "
                     "the outline must pass through or inside the hip mounts"
                 )
-        if self.joint_names is not None:
-            unknown = sorted(set(self.joint_names) - set(JOINT_FULL_NAMES))
+        for field, known in (
+            ("joint_names", JOINT_FULL_NAMES),
+            ("joint_zero", JOINT_FULL_NAMES),
+        ):
+            unknown = sorted(set(getattr(self, field) or ()) - set(known))
             if unknown:
                 raise ValueError(
-                    f"joint_names: unknown joints {unknown}; joints are named like 'RF.coxa'"
+                    f"{field}: unknown joints {unknown}; joints are named like 'RF.coxa'"
                 )
 
     def _check_standing(self) -> None:

@@ -194,3 +194,19 @@ def test_ranges_prints_each_axis_in_degrees_and_mm_and_exits_1_when_infeasible()
     assert "RF.coxa" in r.output and "search span" not in r.output
     r = run("ranges", "--euler", "0,35,0")
     assert r.exit_code == 1 and "infeasible" in r.output and "LM.reach" in r.output
+
+
+URDF = ROOT / "tests" / "data" / "phantomx_description" / "phantomx.urdf"
+
+
+def test_robots_import_prints_what_it_found_and_writes_a_loadable_yaml(tmp_path) -> None:
+    out = tmp_path / "px.yaml"
+    r = run("robots", "import", str(URDF), "--foot", "0,0.133,0", "--yaml", str(out))
+    assert r.exit_code == 0, r.output
+    assert "j_thigh_rf" in r.output and "MP_BODY" in r.output and "assumed:" in r.output
+    robot = Robot.load(out)
+    assert robot.joint_names["LF.tibia"] == "j_tibia_lf" and robot.joint_zero["RF.femur"].sign == -1
+    r = run("plan", "--robot", str(out), "--yaw", "3", "--pitch", "4")
+    assert r.exit_code == 0, r.output
+    r = run("robots", "import", str(URDF))  # no foot link, none given
+    assert r.exit_code == 2 and "foot" in r.stderr

@@ -100,8 +100,8 @@ def service():
 
 @pytest.fixture
 def workdir(tmp_path: Path) -> Path:
-    """A fresh folder to run in, seeing the repository's docs/ and bench/ as a reader's clone."""
-    for name in ("docs", "bench", "scripts"):
+    """A fresh folder to run in, seeing the repository's folders as a reader's clone does."""
+    for name in ("docs", "bench", "scripts", "tests"):
         (tmp_path / name).symlink_to(ROOT / name)
     return tmp_path
 

@@ -55,6 +55,17 @@ def test_sdk_sync_against_live_server(url) -> None:
         assert pitch.min < 0.05 < pitch.max and pitch.unit == "rad"
         assert pitch.max_binding is not None and pitch.max_binding.check == "joint_position"
         assert c.ranges({"pose": {"euler": [0, 0.6, 0]}}).status == "infeasible"
+        urdf = (
+            Path(__file__).parent / "data" / "phantomx_description" / "phantomx.urdf"
+        ).read_text()
+        imported = c.import_robot(models.RobotImportRequest(urdf=urdf, foot=[0.0, 0.133, 0.0]))
+        assert imported.legs["RF"].joints == ["j_c1_rf", "j_thigh_rf", "j_tibia_rf"]
+        goal = GOAL.model_dump(exclude_none=True)
+        ros = c.plan({"robot": imported.robot, "goal": goal, "output": "ros"}).ros
+        assert ros is not None and ros.joint_names[:3] == ["j_c1_rf", "j_thigh_rf", "j_tibia_rf"]
+        with pytest.raises(UnprocessableEntityError) as e:
+            c.import_robot({"urdf": urdf})
+        assert e.value.field == "foot"
         with pytest.raises(UnprocessableEntityError) as e:
             c.plan({"goal": {"euler": [0, 0, 0]}, "robot": "hexbot"})
         assert e.value.status_code == 422 and e.value.body["detail"][0]["loc"] == ["body", "robot"]

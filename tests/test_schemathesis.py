@@ -38,6 +38,7 @@ SEMANTIC_422 = {
     "POST /v1/kinematics/fk",
     "POST /v1/kinematics/ik",
     "POST /v1/pose/estimate",
+    "POST /v1/robots/import",  # text that is not a URDF of a hexapod
     "POST /v1/batch",  # files named in it (the service reads none), over max_batch_items
 }
 

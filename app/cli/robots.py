@@ -1,4 +1,5 @@
-"""``hexapose robots`` (list the presets) and ``hexapose robots export NAME``."""
+"""``hexapose robots`` (list the presets), ``hexapose robots export NAME`` and ``hexapose robots
+import FILE.urdf``."""
 
 from __future__ import annotations
 
@@ -8,9 +9,11 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from .common import UrlOpt, call_remote, console, fail, remote, write_file
+from .common import UrlOpt, call_remote, console, fail, numbers, remote, through, write_file
 
-robots_cli = typer.Typer(help="robot presets: list them, or export one as an editable file")
+robots_cli = typer.Typer(
+    help="robot presets: list them, export one as an editable file, or import a URDF"
+)
 
 HEADER = (
     "# hexapose robot description: {name}\n"
@@ -74,3 +77,71 @@ def robots_export(
     body = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     write_file("--out", path, HEADER.format(name=name) + body)
     console.print(f"wrote {path}")
+
+
+@robots_cli.command("import")
+def robots_import(
+    urdf: Annotated[Path, typer.Argument(help="the robot's URDF file")],
+    yaml_out: Annotated[
+        Path | None, typer.Option("--yaml", help="write the description to this YAML file")
+    ] = None,
+    foot: Annotated[
+        str | None, typer.Option(help="x,y,z of the foot in each tibia link's frame, metres")
+    ] = None,
+    body_link: Annotated[str | None, typer.Option(help="the body link, if ambiguous")] = None,
+    name: Annotated[str | None, typer.Option(help="the robot's name")] = None,
+    url: UrlOpt = None,
+) -> None:
+    """Import a hexapod from its URDF: print what was found (legs, joints, lengths, limits,
+    vendor zeros and signs) and warn about what was assumed."""
+    import yaml
+    from hexapose_client import models as m
+
+    try:
+        text = urdf.read_text()
+    except OSError as e:
+        fail(f"URDF: cannot read {urdf} ({e.strerror})")
+    try:
+        req = m.RobotImportRequest(
+            urdf=text,
+            foot=None if foot is None else numbers("--foot", foot, 3),
+            body_link=body_link,
+            name=name,
+        )
+    except ValueError as e:
+        fail(f"--name: {e}")
+    res: m.RobotImportResponse = through("import_robot", req, url)
+    _print_import(res)
+    if yaml_out is not None:
+        body = yaml.safe_dump(res.robot, sort_keys=False, allow_unicode=True)
+        write_file("--yaml", yaml_out, HEADER.format(name=res.robot["name"]) + body)
+        console.print(f"wrote {yaml_out}")
+
+
+def _print_import(res: Any) -> None:
+    import math
+
+    robot = res.robot
+    links = robot["links"]
+    console.print(
+        f"{robot['name']}: body link {res.body_link}, links l1/l2/l3 "
+        f"{links['coxa'] * 1e3:.2f}/{links['femur'] * 1e3:.2f}/{links['tibia'] * 1e3:.2f} mm, "
+        f"mass {robot['mass']:.3f} kg"
+    )
+    table = Table("leg", "joint", "URDF joint", "range (deg)", "zero (deg)", "sign")
+    for leg in robot["legs"]:
+        for k, joint in enumerate(("coxa", "femur", "tibia")):
+            full = f"{leg['name']}.{joint}"
+            zero = robot["joint_zero"][full]
+            rng = leg[joint]
+            table.add_row(
+                leg["name"] if k == 0 else "",
+                joint,
+                robot["joint_names"][full],
+                f"{math.degrees(rng['min']):.1f} … {math.degrees(rng['max']):.1f}",
+                f"{math.degrees(zero['zero']):.2f}",
+                f"{zero['sign']:+d}",
+            )
+    console.print(table)
+    for w in res.warnings:
+        console.print(f"[yellow]assumed:[/yellow] {w}")

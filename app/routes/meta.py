@@ -1,13 +1,19 @@
-"""GET /v1/robots, /v1/robots/{name}, /v1/backends (HTTP only; app.service)."""
+"""GET /v1/robots, /v1/robots/{name}, POST /v1/robots/import, GET /v1/backends."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
+from fastapi import Request, Response
 from hexapose_client import models as m
 
-from .. import service
+from .. import examples, service
+from ..convert import budget
+from ..deps import GateDep, SettingsDep
+from ..jobs import import_robot_job
+from ..responses import POST_COMPUTE
 from .base import v1_router
+from .running import run_job
 
 router = v1_router(tags=["meta"])
 
@@ -16,6 +22,27 @@ router = v1_router(tags=["meta"])
 async def robots() -> list[m.RobotSummary]:
     """The built-in robot presets."""
     return service.robots()
+
+
+@router.post("/robots/import", response_model=m.RobotImportResponse, responses=POST_COMPUTE)
+async def import_robot(
+    request: Request,
+    req: Annotated[m.RobotImportRequest, examples.body(examples.ROBOT_IMPORT)],
+    settings: SettingsDep,
+    gate: GateDep,
+) -> Response:
+    """A robot description from its URDF: the six coxa–femur–tibia chains, lengths, mounts,
+    each joint's vendor zero and sign, limits and masses; what the URDF does not say is assumed
+    and listed in `warnings`. The answer's `robot` works as `robot` in any request."""
+    return await run_job(
+        request,
+        gate,
+        import_robot_job,
+        req.model_dump_json(),
+        settings,
+        lane="light",
+        budget_s=budget(None, settings),
+    )
 
 
 @router.get("/robots/{name}", responses={404: {"model": m.ErrorResponse}})

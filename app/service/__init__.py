@@ -5,7 +5,7 @@ refuses raises :class:`app.convert.RequestError` (a 422), and expected outcomes 
 """
 
 from .batch import batch
-from .catalog import backends, robot_description, robots
+from .catalog import backends, import_robot, robot_description, robots
 from .kinematics import fk, ik, pose_estimate
 from .planning import PlanOutcome, check_backend, compare, plan, plan_body
 from .workspace import ranges, workspace
@@ -18,6 +18,7 @@ __all__ = [
     "compare",
     "fk",
     "ik",
+    "import_robot",
     "plan",
     "plan_body",
     "pose_estimate",

@@ -9,7 +9,7 @@ from hexapose_client import models as m
 from planners import PRESETS, get_preset
 from planners.planning import get_backend, list_backends
 
-from ..convert import NotFoundError, jsonable
+from ..convert import NotFoundError, RequestError, jsonable
 
 
 def robots() -> list[m.RobotSummary]:
@@ -26,6 +26,27 @@ def robot_description(name: str) -> dict[str, Any]:
     if name not in PRESETS:
         raise NotFoundError(f"unknown robot {name!r}; presets are {sorted(PRESETS)}")
     return get_preset(name).to_dict()
+
+
+def import_robot(req: m.RobotImportRequest) -> m.RobotImportResponse:
+    """A robot description from a URDF (:func:`planners.urdf.import_urdf`): what it found,
+    and what it assumed."""
+    from planners.errors import FieldError
+    from planners.urdf import import_urdf
+
+    hints = req.model_dump(exclude={"urdf"}, exclude_none=True)
+    try:
+        res = import_urdf(req.urdf, **hints)
+    except FieldError as e:
+        field = e.loc[0]
+        raise RequestError([field], e.msg, None if field == "urdf" else hints.get(field)) from None
+    return m.RobotImportResponse(
+        robot=res.robot.to_dict(),
+        body_link=res.body_link,
+        legs=res.legs,  # type: ignore[arg-type]
+        body_rotation=res.body_rotation.tolist(),
+        warnings=res.warnings,
+    )
 
 
 def backends() -> list[m.BackendInfo]:

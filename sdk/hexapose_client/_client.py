@@ -129,6 +129,14 @@ class Client(_Base):
             "POST", "/v1/workspace/ranges", m.RangesResponse, _dump(request), timeout=timeout
         )
 
+    def import_robot(
+        self, request: m.RobotImportRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.RobotImportResponse:
+        """A robot description from a URDF, with what was found and what was assumed."""
+        return self._call(
+            "POST", "/v1/robots/import", m.RobotImportResponse, _dump(request), timeout=timeout
+        )
+
     def batch(
         self, request: m.SweepSpec | dict[str, Any], *, timeout: float | None = None
     ) -> m.BatchResponse:
@@ -235,6 +243,14 @@ class AsyncClient(_Base):
         """Each body axis's feasible interval around a pose, and what binds at each end."""
         return await self._call(
             "POST", "/v1/workspace/ranges", m.RangesResponse, _dump(request), timeout=timeout
+        )
+
+    async def import_robot(
+        self, request: m.RobotImportRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.RobotImportResponse:
+        """A robot description from a URDF, with what was found and what was assumed."""
+        return await self._call(
+            "POST", "/v1/robots/import", m.RobotImportResponse, _dump(request), timeout=timeout
         )
 
     async def fk(self, request: m.FKRequest | dict[str, Any]) -> m.FKResponse:

@@ -170,7 +170,11 @@ class PlanRequest(_Model):
     backend: str = Field("quintic", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
     options: PlanOptions = Field(default_factory=PlanOptions)
     limits: LimitsOverride | None = None
-    output: Literal["columns", "ros", "both", "none"] = "columns"
+    output: Literal["columns", "ros", "both", "none"] = Field(
+        "columns",
+        description="columns (SI, hexapose's convention), ros (a JointTrajectory in the "
+        "robot's vendor joint space), both, none (the report alone)",
+    )
 
 
 class CompareRequest(PlanRequest):
@@ -470,6 +474,42 @@ class RangesResponse(_Model):
     binding: Binding | None = Field(None, description="the first failure, when infeasible")
     tolerance: float = Field(description="each end is within this of the boundary (rad or m)")
     compute_time_s: float
+
+
+class RobotImportRequest(_Model):
+    """A URDF to import (planners' URDF importer), with hints where the tree is ambiguous."""
+
+    urdf: str = Field(min_length=1, max_length=2_000_000, description="the URDF's XML text")
+    name: str | None = Field(None, min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
+    body_link: str | None = Field(None, min_length=1, max_length=200)
+    leg_names: dict[Annotated[str, Field(max_length=200)], LegName] | None = Field(
+        None,
+        max_length=6,
+        description="the leg of each coxa joint (or its child link) by name, where the names do "
+        "not say it with a token like `rf` or `lm`",
+    )
+    foot: Vec3 | None = Field(
+        None, description="the foot point in each tibia link's frame (m), if it has no foot link"
+    )
+    acceleration_max: float | None = Field(
+        None, gt=0, le=1e6, description="rad/s², every joint (a URDF has none)"
+    )
+
+
+class ImportedLeg(_Model):
+    joints: list[str]
+    foot_link: str
+    foot: list[float]
+
+
+class RobotImportResponse(_Model):
+    robot: dict[str, Any] = Field(description="the description: usable as `robot` in any request")
+    body_link: str
+    legs: dict[LegName, ImportedLeg]
+    body_rotation: list[list[float]] = Field(
+        description="rows: hexapose's X (right), Y (forward), Z (up) in the URDF's body frame"
+    )
+    warnings: list[str] = Field(description="what the URDF does not say and was assumed")
 
 
 class FKRequest(_Model):
