@@ -161,3 +161,34 @@ def test_leg_names_map_joints_the_names_do_not_say() -> None:
     assert res.robot == import_urdf(EXACT, foot=FOOT).robot.model_copy(
         update={"joint_names": res.robot.joint_names}
     )
+
+
+def test_the_ros_output_is_in_the_vendor_joint_space() -> None:
+    from app.convert import ros_trajectory
+    from planners.metrics import trajectory_torques
+
+    robot = import_urdf(PATH, foot=FOOT).robot
+    problem = PlanningProblem.create(robot, GOALS[0])
+    res = plan(problem)
+    traj = res.trajectory
+    n = len(traj.t)
+    tau = trajectory_torques(robot, problem.stance, traj)
+    ros = ros_trajectory(traj, tau, robot)
+    assert ros.joint_names == [robot.joint_names[j] for j in JOINT_FULL_NAMES]
+    positions = np.array([p.positions for p in ros.points])
+    np.testing.assert_allclose(
+        positions, to_vendor(traj.q.reshape(n, -1), robot.joint_zero, JOINT_FULL_NAMES)
+    )
+    sign = np.array([robot.joint_zero[j].sign for j in JOINT_FULL_NAMES])
+    np.testing.assert_allclose(
+        np.array([p.velocities for p in ros.points]), sign * traj.qd.reshape(n, -1)
+    )
+    np.testing.assert_allclose(np.array([p.effort for p in ros.points]), sign * tau.reshape(n, -1))
+    # and the URDF, driven by those positions, puts the feet where the plan has them
+    urdf = yourdfpy.URDF.load(str(PATH), load_meshes=False, load_collision_meshes=False)
+    res_import = import_urdf(PATH, foot=FOOT)
+    urdf.update_cfg(dict(zip(ros.joint_names, positions[-1], strict=True)))
+    T = urdf.get_transform("tibia_rf", res_import.body_link)
+    foot_body = res_import.body_rotation @ (T[:3, :3] @ np.array(FOOT) + T[:3, 3])
+    planned = robot.hip_body[0] + fk(traj.q[-1, 0], robot.link_lengths, robot.eta[0])
+    assert np.abs(foot_body - planned).max() < 1e-4  # the file's rounded rotations
