@@ -24,6 +24,7 @@ from planners.planning import (
     option_specs,
     output_sample_count,
 )
+from planners.servo import UNIT_NAMES, commands_of, servo_for, speed_commands
 from planners.trajectory import Trajectory
 from planners.vendor import vendor_columns
 from planners.verify import FeasibilityReport
@@ -151,7 +152,8 @@ def bytes_per_sample(output: str, n_joints: int) -> int:
     and 6 body vectors; a ROS point carries q, q̇, q̈, effort and its time and keys."""
     columns = (1 + 3 * n_joints + 18) * BYTES_PER_VALUE
     ros = 4 * n_joints * BYTES_PER_VALUE + 150
-    return {"columns": columns, "ros": ros, "both": columns + ros}.get(output, 0)
+    servo = (1 + 2 * n_joints) * 8 + 40  # integers of at most 6 digits, and the time
+    return {"columns": columns, "ros": ros, "both": columns + ros, "servo": servo}.get(output, 0)
 
 
 def sample_cap(settings: Settings, output: str, n_joints: int) -> int:
@@ -183,6 +185,20 @@ def build_problem(req: m.PlanRequest, settings: Settings, spent: float = 0.0) ->
     o = req.options
     sample_output = req.output != "none"
     stance = build_stance(robot, req.stance)
+    if req.output == "servo":
+        missing = [
+            f"{leg}.{j}"
+            for leg in stance.support
+            for j in JOINT_NAMES
+            if servo_for(robot.servos, f"{leg}.{j}") is None
+        ]
+        if missing:
+            raise RequestError(
+                ["output"],
+                f"output 'servo' needs a servo model (robot.servos) for every support joint; "
+                f"none for {', '.join(missing)}",
+                "servo",
+            )
     cap = sample_cap(settings, req.output, 3 * stance.n)
     if o.duration is not None and sample_output and o.n_points is None:  # n_points: checked
         n = output_sample_count(o.duration, o.dt)  # against the cap by PlanOptions
@@ -337,12 +353,32 @@ def ros_trajectory(traj: Trajectory, effort: np.ndarray, robot: Robot) -> m.Join
 ROS_FRAME_ID = "base_link"
 
 
+def servo_trajectory(traj: Trajectory, robot: Robot) -> m.ServoTrajectory:
+    """The trajectory as integer servo commands (planners.servo), the robot's joint names."""
+    names = traj.joint_names
+    n = len(traj.t)
+    servos = robot.servos or {}
+    zero, sign = vendor_columns(robot.joint_zero, names)
+    q = sign * (traj.q.reshape(n, -1) - zero)
+    speeds = speed_commands(sign * traj.qd.reshape(n, -1), servos, names)
+    kinds = [servo_for(servos, name).kind for name in names]  # type: ignore[union-attr]
+    return m.ServoTrajectory(
+        joint_names=[(robot.joint_names or {}).get(k, k) for k in names],
+        units=[UNIT_NAMES[k] for k in kinds],
+        times=traj.t.tolist(),
+        positions=np.rint(commands_of(q, servos, names)).astype(np.int64).tolist(),
+        speeds=None if speeds is None else speeds.astype(np.int64).tolist(),
+    )
+
+
 def plan_response(res: PlanResult, output: str, problem: PlanningProblem) -> m.PlanResponse:
     traj = res.trajectory
-    ros = None
+    ros = servo = None
     if traj is not None and output in ("ros", "both"):
         tau = trajectory_torques(problem.robot, problem.stance, traj)
         ros = ros_trajectory(traj, tau, problem.robot)
+    if traj is not None and output == "servo":
+        servo = servo_trajectory(traj, problem.robot)
     return m.PlanResponse(
         backend=res.backend,
         status=res.status.value,
@@ -352,6 +388,7 @@ def plan_response(res: PlanResult, output: str, problem: PlanningProblem) -> m.P
         report=report_model(res.report) if res.report is not None else None,
         trajectory=columns(traj) if traj is not None and output in ("columns", "both") else None,
         ros=ros,
+        servo=servo,
     )
 
 

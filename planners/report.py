@@ -22,6 +22,7 @@ class Check(StrEnum):
 
     REACHABILITY = "reachability"
     JOINT_POSITION = "joint_position"
+    SERVO_RANGE = "servo_range"
     JOINT_VELOCITY = "joint_velocity"
     JOINT_ACCELERATION = "joint_acceleration"
     JOINT_JERK = "joint_jerk"

@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from .geometry import convex_hull_ccw, edge_lines, signed_margin
+from .servo import Servo
 from .vendor import JointZero
 
 LEG_NAMES: tuple[str, ...] = ("RF", "RM", "RR", "LR", "LM", "LF")
@@ -158,6 +159,11 @@ class Robot(_Frozen):
         description="vendor zero and direction by hexapose joint name (planners.vendor), for "
         "output in the vendor's joint space; None: the hexapose convention",
     )
+    servos: dict[str, Servo] | None = Field(
+        None,
+        description="servo models (planners.servo) by joint type ('femur') or joint ('RF.femur', "
+        "which wins): servo output and its range check; None: radians only",
+    )
     sources: dict[str, str] = Field(default_factory=dict, description="where each number is from")
 
     @model_validator(mode="after")
@@ -217,11 +223,13 @@ class Robot(_Frozen):
         for field, known in (
             ("joint_names", JOINT_FULL_NAMES),
             ("joint_zero", JOINT_FULL_NAMES),
+            ("servos", (*JOINT_NAMES, *JOINT_FULL_NAMES)),
         ):
             unknown = sorted(set(getattr(self, field) or ()) - set(known))
             if unknown:
                 raise ValueError(
                     f"{field}: unknown joints {unknown}; joints are named like 'RF.coxa'"
+                    + (" or by type ('coxa')" if field == "servos" else "")
                 )
 
     def _check_standing(self) -> None:

@@ -42,9 +42,11 @@ from .report import (
     WorstCase,
 )
 from .robot import GRAVITY, Robot
+from .servo import commands_of, servo_for, servo_ranges
 from .stance import Stance
 from .statics import body_wrench, foot_forces_min_norm, joint_torques
 from .trajectory import Trajectory
+from .vendor import to_vendor
 
 __all__ = [
     "CHECKS",
@@ -97,6 +99,7 @@ def verify(
     checks = [
         _reachability(ctx, robot, stance, traj),
         _joint_position(ctx, traj.q, lim.q_min[idx], lim.q_max[idx]),
+        servo_range(ctx, robot, traj),
         *_rate_checks(ctx, traj, lim, tau, model),
         _singularity(ctx, normalised_manipulability(traj.q, L, trig), lim.manipulability_floor),
         _stability(ctx, stance.stability_margin(com), lim.min_stability_margin),
@@ -143,6 +146,37 @@ def _joint_position(
         near,
         np.minimum(q - lo, hi - q),
         "q_min ≤ q ≤ q_max per leg and joint, rad",
+    )
+
+
+def servo_range(ctx: ReportBuilder, robot: Robot, traj: Trajectory) -> CheckResult:
+    """Every commanded position within its servo's range, in the servo's units after rounding
+    (:mod:`planners.servo`); skipped without servo models. The ratio is the distance from the
+    range's centre over its half width; joints with no servo are not checked."""
+    names = [n for n in traj.joint_names if servo_for(robot.servos, n) is not None]
+    n = len(ctx.t)
+    if not names:
+        return CheckResult(Check.SERVO_RANGE, "skipped", n_samples=n, detail="no servo models")
+    q = traj.q.reshape(n, -1)
+    cols = [traj.joint_names.index(name) for name in names]
+    cmd = np.rint(
+        commands_of(to_vendor(q[:, cols], robot.joint_zero, names), robot.servos or {}, names)
+    )
+    lo, hi = servo_ranges(robot.servos or {}, names)
+    ratio = np.zeros_like(q)
+    value, limit, margin = np.zeros_like(q), np.zeros_like(q), np.ones_like(q)
+    ratio[:, cols] = np.abs(cmd - (lo + hi) / 2) / ((hi - lo) / 2)
+    value[:, cols] = cmd
+    limit[:, cols] = np.where(cmd - lo < hi - cmd, lo, hi)
+    margin[:, cols] = np.minimum(cmd - lo, hi - cmd)
+    shape = traj.q.shape
+    return ctx.from_ratio(
+        Check.SERVO_RANGE,
+        ratio.reshape(shape),
+        value.reshape(shape),
+        limit.reshape(shape),
+        margin.reshape(shape),
+        f"servo commands within their range after rounding, {len(names)} joints with servos",
     )
 
 

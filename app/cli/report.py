@@ -12,6 +12,7 @@ from .common import console
 UNITS: dict[str, str] = {
     Check.REACHABILITY: "",
     Check.JOINT_POSITION: "rad",
+    Check.SERVO_RANGE: "tick or µs",
     Check.JOINT_VELOCITY: "rad/s",
     Check.JOINT_ACCELERATION: "rad/s²",
     Check.JOINT_JERK: "rad/s³",

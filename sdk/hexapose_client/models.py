@@ -170,10 +170,11 @@ class PlanRequest(_Model):
     backend: str = Field("quintic", min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
     options: PlanOptions = Field(default_factory=PlanOptions)
     limits: LimitsOverride | None = None
-    output: Literal["columns", "ros", "both", "none"] = Field(
+    output: Literal["columns", "ros", "both", "servo", "none"] = Field(
         "columns",
         description="columns (SI, hexapose's convention), ros (a JointTrajectory in the "
-        "robot's vendor joint space), both, none (the report alone)",
+        "robot's vendor joint space), both, servo (integer servo commands; the robot needs "
+        "servos), none (the report alone)",
     )
 
 
@@ -239,6 +240,17 @@ class JointTrajectory(_Model):
     header: Header
     joint_names: list[str]
     points: list[JointTrajectoryPoint]
+
+
+class ServoTrajectory(_Model):
+    """Integer servo commands per sample: positions (ticks or µs, by `units`), and speed
+    commands where every servo takes one (DYNAMIXEL moving speed: unsigned, rounded up)."""
+
+    joint_names: list[str]
+    units: list[str]
+    times: list[float]
+    positions: list[list[int]]
+    speeds: list[list[int]] | None = None
 
 
 class WorstCase(_Model):
@@ -309,6 +321,7 @@ class PlanResponse(_Model):
     report: Report | None = None
     trajectory: TrajectoryColumns | None = None
     ros: JointTrajectory | None = None
+    servo: ServoTrajectory | None = None
     provenance: Provenance | None = None
 
     def state_at(self, t: float) -> StartState:
