@@ -25,6 +25,11 @@ BASE = {
     "ik": ["--leg", "RF", "--foot", "0.15,0,-0.09"],
     "workspace": ["--n", "5"],
     "robots export": ["phantomx"],
+    "robots import": [
+        str(ROOT / "tests" / "data" / "phantomx_description" / "phantomx.urdf"),
+        "--foot",
+        "0,0.133,0",
+    ],
     "serve": [],
     "sweep": [str(ROOT / "docs" / "examples" / "sweep.yaml"), "--workers", "0"],
 }
@@ -49,6 +54,11 @@ BAD = {
     "--npz": "/nonexistent-dir/p.npz",
     "--out": "/nonexistent-dir/w.png",
     "--scheduler": "not-an-address",
+    "--yaml": "/nonexistent-dir/px.yaml",
+    "--name": "not a name!",
+    "--body-link": "nope",
+    "--euler": "1",
+    "--position": "1,2",
     "--host": None,  # any host string is taken; a bad one fails when binding
     "--log-level": None,  # uvicorn's own
 }

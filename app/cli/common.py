@@ -168,6 +168,12 @@ FLAGS: dict[tuple[str, ...], str] = {
     ("duration",): "--duration",
     ("path",): "--path",
     ("min_duration",): "--duration",
+    ("pose", "euler"): "--euler",
+    ("pose", "position"): "--position",
+    ("foot",): "--foot",
+    ("body_link",): "--body-link",
+    ("name",): "--name",
+    ("urdf",): "URDF",
 }
 
 

@@ -9,7 +9,17 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from .common import UrlOpt, call_remote, console, fail, numbers, remote, through, write_file
+from .common import (
+    UrlOpt,
+    call_remote,
+    console,
+    fail,
+    first_error,
+    numbers,
+    remote,
+    through,
+    write_file,
+)
 
 robots_cli = typer.Typer(
     help="robot presets: list them, export one as an editable file, or import a URDF"
@@ -109,7 +119,7 @@ def robots_import(
             name=name,
         )
     except ValueError as e:
-        fail(f"--name: {e}")
+        fail(first_error(e))
     res: m.RobotImportResponse = through("import_robot", req, url)
     _print_import(res)
     if yaml_out is not None:

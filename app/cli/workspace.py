@@ -21,6 +21,7 @@ from .common import (
     console,
     fail,
     finite,
+    first_error,
     load_robot,
     local,
     numbers,
@@ -134,7 +135,7 @@ def ranges_cmd(
             pose=m.Pose(position=pos, euler=e),
         )
     except ValueError as err:
-        fail(f"--support: {err}")
+        fail(first_error(err))
     resp: m.RangesResponse = through("ranges", req, url)
     if resp.ranges is None:
         console.print(f"[red]the pose is infeasible[/red]: {', '.join(resp.failures)}")
