@@ -93,11 +93,17 @@ class BodyLimit:
 class Guard:
     """Before any parsing: the API key on ``/v1`` (constant-time compare; probes stay open),
     then security headers on every answer — ``nosniff``, ``X-Frame-Options: DENY``, a CSP for
-    the docs pages that allows only the service itself, ``Cache-Control: no-store`` on ``/v1``."""
+    the docs pages and the viewer that allows only the service itself, ``Cache-Control:
+    no-store`` on ``/v1``."""
 
     DOCS_CSP = (
         b"default-src 'self'; img-src 'self' data:; style-src 'self' 'unsafe-inline'; "
         b"script-src 'self' 'unsafe-inline'; frame-ancestors 'none'"
+    )
+    # the viewer: only the service's own scripts (no inline script); plotly sets inline styles
+    VIEWER_CSP = (
+        b"default-src 'self'; img-src 'self' data: blob:; style-src 'self' 'unsafe-inline'; "
+        b"script-src 'self'; connect-src 'self'; frame-ancestors 'none'"
     )
 
     def __init__(self, app: ASGIApp, api_key: bytes | None) -> None:
@@ -123,6 +129,7 @@ class Guard:
 
     def _headers(self, send: Send, api: bool, path: str) -> Send:
         docs = path in ("/docs", "/redoc") or path.startswith("/static-offline-docs")
+        viewer = path == "/viewer" or path.startswith("/viewer/")
 
         async def with_headers(msg: Message) -> None:
             if msg["type"] == "http.response.start":
@@ -132,6 +139,8 @@ class Guard:
                     h.append((b"cache-control", b"no-store"))
                 if docs:
                     h.append((b"content-security-policy", self.DOCS_CSP))
+                elif viewer:
+                    h.append((b"content-security-policy", self.VIEWER_CSP))
                 msg["headers"] = h
             await send(msg)
 

@@ -148,8 +148,8 @@ def test_a_closed_pipe_is_not_a_failure() -> None:
 
 def test_every_command_that_can_use_a_service_takes_url() -> None:
     for name, cmd in _commands():
-        # serve is the service; sweep runs on a dask cluster (--scheduler), not through it
-        if name in ("serve", "sweep") or (hasattr(cmd, "commands") and name != "robots"):
+        # serve and view start the service; sweep runs on a dask cluster (--scheduler)
+        if name in ("serve", "view", "sweep") or (hasattr(cmd, "commands") and name != "robots"):
             continue
         flags = {o for p in cmd.params for o in getattr(p, "opts", [])}
         assert "--url" in flags, name

@@ -162,6 +162,7 @@ def test_every_block_runs_as_documented(block: Block, service: str, workdir: Pat
 INLINE = re.compile(r"`((?:hexapose|curl) [^`]+)`")
 RUN_ELSEWHERE = {  # inline commands that run in a test of their own
     "hexapose serve": "this module's fixture: the service every block runs against",
+    "hexapose view": "tests/test_viewer.py",
     "hexapose plan --backend cubic --cubic-seconds 1.75": "tests/test_example_backend.py",
 }
 

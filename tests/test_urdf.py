@@ -164,7 +164,7 @@ def test_leg_names_map_joints_the_names_do_not_say() -> None:
 
 
 def test_the_ros_output_is_in_the_vendor_joint_space() -> None:
-    from app.convert import ros_trajectory
+    from app.outputs import ros_trajectory
     from planners.metrics import trajectory_torques
 
     robot = import_urdf(PATH, foot=FOOT).robot

@@ -26,7 +26,7 @@ except ImportError:  # pragma: no cover - an older typer on the click package
 from .kinematics import fk_cmd, ik_cmd
 from .plan import compare_cmd, plan_cmd
 from .robots import robots_cli
-from .serve import serve_cmd
+from .serve import serve_cmd, view_cmd
 from .sweep import sweep_cmd
 from .workspace import ranges_cmd, workspace_cmd
 
@@ -106,6 +106,7 @@ def build_cli() -> typer.Typer:
         rich_markup_mode=None,
     )
     cli.command("serve")(serve_cmd)
+    cli.command("view")(view_cmd)
     cli.command("plan")(with_backend_options(plan_cmd))
     cli.command("compare")(with_backend_options(compare_cmd))
     cli.command("fk")(fk_cmd)

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from .common import fail, first_error
+from .common import console, fail, first_error
 
 
 def serve_cmd(
@@ -32,3 +32,36 @@ def serve_cmd(
         log_level=log_level,
         server_header=False,
     )
+
+
+def view_cmd(
+    host: Annotated[str | None, typer.Option(help="interface (default HEXAPOSE_HOST)")] = None,
+    port: Annotated[int | None, typer.Option(help="TCP port (default HEXAPOSE_PORT)")] = None,
+    open_browser: Annotated[
+        bool, typer.Option("--open/--no-open", help="open the page in the default browser")
+    ] = False,
+    log_level: Annotated[str, typer.Option(help="uvicorn log level")] = "warning",
+) -> None:
+    """Print (or open) the plan viewer's URL; start the service there first if nothing answers
+    on it yet (then it runs until Ctrl-C)."""
+    import webbrowser
+
+    import httpx
+
+    from ..settings import Settings
+
+    try:
+        s = Settings()
+    except ValueError as e:
+        fail(f"settings: {first_error(e)}")
+    h, p = host or s.host, port or s.port
+    page = f"http://{h}:{p}/viewer"
+    try:
+        running = httpx.get(f"http://{h}:{p}/healthz", timeout=1.0).status_code == 200
+    except httpx.HTTPError:
+        running = False
+    console.print(page, highlight=False, soft_wrap=True)
+    if open_browser:
+        webbrowser.open(page)
+    if not running:
+        serve_cmd(host=h, port=p, workers=1, log_level=log_level)

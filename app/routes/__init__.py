@@ -1,12 +1,12 @@
 """HTTP routes: one router per resource, all under the one ``/v1`` prefix of
-:func:`app.routes.base.v1_router`; the probes at the root."""
+:func:`app.routes.base.v1_router`; the probes and the viewer page at the root."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter
 
 from ..api_models import ApiModels
-from . import batch, health, kinematics, meta, plan, workspace
+from . import batch, health, kinematics, meta, plan, viewer, workspace
 
 
 def routers(models: ApiModels) -> list[APIRouter]:
@@ -18,6 +18,7 @@ def routers(models: ApiModels) -> list[APIRouter]:
         kinematics.router,
         meta.router,
         health.router,
+        viewer.router,
     ]
 
 

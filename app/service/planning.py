@@ -26,9 +26,9 @@ from ..convert import (
     budget,
     build_problem,
     jsonable,
-    plan_response,
     sample_cap_error,
 )
+from ..outputs import plan_response
 from ..settings import Settings
 
 
@@ -68,7 +68,7 @@ def plan(req: m.PlanRequest, settings: Settings, spent: float = 0.0) -> PlanOutc
     problem = build_problem(req, settings, spent)
     problem_s = time.perf_counter() - t0
     res = run(problem, req.backend, settings)
-    resp = plan_response(res, req.output, problem)
+    resp = plan_response(res, req.output, problem, req.geometry)
     resp.provenance = provenance(req, problem, res, problem_s)
     return PlanOutcome(resp, res, problem)
 

@@ -176,6 +176,12 @@ class PlanRequest(_Model):
         "robot's vendor joint space), both, servo (integer servo commands; the robot needs "
         "servos), none (the report alone)",
     )
+    geometry: bool = Field(
+        False,
+        description="also return the robot's shape per output sample (world frame, m): each "
+        "support leg's hip, knee, ankle and foot, the body outline, the CoM and the support "
+        "polygon, for drawing",
+    )
 
 
 class CompareRequest(PlanRequest):
@@ -253,6 +259,24 @@ class ServoTrajectory(_Model):
     speeds: list[list[int]] | None = None
 
 
+class Geometry(_Model):
+    """The robot's shape per sample of ``times``, world frame, metres, and what the viewer
+    plots beside it. ``points[k][i]`` are leg ``legs[i]``'s hip (coxa joint), knee (femur
+    joint), ankle (tibia joint) and foot."""
+
+    times: list[float]
+    legs: list[LegName]
+    points: list[list[list[list[float | None]]]]
+    body_outline: list[list[list[float]]]
+    com: list[list[float]]
+    support_polygon: list[list[float]] = Field(description="on the ground, counter-clockwise")
+    stability_margin: list[float]
+    joint_torques: list[Row] = Field(
+        description="quasi-static joint torques per sample (N·m, hexapose's convention), in the "
+        "order of the trajectory's joint_names"
+    )
+
+
 class WorstCase(_Model):
     """Where a check is closest to (or furthest past) its limit; ``None`` (or absent) for a
     value that is not finite (NaN from an unreachable foot, or an infinite rate)."""
@@ -322,6 +346,7 @@ class PlanResponse(_Model):
     trajectory: TrajectoryColumns | None = None
     ros: JointTrajectory | None = None
     servo: ServoTrajectory | None = None
+    geometry: Geometry | None = None
     provenance: Provenance | None = None
 
     def state_at(self, t: float) -> StartState:
