@@ -8,12 +8,11 @@ from fastapi import Request, Response
 from hexapose_client import models as m
 
 from .. import examples, service
-from ..convert import budget
 from ..deps import GateDep, SettingsDep
 from ..jobs import import_robot_job
 from ..responses import POST_COMPUTE
 from .base import v1_router
-from .running import run_job
+from .running import run_light
 
 router = v1_router(tags=["meta"])
 
@@ -34,15 +33,7 @@ async def import_robot(
     """A robot description from its URDF: the six coxa–femur–tibia chains, lengths, mounts,
     each joint's vendor zero and sign, limits and masses; what the URDF does not say is assumed
     and listed in `warnings`. The answer's `robot` works as `robot` in any request."""
-    return await run_job(
-        request,
-        gate,
-        import_robot_job,
-        req.model_dump_json(),
-        settings,
-        lane="light",
-        budget_s=budget(None, settings),
-    )
+    return await run_light(request, gate, import_robot_job, req, settings)
 
 
 @router.get("/robots/{name}", responses={404: {"model": m.ErrorResponse}})

@@ -9,9 +9,11 @@ import time
 from typing import Any
 
 from fastapi import Request, Response
+from pydantic import BaseModel
 from starlette.types import Receive, Scope, Send
 
 from ..compute import ComputeGate, SaturatedError, Ticket
+from ..convert import budget
 from ..jobs import JobResult, is_heavy
 from ..responses import SafeJSONResponse
 from ..service.planning import server_timing
@@ -73,6 +75,21 @@ def arrival(request: Request) -> float:
     """The request's ``time.monotonic()`` on arrival (set by app.main.Observe)."""
     t: float = request.scope.get("state", {}).get("arrival", time.monotonic())
     return t
+
+
+async def run_light(
+    request: Request, gate: ComputeGate, fn: Any, req: BaseModel, settings: Settings
+) -> Response:
+    """:func:`run_job` in the light lane with the default budget: a bounded computation."""
+    return await run_job(
+        request,
+        gate,
+        fn,
+        req.model_dump_json(),
+        settings,
+        lane="light",
+        budget_s=budget(None, settings),
+    )
 
 
 async def run_job(

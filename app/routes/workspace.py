@@ -13,7 +13,7 @@ from ..deps import GateDep, SettingsDep
 from ..jobs import ranges_job, workspace_job
 from ..responses import POST_COMPUTE
 from .base import v1_router
-from .running import run_job
+from .running import run_job, run_light
 
 router = v1_router(tags=["workspace"], responses=POST_COMPUTE)
 
@@ -50,12 +50,4 @@ async def posture_ranges(
     """Each body axis's feasible interval (ψ, θ, φ, x, y, z) around a pose with the other five
     held, each end with the check, leg and joint that bind past it; a pose that is itself
     infeasible answers status `infeasible` with its failures."""
-    return await run_job(
-        request,
-        gate,
-        ranges_job,
-        req.model_dump_json(),
-        settings,
-        lane="light",
-        budget_s=budget(None, settings),
-    )
+    return await run_light(request, gate, ranges_job, req, settings)
