@@ -192,3 +192,20 @@ def test_the_ros_output_is_in_the_vendor_joint_space() -> None:
     foot_body = res_import.body_rotation @ (T[:3, :3] @ np.array(FOOT) + T[:3, 3])
     planned = robot.hip_body[0] + fk(traj.q[-1, 0], robot.link_lengths, robot.eta[0])
     assert np.abs(foot_body - planned).max() < 1e-4  # the file's rounded rotations
+
+
+def test_the_service_reads_no_files_and_bad_names_are_field_errors() -> None:
+    """URDF text only over HTTP: a file name (of a file that exists) is refused, not read."""
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    with pytest.raises(FieldError, match=r"urdf: neither URDF text nor a file name"):
+        import_urdf("phantomx\x00.urdf")
+    with TestClient(create_app(Settings(compute="thread"))) as c:
+        for urdf in (str(PATH.resolve()), "/etc/hostname", "a\x00b"):
+            r = c.post("/v1/robots/import", json={"urdf": urdf})
+            assert r.status_code == 422, urdf
+            detail = r.json()["detail"][0]
+            assert detail["loc"] == ["body", "urdf"] and "reads no files" in detail["msg"]

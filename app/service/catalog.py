@@ -35,6 +35,8 @@ def import_robot(req: m.RobotImportRequest) -> m.RobotImportResponse:
     from planners.urdf import import_urdf
 
     hints = req.model_dump(exclude={"urdf"}, exclude_none=True)
+    if not req.urdf.lstrip().startswith("<"):  # the core would read it as a file name
+        raise RequestError(["urdf"], "not URDF text (<robot …>); the service reads no files", None)
     try:
         res = import_urdf(req.urdf, **hints)
     except FieldError as e:

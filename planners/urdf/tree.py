@@ -38,6 +38,8 @@ def load(source: str | Path) -> Any:
         root = etree.fromstring(data, etree.XMLParser(resolve_entities=False, no_network=True))
     except OSError as e:
         raise FieldError(("urdf",), f"cannot read {text!r}: {e.strerror}") from e
+    except ValueError as e:  # a path with a NUL byte in it
+        raise FieldError(("urdf",), f"neither URDF text nor a file name: {e}") from e
     except etree.XMLSyntaxError as e:
         raise FieldError(("urdf",), f"not well-formed XML: {e}") from e
     if root.tag != "robot":
