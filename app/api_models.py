@@ -25,6 +25,7 @@ class ApiModels:
     PlanOptions: type[m.PlanOptionsBase]
     PlanRequest: type[m.PlanRequest]
     CompareRequest: type[m.CompareRequest]
+    SimulateRequest: type[m.SimulateRequest]
 
 
 def _field(spec: OptionSpec) -> tuple[Any, Any]:
@@ -54,4 +55,7 @@ def build_models() -> ApiModels:
     compare = create_model(
         "CompareRequest", __base__=m.CompareRequest, __module__=m.__name__, options=opt_field
     )
-    return ApiModels(options, plan, compare)
+    simulate = create_model(
+        "SimulateRequest", __base__=m.SimulateRequest, __module__=m.__name__, options=opt_field
+    )
+    return ApiModels(options, plan, compare, simulate)

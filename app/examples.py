@@ -69,6 +69,16 @@ RANGES = {
         {"pose": {"euler": [0.0, 0.6, 0.0]}},
     ),
 }
+SIMULATE = {
+    "quintic": _ex(
+        "the quintic plan replayed on the physics model",
+        {"goal": {"euler": [0.05, 0.1, -0.12]}},
+    ),
+    "step": _ex(
+        "the step baseline at the same goal: jerk, slip, saturation",
+        {"goal": {"euler": [0.05, 0.1, -0.12]}, "backend": "step", "options": {"duration": 0.4}},
+    ),
+}
 ROBOT_IMPORT = {
     "phantomx": _ex(
         "the public PhantomX URDF (no foot link: its foot 133 mm down the tibia link's y axis)",

@@ -91,6 +91,15 @@ def import_robot_job(req_json: str, settings: Settings, arrival: float | None = 
     return _guarded(_import_robot, req_json, settings, arrival)
 
 
+def _simulate(req_json: str, settings: Settings, spent: float) -> JobResult:
+    out = service.simulate(m.SimulateRequest.model_validate_json(req_json), settings, spent)
+    return JobResult(out.model_dump_json(exclude_none=True).encode())
+
+
+def simulate_job(req_json: str, settings: Settings, arrival: float | None = None) -> JobResult:
+    return _guarded(_simulate, req_json, settings, arrival)
+
+
 def _batch(req_json: str, settings: Settings, spent: float) -> JobResult:
     out = service.batch(m.SweepSpec.model_validate_json(req_json), settings, spent)
     return JobResult(out.model_dump_json().encode())

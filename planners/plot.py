@@ -212,3 +212,37 @@ def _png(fig: Any) -> bytes:
     fig.savefig(buf, format="png", bbox_inches="tight")
     plt.close(fig)
     return buf.getvalue()
+
+
+def simulation_png(
+    t: np.ndarray,
+    euler: np.ndarray,
+    planned_euler: np.ndarray,
+    torque: np.ndarray,
+    predicted_torque: np.ndarray,
+    joint_names: list[str],
+    title: str = "",
+) -> bytes:
+    """Planned vs simulated body angles ``(n, 3)`` rad and the simulated against the predicted
+    joint torques ``(n, k)`` N·m (the four joints with the largest simulated peaks drawn) over
+    plan time ``t (n,)`` s."""
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for j, (name, color) in enumerate(zip(("ψ", "θ", "φ"), ("C0", "C1", "C2"), strict=True)):
+        ax1.plot(t, np.degrees(planned_euler[:, j]), color=color, lw=1, ls="--")
+        ax1.plot(t, np.degrees(euler[:, j]), color=color, lw=1.6, label=f"{name} simulated")
+    ax1.set_ylabel("body angle, ° (dashed: planned)")
+    ax1.legend(fontsize=8, loc="best")
+    peaks = np.argsort(-np.abs(torque).max(axis=0))[:4]
+    for c, k in enumerate(peaks):
+        ax2.plot(t, predicted_torque[:, k], color=f"C{c}", lw=1, ls="--")
+        ax2.plot(t, torque[:, k], color=f"C{c}", lw=1.2, label=joint_names[k])
+    ax2.set_ylabel("torque, N·m (dashed: predicted)")
+    ax2.set_xlabel("plan time, s (negative: settling)")
+    ax2.legend(fontsize=8, loc="best")
+    for ax in (ax1, ax2):
+        ax.axvline(0.0, color="0.6", lw=0.8)
+        ax.grid(alpha=0.3)
+    if title:
+        ax1.set_title(title, fontsize=10)
+    return _png(fig)

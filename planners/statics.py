@@ -123,3 +123,51 @@ def support_forces(
     F, M = body_wrench(robot, R, acceleration, omega, omega_dot)
     com = position + R @ robot.com
     return foot_forces_min_norm(feet_world, com, robot.mass, force=F, moment=M)
+
+
+def leg_stiffness_world(J: np.ndarray, R: np.ndarray, kp: np.ndarray) -> np.ndarray:
+    """The Cartesian stiffness each planted foot presents, world frame ``(n, m, 3, 3)`` N/m:
+    ``K_i = R J_i⁻ᵀ diag(kp) J_i⁻¹ Rᵀ`` for joint position servos of stiffness ``kp (3,)``
+    N·m/rad (coxa, femur, tibia) at ``J (n, m, 3, 3)`` (hip frame) and ``R (n, 3, 3)``.
+    Regular away from singular legs (the verifier's manipulability floor keeps them away); at a
+    singular or undefined (NaN) leg the stiffness is NaN."""
+    Jw = R[:, None] @ J
+    ok = np.isfinite(Jw).all(axis=(-2, -1)) & (np.abs(np.linalg.det(np.nan_to_num(Jw))) > 1e-12)
+    Jw_inv = np.full_like(Jw, np.nan)  # (n, m, 3, 3): foot displacement → joint deflection
+    Jw_inv[ok] = np.linalg.inv(Jw[ok])
+    return np.swapaxes(Jw_inv, -1, -2) @ (np.asarray(kp, dtype=float)[:, None] * Jw_inv)
+
+
+def foot_forces_stiffness(
+    feet_world: np.ndarray,
+    com_world: np.ndarray,
+    stiffness_world: np.ndarray,
+    force: np.ndarray,
+    moment: np.ndarray,
+) -> np.ndarray:
+    """Stiffness-weighted foot forces ``(n, m, 3)`` N, world frame: the distribution of a
+    rigid body on compliant legs with pinned feet, loaded from a zero-load state.
+
+    The body displaces by a small twist δ; foot i's leg deflects by G_iᵀ δ and pushes back
+    f_i = K_i G_iᵀ δ, with G_i = [I; (P_i − c)×] (``stiffness_world`` K_i ``(n, m, 3, 3)`` from
+    :func:`leg_stiffness_world`). Equilibrium Σ G_i f_i = W = [F; M] gives
+    ``δ = (Σ G_i K_i G_iᵀ)⁻¹ W`` — the minimiser of the complementary energy Σ f_iᵀ K_i⁻¹ f_i
+    under the wrench balance; with every K_i the same multiple of I it is the minimum-norm
+    distribution (:func:`foot_forces_min_norm`). Samples whose stiffness is not finite, or
+    whose legs cannot hold the wrench together (a singular Σ G_i K_i G_iᵀ), get NaN forces."""
+    r = np.asarray(feet_world, dtype=float)[None] - np.asarray(com_world, dtype=float)[:, None]
+    n, m = r.shape[:2]
+    G = np.zeros((n, m, 6, 3))
+    G[:, :, :3, :] = np.eye(3)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    G[:, :, 3, 1], G[:, :, 3, 2] = -z, y  # rows 3..5: r× (the moment of f about the CoM)
+    G[:, :, 4, 0], G[:, :, 4, 2] = z, -x
+    G[:, :, 5, 0], G[:, :, 5, 1] = -y, x
+    GK = G @ stiffness_world  # (n, m, 6, 3)
+    A = np.einsum("nmij,nmkj->nik", GK, G)  # (n, 6, 6)
+    W = np.concatenate([force, moment], axis=-1)
+    ok = np.isfinite(A).all(axis=(1, 2))
+    ok[ok] = np.linalg.cond(A[ok]) < 1e12
+    delta = np.full((n, 6), np.nan)
+    delta[ok] = np.linalg.solve(A[ok], W[ok][..., None])[..., 0]
+    return np.einsum("nmji,nj->nmi", GK, delta)

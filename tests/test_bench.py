@@ -25,6 +25,7 @@ SMOKE_ARGS: dict[str, list[str]] = {
     "bench_optimal_solvers": ["--repeats", "1", "--objectives", "min_jerk"],
     "bench_plan": [],
     "bench_ranges": [],
+    "bench_simulate": [],
     "bench_ruckig": [],
     "bench_start": [],
     "bench_sweep": ["--items", "4"],

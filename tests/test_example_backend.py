@@ -54,9 +54,13 @@ def test_its_option_is_in_the_schema_and_refused_out_of_range(registered) -> Non
     assert schema["default"] == 2.0 and schema["minimum"] == 0.01 and schema["maximum"] == 60.0
     with TestClient(app) as c:
         body = {"goal": {"euler": GOAL}, "backend": "cubic", "output": "none"}
-        r = c.post("/v1/plan", json={**body, "options": {"cubic_seconds": 100.0}})
-        assert r.status_code == 422
-        assert r.json()["detail"][0]["loc"] == ["body", "options", "cubic_seconds"]
+        for path in ("/v1/plan", "/v1/simulate"):  # every request that plans knows the option
+            r = c.post(path, json={**body, "options": {"cubic_seconds": 100.0}})
+            assert r.status_code == 422, path
+            assert r.json()["detail"][0]["loc"] == ["body", "options", "cubic_seconds"]
+        r = c.post("/v1/simulate", json={**body, "options": {"cubic_seconds": 0.5}})
+        assert r.status_code == 200 and r.json()["plan"]["details"]["T"] == 0.5
+        assert r.json()["simulation"]["steps"] == round((0.5 + 0.5 + 0.5) / 0.002)
 
 
 def test_every_surface_finds_it() -> None:

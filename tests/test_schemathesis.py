@@ -33,6 +33,7 @@ schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 SEMANTIC_422 = {
     "POST /v1/plan",
     "POST /v1/plan/compare",
+    "POST /v1/simulate",  # a plan request: the same refusals
     "POST /v1/workspace",
     "POST /v1/workspace/ranges",
     "POST /v1/kinematics/fk",
@@ -77,7 +78,7 @@ def test_every_operation_conforms(case) -> None:
     # Every check runs (no 5xx, status codes, content types, response schemas, headers, and
     # positive data accepted) except positive_data_acceptance on the operations listed above.
     op = f"{case.method.upper()} {case.path}"
-    if op in ("POST /v1/plan", "POST /v1/plan/compare"):
+    if op in ("POST /v1/plan", "POST /v1/plan/compare", "POST /v1/simulate"):
         _reach_every_backend(case)
     CASES["total"] += 1
     excluded = [positive_data_acceptance] if op in SEMANTIC_422 else []

@@ -27,6 +27,7 @@ from .kinematics import fk_cmd, ik_cmd
 from .plan import compare_cmd, plan_cmd
 from .robots import robots_cli
 from .serve import serve_cmd, view_cmd
+from .simulate import simulate_cmd
 from .sweep import sweep_cmd
 from .workspace import ranges_cmd, workspace_cmd
 
@@ -107,6 +108,7 @@ def build_cli() -> typer.Typer:
     )
     cli.command("serve")(serve_cmd)
     cli.command("view")(view_cmd)
+    cli.command("simulate")(simulate_cmd)
     cli.command("plan")(with_backend_options(plan_cmd))
     cli.command("compare")(with_backend_options(compare_cmd))
     cli.command("fk")(fk_cmd)

@@ -6,7 +6,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..api_models import ApiModels
-from . import batch, health, kinematics, meta, plan, viewer, workspace
+from . import batch, health, kinematics, meta, plan, simulate, viewer, workspace
 
 
 def routers(models: ApiModels) -> list[APIRouter]:
@@ -15,6 +15,7 @@ def routers(models: ApiModels) -> list[APIRouter]:
         plan.router(models),
         workspace.router,
         batch.router,
+        simulate.router(models),
         kinematics.router,
         meta.router,
         health.router,

@@ -7,7 +7,8 @@ refuses raises :class:`app.convert.RequestError` (a 422), and expected outcomes 
 from .batch import batch
 from .catalog import backends, import_robot, robot_description, robots
 from .kinematics import fk, ik, pose_estimate
-from .planning import PlanOutcome, check_backend, compare, plan, plan_body
+from .planning import PlanOutcome, check_backend, compare, plan, plan_body, simulate
+from .replay import simulator_info
 from .workspace import ranges, workspace
 
 __all__ = [
@@ -25,5 +26,7 @@ __all__ = [
     "ranges",
     "robot_description",
     "robots",
+    "simulate",
+    "simulator_info",
     "workspace",
 ]

@@ -30,6 +30,7 @@ from ..convert import (
 )
 from ..outputs import plan_response
 from ..settings import Settings
+from .replay import replay_plan, require_simulator
 
 
 @dataclass(frozen=True)
@@ -172,6 +173,8 @@ def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.
     budget, counted from the request's arrival (``spent`` seconds ago: its wait in the queue)."""
     for i, name in enumerate(req.backends):
         check_backend(name, ["backends", i])
+    if req.simulate:
+        require_simulator()
     deadline = time.perf_counter() - spent + budget(req.options.budget_s, settings)
     t0 = time.perf_counter()
     problem = build_problem(req, settings, spent)
@@ -184,5 +187,22 @@ def compare(req: m.CompareRequest, settings: Settings, spent: float = 0.0) -> m.
             continue
         opts = replace(problem.options, budget_s=share)
         res = run(replace(problem, options=opts), name, settings)
-        rows.append(_row(problem, name, res, provenance(req, problem, res, problem_s)))
+        row = _row(problem, name, res, provenance(req, problem, res, problem_s))
+        if req.simulate:  # within this back-end's share of the budget
+            left = share - res.compute_time
+            row.simulation, why = replay_plan(problem, res, req.simulation, left)
+            row.message = "; ".join(s for s in (row.message, why) if s)
+        rows.append(row)
     return m.CompareResponse(rows=rows)
+
+
+def simulate(req: m.SimulateRequest, settings: Settings, spent: float = 0.0) -> m.SimulateResponse:
+    """Plan the request, then replay the plan on the physics model within what is left of the
+    budget, counted from the request's arrival (``spent`` seconds ago)."""
+    require_simulator()
+    t0 = time.perf_counter() - spent
+    total = budget(req.options.budget_s, settings)
+    out = plan(req, settings, spent)
+    left = total - (time.perf_counter() - t0)
+    report, why = replay_plan(out.problem, out.result, req.simulation, left)
+    return m.SimulateResponse(plan=out.response, simulation=report, message=why)

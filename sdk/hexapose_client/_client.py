@@ -137,6 +137,17 @@ class Client(_Base):
             "POST", "/v1/robots/import", m.RobotImportResponse, _dump(request), timeout=timeout
         )
 
+    def simulate(
+        self, request: m.SimulateRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.SimulateResponse:
+        """Plan, then replay the plan on the physics model (the service's ``sim`` extra)."""
+        return self._call(
+            "POST", "/v1/simulate", m.SimulateResponse, _dump(request), timeout=timeout
+        )
+
+    def simulator(self) -> m.SimulatorInfo:
+        return self._call("GET", "/v1/simulator", m.SimulatorInfo)
+
     def batch(
         self, request: m.SweepSpec | dict[str, Any], *, timeout: float | None = None
     ) -> m.BatchResponse:
@@ -251,6 +262,14 @@ class AsyncClient(_Base):
         """A robot description from a URDF, with what was found and what was assumed."""
         return await self._call(
             "POST", "/v1/robots/import", m.RobotImportResponse, _dump(request), timeout=timeout
+        )
+
+    async def simulate(
+        self, request: m.SimulateRequest | dict[str, Any], *, timeout: float | None = None
+    ) -> m.SimulateResponse:
+        """Plan, then replay the plan on the physics model (the service's ``sim`` extra)."""
+        return await self._call(
+            "POST", "/v1/simulate", m.SimulateResponse, _dump(request), timeout=timeout
         )
 
     async def fk(self, request: m.FKRequest | dict[str, Any]) -> m.FKResponse:

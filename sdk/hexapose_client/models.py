@@ -184,12 +184,103 @@ class PlanRequest(_Model):
     )
 
 
+def _per_joint_type(value: Any, what: str) -> Any:
+    """Three bounded values, per joint type (coxa, femur, tibia)."""
+    return Annotated[
+        list[value],
+        Field(min_length=3, max_length=3, description=f"{what}, coxa, femur, tibia"),
+    ]
+
+
+Stiffness = _per_joint_type(Annotated[float, Field(gt=0.0, le=500.0)], "N·m/rad")
+Damping = _per_joint_type(Annotated[float, Field(ge=0.0, le=20.0)], "N·m·s/rad")
+Armature = _per_joint_type(
+    Annotated[float, Field(ge=1e-6, le=1.0)], "reflected rotor inertia, kg·m²"
+)
+
+
+class ServoGains(_Model):
+    """The simulated servos, per joint type (coxa, femur, tibia). The bounds keep MuJoCo's
+    step stable at the allowed physics steps; a replay that goes unstable anyway is reported
+    as such, not as numbers."""
+
+    kp: Stiffness = Field(default_factory=lambda: [20.0, 20.0, 20.0])  # type: ignore[valid-type]
+    kd: Damping = Field(default_factory=lambda: [0.3, 0.3, 0.3])  # type: ignore[valid-type]
+    armature: Armature = Field(default_factory=lambda: [2e-3, 2e-3, 2e-3])  # type: ignore[valid-type]
+    feedforward: bool = Field(False, description="add the plan's predicted torques")
+    torque_speed: bool = Field(False, description="clamp to the torque-speed line too")
+
+
+class SimulationSpec(_Model):
+    """How a plan is replayed on the physics model (MuJoCo)."""
+
+    servos: ServoGains = Field(default_factory=ServoGains)
+    settle_s: float = Field(0.5, ge=0.0, le=2.0, description="standing in the start pose first")
+    hold_s: float = Field(0.5, ge=0.0, le=2.0, description="holding the end pose after")
+    friction: float | None = Field(
+        None, gt=0, le=5, description="μ of the feet (default the robot's)"
+    )
+    dt: float = Field(0.002, ge=0.0005, le=0.005, description="physics step, s")
+    series: bool = Field(False, description="also return the simulated body angles and torques")
+
+
+class SimulationSeries(_Model):
+    times: list[float] = Field(description="plan time of each record (negative: settling)")
+    euler: list[list[float]] = Field(description="simulated body Euler angles, rad")
+    planned_euler: list[list[float]] = Field(description="the plan's, held outside [0, T]")
+    torque: list[list[float]] = Field(description="simulated joint torques, N·m, leg order")
+    predicted_torque: list[list[float]] = Field(
+        description="the plan's predicted joint torques (the verifier's minimum-norm foot "
+        "forces), N·m, leg order; zero for legs in the air"
+    )
+
+
+class SimulationReport(_Model):
+    """What the simulated body did (planners.sim.replay; docs/planning.md, "Physics replay")."""
+
+    euler_rms: float
+    euler_max: float
+    position_rms: float
+    position_max: float
+    peak_angular_acceleration: float
+    residual_oscillation: float
+    slip: dict[str, float]
+    lift_off: dict[str, float]
+    peak_torque: dict[str, float]
+    torque_limit: dict[str, float]
+    saturated: float
+    friction_use: float
+    predicted_over_simulated: dict[str, float | None] = Field(
+        description="per support joint: predicted peak torque (minimum-norm foot forces, the "
+        "verifier's rule) over the simulated one during the motion"
+    )
+    stiffness_over_simulated: dict[str, float | None] = Field(
+        description="the same with foot forces weighted by the servos' stiffness"
+    )
+    realtime_factor: float
+    steps: int
+    series: SimulationSeries | None = None
+
+
+class SimulateRequest(PlanRequest):
+    output: Literal["columns", "ros", "both", "servo", "none"] = "none"
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)
+
+
+class SimulatorInfo(_Model):
+    available: bool
+    engine: str | None = None
+    version: str | None = None
+
+
 class CompareRequest(PlanRequest):
     backends: list[str] = Field(
         default_factory=lambda: ["quintic", "toppra", "ruckig", "linear", "step"],
         min_length=1,
         max_length=8,
     )
+    simulate: bool = Field(False, description="replay each plan on the physics model")
+    simulation: SimulationSpec = Field(default_factory=SimulationSpec)
 
 
 Row = list[float | None]  # None: undefined at that sample (an unreachable foot)
@@ -389,6 +480,12 @@ def _lerp_rows(rows: list[Row], k: int, w: float) -> list[float]:
     return [float(x) + w * (float(y) - float(x)) for x, y in zip(a, b, strict=True)]  # type: ignore[arg-type]
 
 
+class SimulateResponse(_Model):
+    plan: PlanResponse
+    simulation: SimulationReport | None = None
+    message: str = ""
+
+
 class CompareRow(_Model):
     backend: str
     status: Status
@@ -400,6 +497,7 @@ class CompareRow(_Model):
     compute_time_s: float
     message: str
     provenance: Provenance | None = None
+    simulation: SimulationReport | None = None
 
 
 class CompareResponse(_Model):
@@ -574,7 +672,18 @@ class IKRequest(_Model):
         extra="forbid",
         allow_inf_nan=False,
         strict=True,
-        json_schema_extra={"oneOf": [{"required": ["feet_hip"]}, {"required": ["pose"]}]},
+        json_schema_extra={  # one given, the other absent or null
+            "oneOf": [
+                {
+                    "required": ["feet_hip"],
+                    "properties": {"feet_hip": {"type": "object"}, "pose": {"type": "null"}},
+                },
+                {
+                    "required": ["pose"],
+                    "properties": {"pose": {"type": "object"}, "feet_hip": {"type": "null"}},
+                },
+            ]
+        },
     )
 
     robot: RobotRef = "phantomx"
