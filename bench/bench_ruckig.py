@@ -3,9 +3,11 @@
 Run: ``python bench/bench_ruckig.py``. Case: phantomx, E = (11°, 7°, −7°) from rest, and a
 moving start (the quintic's state at t = 0.2 s towards a new goal). "Bare ruckig" is one
 ``Ruckig.calculate`` of the same start, target and posture-space limits (the back-end's final
-ones). The back-end adds the limit derivation (J_x at 11 poses), the scaling rounds (each a
-joint-space rate check on the verifier's grid) and the closed-form profile; the shared verifier
-that ``plan()`` runs afterwards is excluded. Target: back-end ≤ 1 ms p50 (phantomx, from rest).
+ones). The back-end adds the limit derivation (J_x at 11 poses), the scaling rounds (from rest
+each read from a table of the straight path and the chosen profile checked once by a joint pass
+on the verifier's grid; from a moving start a joint pass each) and the closed-form profile; the
+shared verifier that ``plan()`` runs afterwards is excluded. Target: back-end ≤ 1 ms p50
+(phantomx, from rest).
 """
 
 from __future__ import annotations

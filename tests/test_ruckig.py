@@ -155,3 +155,71 @@ def test_state_at_past_the_end_and_bad_times() -> None:
     assert start.at_rest and np.allclose(start.euler, 0.0)
     mid = res.state_at(0.5 * res.details["T"])
     assert not mid.at_rest and np.linalg.norm(mid.omega) > 0.1
+
+
+@pytest.mark.parametrize(
+    ("name", "E", "dp"),
+    [("phantomx", [11, 7, -7], [0, 0, 0]), ("pxmark4", [5, -4, 3], [0.0, 0.01, -0.005])],
+)
+def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> None:
+    """From rest the rounds read q̇, q̈ and τ from the straight path's table: on the verifier's
+    grid they agree with the exact joint pass of the same profile (to 1e-4 of the largest), and
+    the chosen profile is checked densely once, within every limit."""
+    import time
+
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.backend import _rate_ratios, _table_ratios
+    from planners.backends.ruckig.profile import Motion
+    from planners.backends.ruckig.table import PathTable
+    from planners.planning import get_backend, verification_grid
+
+    robot = get_preset(name)
+    pr = PlanningProblem.create(
+        robot, np.radians(E), goal_position=robot.default_body_position + dp
+    )
+    out = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
+    assert out.status == Status.OK and max(out.details["dense_check"].values()) <= 1.0
+    ends = PostureEnds.of(pr)
+    table = PathTable.of(pr, ends)
+    profile = out.motion.profile
+    t = verification_grid(profile.duration)
+    qd, qdd, tau, _ = table.rates(profile, t)
+    exact = Motion(pr, profile, ends.d).mapped(t).trajectory
+    from planners.metrics import trajectory_torques
+
+    for got, want in (
+        (qd, exact.qd),
+        (qdd, exact.qdd),
+        (tau, trajectory_torques(robot, pr.stance, exact)),
+    ):
+        assert np.abs(got - want).max() <= 1e-4 * np.abs(want).max()
+    a, b = _table_ratios(table, pr, profile, ends.d), _rate_ratios(pr, profile, ends.d)
+    assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-3 * b[k] for k in a)
+
+
+def test_a_moving_start_is_mapped_exactly_every_round() -> None:
+    first = plan(PlanningProblem.create(PHX, E_BENCH), "quintic")
+    pr = PlanningProblem.create(PHX, np.radians([-4.0, 3.0, 5.0]), start=first.state_at(0.2))
+    res = plan(pr, "ruckig")
+    check(res)
+    assert res.details["synchronization"] == "time" and "dense_check" not in res.details
+
+
+def test_a_table_that_underestimates_is_caught_by_the_dense_check(monkeypatch) -> None:
+    """Should the table read the rates too low, the profile it picks breaks a limit in the
+    dense check, and the rounds run again on the joint pass: the plan is still within every
+    limit, and ``details`` says what happened."""
+    from planners.backends.ruckig.table import PathTable
+
+    honest = PathTable.rates
+
+    def low(self, profile, t):
+        qd, qdd, tau, tau0 = honest(self, profile, t)
+        return 0.5 * qd, 0.5 * qdd, tau0 + 0.5 * (tau - tau0), tau0
+
+    monkeypatch.setattr(PathTable, "rates", low)
+    res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
+    check(res)
+    redo = res.details["table_rounds"]
+    assert max(redo["dense_check"].values()) > 1.0 and "dense_check" not in res.details
+    assert max(max(r["ratios"].values()) for r in res.details["round_log"][-1:]) <= 1.0

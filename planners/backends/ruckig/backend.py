@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import re
 import time
-from dataclasses import replace
+from collections.abc import Callable
+from functools import partial
 from typing import Any, ClassVar
 
 import numpy as np
@@ -32,6 +33,7 @@ from ..kit import (
 from ..violation import check_straight_path, violation_message
 from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
+from .table import PathTable
 
 MAX_ROUNDS = 8
 USE_TARGET = 0.98  # stop once the binding joint limit is used to this share
@@ -148,7 +150,38 @@ def _scaling_rounds(
 ) -> tuple[Profile, dict[str, float], list[dict[str, Any]]] | BackendOutput:
     """Ruckig under the posture limits, scaled in rounds (the kit's :func:`rescale`) until the
     binding joint limit is used to ``USE_TARGET`` and none is exceeded: (best profile, its
-    scales, the rounds), or why not."""
+    scales, the rounds), or why not.
+
+    From rest the rounds read the joint rates from the straight path's table
+    (:class:`~planners.backends.ruckig.table.PathTable`), and the profile they choose is checked
+    once densely, by the same joint pass as every round from a moving start; should that check
+    find a limit broken, the rounds run again, each checked densely."""
+    table = PathTable.of(problem, ends) if problem.start.at_rest else None
+    if table is not None:
+        found = _rounds(problem, ends, base, details, deadline, partial(_table_ratios, table))
+        if isinstance(found, BackendOutput):
+            return found
+        profile, _, rounds = found
+        dense = _rate_ratios(problem, profile, ends.d)
+        if dense is None or max(dense.values()) <= 1.0:
+            details["dense_check"] = dense
+            return found
+        details["table_rounds"] = {"rounds": rounds, "dense_check": dense}  # a limit broken
+    return _rounds(problem, ends, base, details, deadline, _rate_ratios)
+
+
+Measure = Callable[[PlanningProblem, Profile, int], "dict[str, float] | None"]
+
+
+def _rounds(
+    problem: PlanningProblem,
+    ends: PostureEnds,
+    base: dict[str, np.ndarray],
+    details: dict[str, Any],
+    deadline: float,
+    measure: Measure,
+) -> tuple[Profile, dict[str, float], list[dict[str, Any]]] | BackendOutput:
+    """The scaling rounds, each profile's share of every joint limit read by ``measure``."""
     import ruckig  # only here: the back-end that needs it
 
     d = ends.d
@@ -170,7 +203,7 @@ def _scaling_rounds(
         if failed is not None:
             return failed
         profile = Profile.of(traj, d)
-        ratios = _rate_ratios(problem, profile, d)
+        ratios = measure(problem, profile, d)
         rounds.append({"T": profile.duration, "scale": dict(scale), "ratios": ratios})
         if ratios is None:  # a foot out of reach somewhere: no scale helps, the verifier
             best = (profile, dict(scale))  # will name the leg and the instant
@@ -265,32 +298,70 @@ def _torque_at_rest(problem: PlanningProblem, ends: PostureEnds) -> tuple[str, d
 def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:
     """Worst share used of the joint velocity, acceleration and jerk limits on the verifier's
     grid, by the verifier's own checks (:func:`planners.backends.kit.rate_ratios`); None when a
-    foot is out of reach somewhere (the joint motion is undefined there).
+    foot is out of reach somewhere (the joint motion is undefined there). One joint pass: its
+    Jacobian serves the torques in motion and at rest."""
+    from ...statics import foot_forces_min_norm, joint_torques, support_forces
+
+    t = verification_grid(profile.duration)
+    mm = Motion(problem, profile, d).mapped(t)
+    traj = mm.trajectory
+    if not (np.isfinite(traj.qd).all() and np.isfinite(traj.qdd).all()):
+        return None
+    robot, feet = problem.robot, problem.stance.feet_world
+    J, R = mm.jacobian, traj.R
+    tau = joint_torques(
+        J,
+        R,
+        support_forces(
+            robot, feet, traj.position, R, traj.acceleration, traj.omega, traj.omega_dot
+        ),
+    )
+    com = traj.position + R @ robot.com
+    tau0 = joint_torques(J, R, foot_forces_min_norm(feet, com, robot.mass))
+    return _joint_ratios(problem, t, traj.qd, traj.qdd, tau, tau0)
+
+
+def _table_ratios(
+    table: PathTable, problem: PlanningProblem, profile: Profile, d: int
+) -> dict[str, float] | None:
+    """:func:`_rate_ratios` from the straight path's table (the profile mapped exactly where
+    it leaves the straight line)."""
+    t = verification_grid(profile.duration)
+    rates = table.rates(profile, t)
+    if rates is None:
+        return _rate_ratios(problem, profile, d)
+    qd, qdd, tau, tau0 = rates
+    if not (np.isfinite(qd).all() and np.isfinite(qdd).all()):
+        return None
+    return _joint_ratios(problem, t, qd, qdd, tau, tau0)
+
+
+def _joint_ratios(
+    problem: PlanningProblem,
+    t: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    tau: np.ndarray,
+    tau0: np.ndarray,
+) -> dict[str, float]:
+    """The shares of the velocity, acceleration and jerk scales from joint rates and torques
+    ``(n, m, 3)`` on grid ``t``, ``tau0`` the torques at rest at the same poses.
 
     The torque-speed line counts against the velocity scale. The torque limit counts against
     the acceleration scale as the share its dynamic part uses of the room left at rest,
-    (|τ| − |τ0|) / (τ_max − |τ0|) (τ0: the torque at rest at the same pose), which is ≤ 1
-    exactly when |τ| ≤ τ_max and scales with the body's accelerations."""
-    from ...metrics import trajectory_torques
-
+    (|τ| − |τ0|) / (τ_max − |τ0|), which is ≤ 1 exactly when |τ| ≤ τ_max and scales with the
+    body's accelerations."""
     lim = problem.limits
-    t = verification_grid(profile.duration)
-    traj = Motion(problem, profile, d)(t)
-    if not (np.isfinite(traj.qd).all() and np.isfinite(traj.qdd).all()):
-        return None
     jerk_lim = lim.jerk if np.isfinite(lim.jerk).all() else lim.acceleration / DEFAULT_JERK_RAMP_S
-    tau = trajectory_torques(problem.robot, problem.stance, traj)
-    r = rate_ratios(t, traj.qd, traj.qdd, tau, lim, jerk_limit=jerk_lim)
+    r = rate_ratios(t, qd, qdd, tau, lim, jerk_limit=jerk_lim)
     ratios = {k: r.get(k, 0.0) for k in ("velocity", "acceleration", "jerk")}
     if "torque" in r:
-        m = problem.stance.n
-        z = np.zeros_like(traj.acceleration)
-        rest = replace(traj, acceleration=z, omega=z, omega_dot=z)
-        tau0 = np.abs(trajectory_torques(problem.robot, problem.stance, rest)).reshape(len(t), -1)
-        room = np.tile(lim.torque, m) - tau0
+        n, m = len(t), problem.stance.n
+        rest = np.abs(tau0).reshape(n, -1)
+        room = np.tile(lim.torque, m) - rest
         with np.errstate(divide="ignore", invalid="ignore"):
             share = np.where(
-                room > 0, np.maximum(np.abs(tau).reshape(len(t), -1) - tau0, 0.0) / room, np.inf
+                room > 0, np.maximum(np.abs(tau).reshape(n, -1) - rest, 0.0) / room, np.inf
             )
         ratios["acceleration"] = max(ratios["acceleration"], min(float(np.nanmax(share)), INF))
     if "torque_speed" in r:

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from ...planning import PlanningProblem
-from ...trajectory import Trajectory, map_euler_motion
+from ...trajectory import MappedMotion, Trajectory, map_euler_motion
 
 
 class Profile:
@@ -96,6 +96,10 @@ class Motion:
         self.problem, self.profile, self.d = problem, profile, d
 
     def __call__(self, t: np.ndarray) -> Trajectory:
+        return self.mapped(t).trajectory
+
+    def mapped(self, t: np.ndarray) -> MappedMotion:
+        """The joint motion at times ``t (n,)``, with reachability and the legs' Jacobians."""
         x, xd, xdd = self.profile.at(np.asarray(t, dtype=float))
         pr = self.problem
         if self.d == 6:
@@ -103,6 +107,4 @@ class Motion:
         else:
             p = np.broadcast_to(pr.start.position, (len(t), 3)).copy()
             pd, pdd = np.zeros((len(t), 3)), np.zeros((len(t), 3))
-        return map_euler_motion(
-            pr.robot, pr.stance, t, p, pd, pdd, x[:, :3], xd[:, :3], xdd[:, :3]
-        ).trajectory
+        return map_euler_motion(pr.robot, pr.stance, t, p, pd, pdd, x[:, :3], xd[:, :3], xdd[:, :3])

@@ -1,0 +1,74 @@
+"""The straight path's joint derivatives and torque terms, tabulated once per solve for the
+scaling rounds from rest.
+
+From rest Ruckig synchronises the phases, so every posture coordinate moves in proportion,
+x(t) = x0 + s(t) Δ, along the straight path the other back-ends use. A round then needs only
+s, ṡ, s̈ on the verifier's grid: q̇ = Q' ṡ, q̈ = Q' s̈ + Q'' ṡ² and τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ²
+(the kit's :class:`~planners.backends.kit.PathDerivatives`, linearly interpolated from
+:data:`N_TABLE` path points) instead of a joint pass per round. The profile the rounds choose is
+then checked once on the verifier's grid by the joint pass itself (``backend._scaling_rounds``),
+so the table only steers the search; it never decides a plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...planning import PlanningProblem
+from ..kit import PathDerivatives, PostureEnds, path_derivatives, straight_path
+from .profile import Profile
+
+N_TABLE = 201  # path points: linear interpolation errs by ~1e-5 of a rate there
+IN_PROPORTION = 1e-9  # relative: a profile further off the straight line is mapped exactly
+
+
+@dataclass(frozen=True)
+class PathTable:
+    x0: np.ndarray  # (d,) the start's posture coordinates
+    delta: np.ndarray  # (d,) goal − start
+    k: int  # the coordinate that moves most: s is read from it
+    d1: np.ndarray  # (N_TABLE, m, 3) Q' at N_TABLE evenly spaced s in [0, 1]
+    d2: np.ndarray  # Q''
+    tau: np.ndarray  # the torques at rest, N·m
+    tau_sdd: np.ndarray  # their s̈ term
+    tau_sd2: np.ndarray  # their ṡ² term
+
+    @classmethod
+    def of(cls, problem: PlanningProblem, ends: PostureEnds) -> PathTable | None:
+        """The table of the straight path from rest, or None for a null move."""
+        delta = ends.x1 - ends.x0
+        k = int(np.argmax(np.abs(delta)))
+        if delta[k] == 0:
+            return None
+        s = np.linspace(0.0, 1.0, N_TABLE)
+        p: PathDerivatives = path_derivatives(problem, straight_path(problem), s)
+        if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
+            raise TypeError("the path derivatives came without their torque terms")
+        return cls(ends.x0, delta, k, p.d1, p.d2, p.tau, p.tau_sdd, p.tau_sd2)
+
+    def rates(
+        self, profile: Profile, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """q̇, q̈, τ and the torque at rest τ0 ``(n, m, 3)`` at times ``t (n,)``; None when the
+        profile leaves the straight line (then it is mapped exactly)."""
+        x, xd, xdd = profile.at(t)
+        k, dk = self.k, self.delta[self.k]
+        s = (x[:, k] - self.x0[k]) / dk
+        off = np.abs(x - (self.x0 + s[:, None] * self.delta)).max()
+        if not off <= IN_PROPORTION * np.abs(self.delta).max():
+            return None
+        sd, sdd = (xd[:, k] / dk)[:, None, None], (xdd[:, k] / dk)[:, None, None]
+        u = np.clip(s, 0.0, 1.0) * (N_TABLE - 1)
+        i = np.minimum(u.astype(np.intp), N_TABLE - 2)
+        w = (u - i)[:, None, None]
+
+        def lerp(a: np.ndarray) -> np.ndarray:
+            return (1.0 - w) * a[i] + w * a[i + 1]
+
+        d1, d2, tau0 = lerp(self.d1), lerp(self.d2), lerp(self.tau)
+        qd = d1 * sd
+        qdd = d1 * sdd + d2 * sd * sd
+        tau = tau0 + lerp(self.tau_sdd) * sdd + lerp(self.tau_sd2) * sd * sd
+        return qd, qdd, tau, tau0
