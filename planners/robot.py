@@ -49,6 +49,7 @@ def _finite(v: float) -> float:
 
 Finite = Annotated[float, AfterValidator(_finite)]
 Positive = Annotated[float, Field(gt=0), AfterValidator(_finite)]
+NonNegative = Annotated[float, Field(ge=0), AfterValidator(_finite)]
 Vec3 = tuple[Finite, Finite, Finite]
 
 
@@ -112,6 +113,14 @@ class Links(_Frozen):
     tibia: Positive
 
 
+class LinkMasses(_Frozen):
+    """Each leg's link masses, kg (the same on every leg)."""
+
+    coxa: NonNegative
+    femur: NonNegative
+    tibia: NonNegative
+
+
 class Standing(_Frozen):
     """Nominal standing configuration: body height over flat ground and the default feet.
 
@@ -135,6 +144,11 @@ class Robot(_Frozen):
     com_body: Vec3 = Field((0.0, 0.0, 0.0), description="CoM in the body frame, m")
     inertia_body: tuple[Vec3, Vec3, Vec3] = Field(description="body inertia about the CoM, kg·m²")
     standing: Standing
+    link_masses: LinkMasses | None = Field(
+        None,
+        description="each leg's link masses, kg, part of mass: the statics lump them into the "
+        "body; the physics replay puts each at its link's middle. None: lumped everywhere",
+    )
     friction: Annotated[float, Field(gt=0.0, le=5.0), AfterValidator(_finite)] = Field(
         0.5,
         description="Coulomb friction coefficient μ of the feet on the ground (the friction cone "
@@ -200,6 +214,11 @@ class Robot(_Frozen):
                     f"actuators.{j}.torque_max ({act.torque_max}) exceeds "
                     f"tau_stall ({act.tau_stall})"
                 )
+        legs_kg = 6 * sum(self.link_masses.model_dump().values()) if self.link_masses else 0.0
+        if legs_kg >= self.mass:
+            raise ValueError(
+                f"link_masses: 6 legs weigh {legs_kg:.4g} kg ≥ mass {self.mass:.4g} kg"
+            )
         self._check_outline()
         self._check_standing()
         return self

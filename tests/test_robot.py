@@ -93,3 +93,15 @@ def test_model_copy_revalidates_and_refreshes_arrays() -> None:
     assert moved.com.tolist() == [0.01, 0.02, 0.0]
     with pytest.raises(ValidationError, match="mass"):
         robot.model_copy(update={"mass": -1.0})
+
+
+def test_link_masses_are_part_of_the_mass() -> None:
+    base = get_preset("phantomx").to_dict()
+    ok = Robot.model_validate({**base, "link_masses": {"coxa": 0.02, "femur": 0.05, "tibia": 0.03}})
+    assert ok.link_masses is not None and ok.link_masses.femur == 0.05
+    assert Robot.model_validate(ok.to_dict()) == ok
+    heavy = {"coxa": 0.1, "femur": base["mass"], "tibia": 0.1}
+    with pytest.raises(ValueError, match=r"link_masses: 6 legs weigh .* kg ≥ mass"):
+        Robot.model_validate({**base, "link_masses": heavy})
+    with pytest.raises(ValueError, match=r"link_masses\.femur"):
+        Robot.model_validate({**base, "link_masses": {"coxa": 0.0, "femur": -1.0, "tibia": 0.0}})

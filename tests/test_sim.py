@@ -44,6 +44,30 @@ def test_the_model_puts_the_feet_where_the_fk_does() -> None:
     assert m.body_mass.sum() == pytest.approx(ROBOT.mass)
 
 
+def test_a_per_link_mass_split_puts_each_link_at_its_middle() -> None:
+    """With ``link_masses`` each link weighs its share at its middle, the body the rest; the
+    robot still weighs its mass, its feet are still where the FK puts them, and it stands still."""
+    split = ROBOT.model_copy(update={"link_masses": {"coxa": 0.02, "femur": 0.05, "tibia": 0.03}})
+    split = type(ROBOT).model_validate(split.to_dict())
+    m = mujoco.MjModel.from_xml_string(robot_mjcf(split))
+    assert m.body_mass.sum() == pytest.approx(split.mass)
+    assert m.body_mass[m.body("RF_femur").id] == pytest.approx(0.05)
+    assert m.body_mass[m.body("body").id] == pytest.approx(split.mass - 6 * 0.10)
+    l2 = float(split.link_lengths[1])
+    assert np.allclose(m.body_ipos[m.body("RF_femur").id], [l2 / 2, 0.0, 0.0])
+    assert np.allclose(m.body_ipos[m.body("LF_femur").id], [-l2 / 2, 0.0, 0.0])
+    d = mujoco.MjData(m)
+    q = np.random.default_rng(1).uniform(split.q_min, split.q_max)
+    d.qpos[:3], d.qpos[3:7], d.qpos[7:] = split.default_body_position, [1, 0, 0, 0], q.ravel()
+    mujoco.mj_kinematics(m, d)
+    sites = [m.site(f"{leg}_foot").id for leg in LEG_NAMES]
+    ours = split.default_body_position + split.hip_body + fk(q, split.link_lengths, split.eta)
+    assert np.abs(d.site_xpos[sites] - ours).max() < 1e-9
+    res = plan(PlanningProblem.create(split, np.zeros(3), dt=0.005))
+    rep = replay(split, Stance.default(split), res.trajectory)
+    assert max(rep.slip.values()) < 1e-4 and rep.residual_oscillation < 1e-4
+
+
 def _replay(backend: str, goal=GOAL, **kw):
     res = plan(PlanningProblem.create(ROBOT, goal, dt=0.005), backend)
     assert res.trajectory is not None, res.message

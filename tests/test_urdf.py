@@ -209,3 +209,24 @@ def test_the_service_reads_no_files_and_bad_names_are_field_errors() -> None:
             assert r.status_code == 422, urdf
             detail = r.json()["detail"][0]
             assert detail["loc"] == ["body", "urdf"] and "reads no files" in detail["msg"]
+
+
+def test_the_link_masses_are_the_urdf_links_each_joint_moves() -> None:
+    """6 × the split is what the URDF's links below the six coxa joints weigh (walked down the
+    tree here, independently of the importer's walk up), and less than the whole robot."""
+    urdf = yourdfpy.URDF.load(io.StringIO(TEXT), load_meshes=False, load_collision_meshes=False)
+    res = import_urdf(TEXT, foot=FOOT)
+    split = res.robot.link_masses
+    assert split is not None and min(split.coxa, split.femur, split.tibia) > 0
+    below: dict[str, list[str]] = {}
+    for j in urdf.robot.joints:
+        below.setdefault(j.parent, []).append(j.child)
+
+    def weight(link: str) -> float:
+        inl = urdf.link_map[link].inertial
+        own = float(inl.mass) if inl is not None and inl.mass else 0.0
+        return own + sum(weight(c) for c in below.get(link, []))
+
+    legs = sum(weight(urdf.joint_map[f["joints"][0]].child) for f in res.legs.values())
+    assert 6 * (split.coxa + split.femur + split.tibia) == pytest.approx(legs, rel=1e-12)
+    assert legs < res.robot.mass

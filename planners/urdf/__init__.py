@@ -100,6 +100,7 @@ def import_urdf(
         legs.append(spec)
     mass, com, inertia = _mass(urdf, T, R)
     warnings.append("mass and inertia: every link's, lumped into the body at the URDF's zero")
+    split = _link_masses(urdf, chains, warnings)
     data = {
         "name": _name(name or urdf.robot.name),
         "description": f"imported from the URDF of {urdf.robot.name!r}",
@@ -110,6 +111,7 @@ def import_urdf(
         "com_body": tuple(com),
         "inertia_body": tuple(tuple(r) for r in inertia),
         "standing": standing or _standing(geo, lengths, warnings),
+        "link_masses": split,
         "joint_names": joint_names,
         "joint_zero": joint_zero,
         "sources": {"urdf": f"{urdf.robot.name} (body link {body})"},
@@ -127,6 +129,32 @@ def import_urdf(
         for ch in chains
     }
     return UrdfImport(robot, body, found, R, warnings)
+
+
+def _link_masses(urdf: Any, chains: list[Any], warnings: list[str]) -> dict[str, float] | None:
+    """Per joint type the legs' mean mass of the links that joint moves first (each link's
+    nearest revolute ancestor); None when no leg link has a mass."""
+    by_child = {j.child: j for j in urdf.robot.joints}
+    segment = {j.name: k for ch in chains for k, j in enumerate(ch.joints)}
+    total = np.zeros(3)
+    for name, link in urdf.link_map.items():
+        inl = link.inertial
+        if inl is None or inl.mass is None or inl.mass <= 0:
+            continue
+        while name in by_child and by_child[name].name not in segment:
+            if by_child[name].type in ("revolute", "continuous"):
+                break  # moved first by a joint that is no leg's: not a leg link
+            name = by_child[name].parent
+        j = by_child.get(name)
+        if j is not None and j.name in segment:
+            total[segment[j.name]] += float(inl.mass)
+    if not total.any():
+        return None
+    warnings.append(
+        "link_masses: per joint type the legs' mean of the links each joint moves (for the "
+        "physics replay; the statics lump them)"
+    )
+    return dict(zip(JOINT_NAMES, (float(v) for v in total / len(chains)), strict=True))
 
 
 def _name(text: str) -> str:
