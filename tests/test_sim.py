@@ -179,6 +179,14 @@ def test_the_api_replays_within_the_budget_and_compare_adds_the_columns() -> Non
         sim = r.json()["simulation"]
         assert r.json()["plan"]["status"] == "ok" and sim["saturated"] == 0.0
         assert len(sim["series"]["times"]) == sim["steps"]
+        assert len(sim["series"]["predicted_torque"][0]) == 18
+        # a long replay's series is thinned to at most 5,000 records, in time order
+        long = {"series": True, "settle_s": 2.0, "hold_s": 2.0, "dt": 0.0005}
+        r = c.post("/v1/simulate", json={"goal": goal, "simulation": long})
+        sim = r.json()["simulation"]
+        times = np.array(sim["series"]["times"])
+        assert sim["steps"] > 5_000 >= len(times) >= sim["steps"] / 2 - 1
+        assert np.all(np.diff(times) > 0) and times[0] == pytest.approx(-2.0)
         # a budget the replay cannot fit: refused before it starts, saying why
         r = c.post("/v1/simulate", json={"goal": goal, "options": {"budget_s": 0.05}})
         assert r.status_code == 200 and "simulation" not in r.json()

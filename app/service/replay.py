@@ -17,6 +17,7 @@ from ..convert import RequestError
 
 STEP_COST_S = 1e-4  # an upper estimate of one physics step with its servo and log, one core
 REPORT_S = 0.05  # kept back from the budget for the report and its serialisation
+SERIES_MAX = 5_000  # records in a replay's series at most (every k-th physics step beyond)
 
 
 def require_simulator() -> None:
@@ -89,13 +90,14 @@ def replay_plan(
         fields[name] = {k: (v if np.isfinite(v) else None) for k, v in getattr(rep, name).items()}
     out = m.SimulationReport(**fields)
     if spec.series:
-        t = rep.series["t"]
+        every = -(-rep.steps // SERIES_MAX)  # records kept: every k-th step, ≤ SERIES_MAX
+        t = rep.series["t"][::every]
         planned = np.column_stack([np.interp(t, traj.t, traj.euler[:, j]) for j in range(3)])
         out.series = m.SimulationSeries(
             times=t.tolist(),
-            euler=rep.series["euler"].tolist(),
+            euler=rep.series["euler"][::every].tolist(),
             planned_euler=planned.tolist(),
-            torque=rep.series["torque"].tolist(),
-            predicted_torque=rep.series["predicted"].tolist(),
+            torque=rep.series["torque"][::every].tolist(),
+            predicted_torque=rep.series["predicted"][::every].tolist(),
         )
     return out, ""

@@ -221,7 +221,11 @@ class SimulationSpec(_Model):
         None, gt=0, le=5, description="μ of the feet (default the robot's)"
     )
     dt: float = Field(0.002, ge=0.0005, le=0.005, description="physics step, s")
-    series: bool = Field(False, description="also return the simulated body angles and torques")
+    series: bool = Field(
+        False,
+        description="also return the simulated body angles and torques: every physics step, "
+        "or every k-th so that at most 5,000 records",
+    )
 
 
 class SimulationSeries(_Model):
