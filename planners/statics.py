@@ -19,6 +19,7 @@ import numpy as np
 from .kinematics import cross3, dot3
 from .pose import rotate_transpose
 from .robot import GRAVITY, Robot
+from .rotations import skew
 
 
 def body_wrench(
@@ -159,10 +160,7 @@ def foot_forces_stiffness(
     n, m = r.shape[:2]
     G = np.zeros((n, m, 6, 3))
     G[:, :, :3, :] = np.eye(3)
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
-    G[:, :, 3, 1], G[:, :, 3, 2] = -z, y  # rows 3..5: r× (the moment of f about the CoM)
-    G[:, :, 4, 0], G[:, :, 4, 2] = z, -x
-    G[:, :, 5, 0], G[:, :, 5, 1] = -y, x
+    G[:, :, 3:, :] = skew(r)  # the moment of f about the CoM
     GK = G @ stiffness_world  # (n, m, 6, 3)
     A = np.einsum("nmij,nmkj->nik", GK, G)  # (n, 6, 6)
     W = np.concatenate([force, moment], axis=-1)

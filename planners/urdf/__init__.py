@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import FieldError
 from ..robot import JOINT_NAMES, LEG_NAMES, Robot
 from .geometry import body_rotation, joint_limits, leg_geometry
-from .tree import LEG_PATTERN, Chain, load
+from .tree import LEG_PATTERN, Chain, load, revolute_ancestor
 from .tree import chains as find_chains
 
 __all__ = ["LEG_PATTERN", "UrdfImport", "import_urdf", "load"]
@@ -139,14 +139,8 @@ def _link_masses(urdf: Any, chains: list[Any], warnings: list[str]) -> dict[str,
     total = np.zeros(3)
     for name, link in urdf.link_map.items():
         inl = link.inertial
-        if inl is None or inl.mass is None or inl.mass <= 0:
-            continue
-        while name in by_child and by_child[name].name not in segment:
-            if by_child[name].type in ("revolute", "continuous"):
-                break  # moved first by a joint that is no leg's: not a leg link
-            name = by_child[name].parent
-        j = by_child.get(name)
-        if j is not None and j.name in segment:
+        j = revolute_ancestor(by_child, name)
+        if inl is not None and inl.mass and inl.mass > 0 and j is not None and j.name in segment:
             total[segment[j.name]] += float(inl.mass)
     if not total.any():
         return None

@@ -65,6 +65,17 @@ def _leg_of(name: str, given: Mapping[str, str] | None) -> str | None:
     return token[0].upper() + _REAR[token[1]]
 
 
+def revolute_ancestor(by_child: Mapping[str, Any], link: str) -> Any:
+    """The nearest revolute joint above ``link`` (``by_child``: each link's parent joint), or
+    None for a link no joint moves."""
+    while link in by_child:
+        j = by_child[link]
+        if j.type in REVOLUTE:
+            return j
+        link = j.parent
+    return None
+
+
 def chains(
     urdf: Any, body_link: str | None, leg_names: Mapping[str, str] | None, foot: Any
 ) -> tuple[str, list[Chain], list[str]]:
@@ -74,16 +85,9 @@ def chains(
     below: dict[str, list[Any]] = {}
     for j in joints:
         below.setdefault(j.parent, []).append(j)
-
-    def revolute_ancestor(link: str) -> Any:
-        while link in by_child:
-            j = by_child[link]
-            if j.type in REVOLUTE:
-                return j
-            link = j.parent
-        return None
-
-    coxas = [j for j in joints if j.type in REVOLUTE and revolute_ancestor(j.parent) is None]
+    coxas = [
+        j for j in joints if j.type in REVOLUTE and revolute_ancestor(by_child, j.parent) is None
+    ]
     if body_link is not None and body_link not in urdf.link_map:
         raise FieldError(("body_link",), f"no link {body_link!r} in the URDF")
     if not coxas:
