@@ -3,11 +3,13 @@ simulator's speed. One core.
 
 Run: ``python bench/bench_simulate.py``. For each goal the quintic at its minimal T, step and
 linear at that same T, toppra and ruckig at their own: peak body angular acceleration, residual
-oscillation over the hold (peak to peak), the largest foot slip, lift-off and saturation shares,
-and the predicted / simulated peak joint torque under both load-sharing rules, minimum-norm
-(the verifier's) and stiffness-weighted: the median over the support joints and the range over
-the loaded ones (simulated peak ≥ 20 % of the largest), the largest predicted peak over the
-largest simulated one, and the median with the predicted torques as feed-forward.
+oscillation over the hold (peak to peak), the largest foot slip, how deep the feet sank into the
+floor, lift-off and saturation shares, and the predicted / simulated peak joint torque under
+both load-sharing rules, minimum-norm (the verifier's) and stiffness-weighted: the median over
+the support joints and the range over the loaded ones (simulated peak ≥ 20 % of the largest),
+the largest predicted peak over the largest simulated one, and the median with the predicted
+torques as feed-forward. Then the robot standing still with the model's foot contacts and with
+MuJoCo's default ones.
 Target (issue 25): ≥ 20× real time for a 0.5 s plan with settle and hold.
 """
 
@@ -33,6 +35,31 @@ def _ratios(rule: str, by_joint: dict[str, float], peaks: dict[str, float]) -> d
         f"{rule} range": f"{min(loaded):.2f}-{max(loaded):.2f}",
         f"{rule} max/max": max(v * peaks[k] for k, v in by_joint.items()) / top,
     }
+
+
+def _standing(robot, stance) -> list[dict[str, object]]:
+    """Standing still with the model's foot contacts and with MuJoCo's defaults: how deep the
+    feet sink into the floor and how the body sits against the plan."""
+    from planners.sim import mjcf
+
+    still = plan(PlanningProblem.create(robot, np.zeros(3), dt=0.005)).trajectory
+    rows = []
+    for name, contact in (("the model's", mjcf.CONTACT), ("MuJoCo's default", "")):
+        mjcf.CONTACT, kept = contact, mjcf.CONTACT  # the model reads it when it is built
+        try:
+            rep = replay(robot, stance, still)
+        finally:
+            mjcf.CONTACT = kept
+        rows.append(
+            {
+                "goal (deg)": f"standing still, {name} foot contacts",
+                "backend": "quintic",
+                "slip mm": max(rep.slip.values()) * 1e3,
+                "sink mm": rep.foot_sink * 1e3,
+                "body z error mm": rep.position_max * 1e3,
+            }
+        )
+    return rows
 
 
 def main() -> None:
@@ -67,6 +94,7 @@ def main() -> None:
                     "peak alpha rad/s2": rep.peak_angular_acceleration,
                     "residual osc mrad": rep.residual_oscillation * 1e3,
                     "slip mm": max(rep.slip.values()) * 1e3,
+                    "sink mm": rep.foot_sink * 1e3,
                     "lift-off": max(rep.lift_off.values()),
                     "saturated": rep.saturated,
                     **_ratios("min-norm", rep.predicted_over_simulated, rep.peak_torque),
@@ -75,6 +103,7 @@ def main() -> None:
                     "x real time": rep.realtime_factor,
                 }
             )
+    rows += _standing(robot, stance)
     half = plan(PlanningProblem.create(robot, np.radians(GOALS[0]), dt=0.005, duration=0.5))
     speed = [
         replay(robot, stance, half.trajectory).realtime_factor for _ in range(_common.sized(5, 1))

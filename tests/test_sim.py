@@ -74,10 +74,19 @@ def _replay(backend: str, goal=GOAL, **kw):
     return res, replay(ROBOT, STANCE, res.trajectory, **kw)
 
 
-def test_standing_still_stays_still() -> None:
-    _, rep = _replay("quintic", np.zeros(3))
+def test_standing_still_stays_still(monkeypatch) -> None:
+    from planners.sim import mjcf
+
+    res, rep = _replay("quintic", np.zeros(3))
     assert max(rep.slip.values()) < 1e-4 and rep.residual_oscillation < 1e-4
     assert max(rep.lift_off.values()) == 0.0 and rep.saturated == 0.0
+    # the feet rest a little into the floor (soft contact), the body that much lower: never
+    # above the plan, never more than a few mm
+    assert 2e-4 < rep.foot_sink < 3e-3
+    assert rep.position_max == pytest.approx(rep.foot_sink, abs=5e-4)
+    monkeypatch.setattr(mjcf, "CONTACT", "")  # MuJoCo's default soft contact sinks deeper
+    soft = replay(ROBOT, STANCE, res.trajectory)
+    assert soft.foot_sink > 3 * rep.foot_sink
 
 
 def test_the_quintic_is_smooth_and_the_jumps_are_not() -> None:

@@ -103,6 +103,7 @@ def _print_simulation(sim: m.SimulationReport) -> None:
         ),
         ("largest foot slip", f"{max(sim.slip.values()) * 1e3:.3f} mm"),
         ("largest lift-off share", f"{max(sim.lift_off.values()):.1%}"),
+        ("deepest a foot sank into the floor", f"{sim.foot_sink * 1e3:.2f} mm"),
         ("time with a joint at its torque limit", f"{sim.saturated:.1%}"),
         ("friction cone use", f"{sim.friction_use:.2f}"),
     ]

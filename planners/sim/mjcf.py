@@ -6,9 +6,9 @@ robot's friction, and a floor whose surface is at z = 0 under the feet's lowest 
 Masses: the statics lump the legs into the body; so does this model by default: each link
 weighs :data:`LINK_MASS` (1 g, at its joint) and the body the rest of the robot's mass, its CoM
 and inertia as the description gives them. Where the description splits the mass per link
-(``link_masses``), each link carries its share at its middle (a slender rod's inertia) and the
-body the rest, its CoM and inertia still the description's. Only the feet and the floor
-collide.
+(``link_masses``), each link carries its share (at least :data:`LINK_MASS`) at its middle (a
+slender rod's inertia) and the body the rest, its CoM and inertia still the description's.
+Only the feet and the floor collide.
 """
 
 from __future__ import annotations
@@ -19,8 +19,8 @@ FOOT_RADIUS = 0.002  # m: the foot's sphere (small: a ball foot rolls r·Δθ); 
 # one radius below the feet's points
 LINK_MASS = 1e-3  # kg per link, taken from the body's mass
 # stiff feet: MuJoCo's default soft contact (time constant 20 ms, impedance 0.9-0.95) lets a
-# foot of this robot sink 7.5 mm into the floor; this one about 1.5 mm (time constant 4 ms: two
-# steps of the default 2 ms physics step, MuJoCo's floor for it)
+# foot sink several times deeper into the floor (bench_simulate measures both); time constant
+# 4 ms is two steps of the replay's 2 ms physics step, MuJoCo's floor for it
 CONTACT = 'solref="0.004 1" solimp="0.99 0.999 0.001"'
 LINK_RADIUS = 0.004  # m: the capsules drawn for the links (they do not collide)
 

@@ -47,8 +47,9 @@ class SimReport:
     finite-differenced angular velocity averaged over five physics steps);
     ``residual_oscillation``: peak to peak of the body's angles over the hold; ``slip`` and
     ``lift_off`` per foot: the largest horizontal travel from where it settled, and the share
-    of samples it did not touch the floor; ``peak_torque`` per joint (leg order,
-    coxa-femur-tibia) against ``torque_limit``;
+    of samples it did not touch the floor; ``foot_sink``: the deepest any support foot's point
+    went below the ground plane (how far the soft contact let it into the floor);
+    ``peak_torque`` per joint (leg order, coxa-femur-tibia) against ``torque_limit``;
     ``saturated``: share of samples with a joint at its limit; ``friction_use``: the largest
     |tangential| / (μ · normal) foot force; ``predicted_over_simulated``: per support joint, the
     plan's predicted peak torque (the verifier's minimum-norm foot forces) over the simulated
@@ -67,6 +68,7 @@ class SimReport:
     residual_oscillation: float
     slip: dict[str, float]
     lift_off: dict[str, float]
+    foot_sink: float
     peak_torque: dict[str, float]
     torque_limit: dict[str, float]
     saturated: float
@@ -350,6 +352,7 @@ def _report(
         residual_oscillation=float(np.ptp(hold_euler, axis=0).max()),
         slip={LEG_NAMES[i]: float(slip_xy[:, i][touching[:, i]].max(initial=0.0)) for i in support},
         lift_off={LEG_NAMES[i]: float(1.0 - touching[:, i].mean()) for i in support},
+        foot_sink=float(max(0.0, -log["feet"][:, support, 2].min())),  # ground plane z = 0
         peak_torque={n: float(np.abs(torque[:, k]).max()) for k, n in enumerate(names)},
         torque_limit={n: float(limit[k]) for k, n in enumerate(names)},
         saturated=float(np.mean((np.abs(torque) >= 0.999 * limit).any(axis=1))),

@@ -250,6 +250,7 @@ class SimulationReport(_Model):
     residual_oscillation: float
     slip: dict[str, float]
     lift_off: dict[str, float]
+    foot_sink: float = Field(description="deepest a support foot went into the floor, m")
     peak_torque: dict[str, float]
     torque_limit: dict[str, float]
     saturated: float
