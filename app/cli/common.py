@@ -69,6 +69,11 @@ BudgetOpt = Annotated[
 EXIT_BAD_INPUT, EXIT_UNREACHABLE = 2, 3
 RobotOpt = Annotated[str, typer.Option(help="preset name or a YAML/JSON robot file")]
 SupportOpt = Annotated[str | None, typer.Option(help="support legs, e.g. RF,RR,LM (default all)")]
+# the goal pose of every command that plans
+YawOpt = Annotated[float, typer.Option(help="goal yaw ψ, degrees")]
+PitchOpt = Annotated[float, typer.Option(help="goal pitch θ (about Y, sideways), degrees")]
+RollOpt = Annotated[float, typer.Option(help="goal roll φ (about X, nose up/down), deg")]
+LiftOpt = Annotated[float, typer.Option(help="body translation up, metres")]
 
 
 def fail(msg: str, code: int = EXIT_BAD_INPUT) -> NoReturn:

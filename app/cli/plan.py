@@ -12,9 +12,13 @@ from rich.table import Table
 from .common import (
     BudgetOpt,
     Goal,
+    LiftOpt,
+    PitchOpt,
     RobotOpt,
+    RollOpt,
     SupportOpt,
     UrlOpt,
+    YawOpt,
     backend_values,
     call_remote,
     console,
@@ -138,10 +142,10 @@ def _retarget(
 
 
 def plan_cmd(
-    yaw: Annotated[float, typer.Option(help="goal yaw ψ, degrees")] = 0.0,
-    pitch: Annotated[float, typer.Option(help="goal pitch θ (about Y, sideways), degrees")] = 0.0,
-    roll: Annotated[float, typer.Option(help="goal roll φ (about X, nose up/down), deg")] = 0.0,
-    lift: Annotated[float, typer.Option(help="body translation up, metres")] = 0.0,
+    yaw: YawOpt = 0.0,
+    pitch: PitchOpt = 0.0,
+    roll: RollOpt = 0.0,
+    lift: LiftOpt = 0.0,
     dx: Annotated[float, typer.Option(help="body translation right, metres")] = 0.0,
     dy: Annotated[float, typer.Option(help="body translation forward, metres")] = 0.0,
     robot: RobotOpt = "phantomx",
@@ -215,10 +219,10 @@ def plan_cmd(
 
 
 def compare_cmd(
-    yaw: Annotated[float, typer.Option(help="goal yaw ψ, degrees")] = 0.0,
-    pitch: Annotated[float, typer.Option(help="goal pitch θ, degrees")] = 0.0,
-    roll: Annotated[float, typer.Option(help="goal roll φ, degrees")] = 0.0,
-    lift: Annotated[float, typer.Option(help="body translation up, metres")] = 0.0,
+    yaw: YawOpt = 0.0,
+    pitch: PitchOpt = 0.0,
+    roll: RollOpt = 0.0,
+    lift: LiftOpt = 0.0,
     robot: RobotOpt = "phantomx",
     backends: Annotated[str | None, typer.Option(help="comma-separated back-ends")] = None,
     path: Annotated[str, typer.Option(help="euler or geodesic")] = "euler",

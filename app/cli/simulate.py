@@ -13,9 +13,13 @@ from rich.table import Table
 from .common import (
     BudgetOpt,
     Goal,
+    LiftOpt,
+    PitchOpt,
     RobotOpt,
+    RollOpt,
     SupportOpt,
     UrlOpt,
+    YawOpt,
     call_remote,
     console,
     local,
@@ -26,10 +30,10 @@ from .plan import plan_request
 
 
 def simulate_cmd(
-    yaw: Annotated[float, typer.Option(help="goal yaw ψ, degrees")] = 0.0,
-    pitch: Annotated[float, typer.Option(help="goal pitch θ (about Y, sideways), degrees")] = 0.0,
-    roll: Annotated[float, typer.Option(help="goal roll φ (about X, nose up/down), deg")] = 0.0,
-    lift: Annotated[float, typer.Option(help="body translation up, metres")] = 0.0,
+    yaw: YawOpt = 0.0,
+    pitch: PitchOpt = 0.0,
+    roll: RollOpt = 0.0,
+    lift: LiftOpt = 0.0,
     robot: RobotOpt = "phantomx",
     backend: Annotated[str, typer.Option(help="planning back-end (see /v1/backends)")] = "quintic",
     duration: Annotated[float | None, typer.Option(help="fixed T, seconds")] = None,
