@@ -261,7 +261,10 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
         timings["verification"] = t2 - t1
         if opt.sample_output:
             t_out = output_grid(T, opt.dt, opt.n_points)
-            traj = out.motion(t_out)
+            # the same grid (e.g. 1 kHz output of a motion over 0.2 s): the verified samples
+            # are the output, so they are mapped once
+            same = len(t_out) == dense.n and np.array_equal(t_out, dense.t)
+            traj = dense if same else out.motion(t_out)
             details["dt"] = float(t_out[1] - t_out[0]) if len(t_out) > 1 else 0.0
             details["n_points"] = len(t_out)
         else:

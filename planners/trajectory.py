@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -99,9 +100,10 @@ class Trajectory:
         """Full joint names in column order of ``q.reshape(n, -1)``."""
         return [f"{leg}.{j}" for leg in self.support for j in JOINT_NAMES]
 
-    @property
+    @cached_property
     def R(self) -> np.ndarray:
-        """``(n, 3, 3)`` body rotations O_R_C."""
+        """``(n, 3, 3)`` body rotations O_R_C (computed once per trajectory: the verifier and
+        the back-ends read it many times)."""
         return euler_to_matrix(self.euler)
 
 

@@ -226,6 +226,29 @@ def test_path_derivatives_match_finite_differences() -> None:
     np.testing.assert_allclose(d.torques(sd, sdd), d.tau - 3.0 * d.tau_sdd + 4.0 * d.tau_sd2)
 
 
+def test_path_derivative_torques_are_the_verifiers_at_any_path_rates() -> None:
+    """τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ² against the minimum-norm torques of the mapped motion itself
+    (body wrench, distribution and Jᵀ computed afresh at each (ṡ, s̈)): a swapped or mis-signed
+    term fails, since ṡ² and s̈ vary independently here."""
+    from planners.backends.kit import map_path
+    from planners.statics import joint_torques, support_forces
+
+    pr = _problem(goal_position=P0 + [0.012, -0.008, 0.006])
+    path = straight_path(pr)
+    s = np.linspace(0.0, 1.0, 9)
+    rng = np.random.default_rng(3)
+    sd, sdd = rng.uniform(0.0, 4.0, 9), rng.uniform(-30.0, 30.0, 9)
+    d = path_derivatives(pr, path, s)
+    mm = map_path(pr, path, s, s, sd, sdd)
+    tr = mm.trajectory
+    forces = support_forces(
+        PHX, pr.stance.feet_world, tr.position, tr.R, tr.acceleration, tr.omega, tr.omega_dot
+    )
+    want = joint_torques(mm.jacobian, tr.R, forces)
+    np.testing.assert_allclose(d.torques(sd, sdd), want, rtol=1e-9, atol=1e-12)
+    assert np.abs(d.tau_sdd).max() > 1e-4 and np.abs(d.tau_sd2).max() > 1e-6  # both matter
+
+
 def test_path_derivatives_are_frozen() -> None:
     import dataclasses
 

@@ -94,3 +94,21 @@ def test_the_api_and_the_cli_take_n_points() -> None:
 def test_a_fixed_duration_ends_exactly_at_it(backend: str, T: float) -> None:
     t, duration = _times(backend, duration=T)
     assert duration == T and t[-1] == T
+
+
+@pytest.mark.parametrize("backend", ["quintic", "toppra", "ruckig"])
+def test_an_output_on_the_verifiers_grid_is_the_verified_samples(backend: str) -> None:
+    """At 1 kHz a smooth motion over 0.2 s has the verifier's grid: the samples returned are the
+    ones verified (mapped once). TOPP-RA's verifier grid is denser (≥ 4 samples per constant-
+    acceleration piece), so its output is mapped on its own. Either way the output equals the
+    motion sampled afresh on the output grid."""
+    res = plan(PlanningProblem.create(PHX, G, dt=0.001), backend)
+    assert res.ok and res.trajectory is not None and res.motion is not None, res.message
+    assert res.duration is not None and res.duration > 0.2
+    t = output_grid(res.duration, 0.001)
+    assert res.trajectory.n == len(t)
+    verified = res.details["verified_on"]["samples"]
+    assert verified == len(t) if backend != "toppra" else verified > len(t)
+    again = res.motion(t)
+    for name in ("t", "q", "qd", "qdd", "euler", "position"):
+        np.testing.assert_array_equal(getattr(res.trajectory, name), getattr(again, name))

@@ -37,6 +37,17 @@ def test_trajectory_and_mapped_motion_are_frozen() -> None:
         mm.reachable = None  # type: ignore[misc]
 
 
+def test_the_rotations_follow_the_euler_angles_of_each_trajectory() -> None:
+    """R is computed once per trajectory, from its own Euler angles: a copy with other angles
+    has other rotations (no rotation cached from the trajectory it was copied from)."""
+    np.testing.assert_array_equal(TRAJ.R, euler_to_matrix(TRAJ.euler))
+    assert TRAJ.R is TRAJ.R
+    other = dataclasses.replace(TRAJ, euler=TRAJ.euler[::-1].copy())
+    np.testing.assert_array_equal(other.R, euler_to_matrix(TRAJ.euler[::-1]))
+    assert not np.allclose(other.R, TRAJ.R)
+    np.testing.assert_array_equal(TRAJ.take(slice(2, 4)).R, TRAJ.R[2:4])
+
+
 def test_repr_names_the_support_not_the_arrays() -> None:
     forces = with_(TRAJ, foot_forces=np.zeros((N, M, 3)), breaks=np.array([0.1]))
     for tr in (TRAJ, forces):

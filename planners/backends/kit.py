@@ -20,15 +20,15 @@ import numpy as np
 
 from ..errors import FieldError
 from ..limits import Limits
-from ..paths import PosturePath
+from ..paths import BodyMotion, PosturePath
 from ..planning import BackendOutput, PlanningProblem, Status
-from ..robot import JOINT_NAMES
+from ..robot import GRAVITY, JOINT_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
     euler_rate_matrix,
     euler_to_matrix,
 )
-from ..statics import foot_forces_min_norm, joint_torques, support_forces
+from ..statics import body_wrench, foot_forces_min_norm, joint_torques
 from ..trajectory import MappedMotion, Trajectory, map_body_motion
 from ..verify import rate_ratio, torque_speed_ratio
 
@@ -54,7 +54,11 @@ def map_path(
     sdd: np.ndarray,
 ) -> MappedMotion:
     """Joint motion along ``path`` for the path parameter s(t) and its derivatives ``(n,)``."""
-    m = path.motion(s, sd, sdd)
+    return map_motion(problem, t, path.motion(s, sd, sdd))
+
+
+def map_motion(problem: PlanningProblem, t: np.ndarray, m: BodyMotion) -> MappedMotion:
+    """Joint motion for the sampled body motion ``m`` at times ``t (n,)``."""
     return map_body_motion(
         problem.robot,
         problem.stance,
@@ -104,23 +108,32 @@ def path_derivatives(
     O(1e-8) relative). Torques come from the same wrench and distribution the verifier uses.
     """
     one, zero = np.ones_like(s), np.zeros_like(s)
-    mm = map_path(problem, path, s, s, one, zero)
+    b = path.motion(s, one, zero)  # ṡ = 1: the joint path's derivatives, the ṡ² part of τ
+    mm = map_motion(problem, s, b)
     traj = mm.trajectory
     robot, feet = problem.robot, problem.stance.feet_world
     J, R, p = mm.jacobian, traj.R, traj.position
-    com = p + R @ robot.com
-    tau = joint_torques(J, R, foot_forces_min_norm(feet, com, robot.mass))
-    z3 = np.zeros_like(p)
-    b = path.motion(s, one, zero)  # ṡ = 1: the ṡ² part of the wrench
     a = path.motion(s, zero, one)  # s̈ = 1: the s̈ part
-    tau_sd2 = (
-        joint_torques(J, R, support_forces(robot, feet, p, R, b.acceleration, b.omega, b.omega_dot))
-        - tau
+    # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3, k)
+    R2 = np.concatenate([R, R])
+    F, M = body_wrench(
+        robot,
+        R2,
+        np.concatenate([b.acceleration, a.acceleration]),
+        np.concatenate([b.omega, np.zeros_like(p)]),
+        np.concatenate([b.omega_dot, a.omega_dot]),
     )
-    tau_sdd = (
-        joint_torques(J, R, support_forces(robot, feet, p, R, a.acceleration, z3, a.omega_dot))
-        - tau
+    com = p + R @ robot.com
+    weight = np.broadcast_to(np.array([0.0, 0.0, robot.mass * GRAVITY]), p.shape)
+    forces = foot_forces_min_norm(
+        feet,
+        np.concatenate([com, com, com]),
+        robot.mass,
+        force=np.concatenate([weight, F]),
+        moment=np.concatenate([np.zeros_like(p), M]),
     )
+    tau, tau_b, tau_a = joint_torques(J, R, forces.reshape((3, *J.shape[:-1])))
+    tau_sd2, tau_sdd = tau_b - tau, tau_a - tau
     d3 = None
     if third:
         h = 1e-4
