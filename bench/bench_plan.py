@@ -2,19 +2,28 @@
 
 Run: ``python bench/bench_plan.py``. Case (issue 4): phantomx, six-leg stance, output at 1 kHz,
 goal E = (11°, 7°, −7°) — a combined yaw/pitch/roll pose 15.1° from level (a pure 15° tilt is
-outside phantomx's workspace: its femur limits stop it near 11–13°). Target: the plan (back-end
-plus the shared verifier) costs at most 2× the bare pass over the same number of samples.
+outside phantomx's workspace: its femur limits stop it near 11–13°). Target (issue 22): the plan
+(back-end plus the shared verifier) costs at most 4× the bare pass over the same number of
+samples. A second table breaks the plan down by stage (best of the repeats, each stage timed on
+its own with the plan's own functions): problem set-up, the back-end's steps, the verifier's
+torques and each of its checks (``verify(timings=…)``), output sampling, and the service's
+response and serialisation; the HTTP part is ``bench_api.py``'s.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
 
 from planners import get_preset
+from planners.backends import quintic
+from planners.backends.kit import check_straight_path, straight_path
 from planners.kinematics import ik
-from planners.planning import PlanningProblem, plan
+from planners.planning import PlanningProblem, output_grid, plan, verification_grid
 from planners.pose import feet_hip_from_pose
+from planners.verify import verify
 
 
 def main() -> None:
@@ -62,7 +71,64 @@ def main() -> None:
         f"T closed form = {res.details['T']:.6f} s, iterative = {res_it.details['T']:.6f} s; "
         f"binding: {res.details['bounds']['binding']}"
     )
-    print("target: plan <= 2x the bare IK + Jacobian pass")
+    print("target: plan <= 4x the bare IK + Jacobian pass")
+    stage_rows = stages(pr, res.details["T"], best_ik)
+    _common.report("plan_stages", stage_rows)
+
+
+def stages(pr: PlanningProblem, T: float, bare_s: float) -> list[dict[str, object]]:
+    """The plan at 1 kHz and at the default dt, stage by stage (best of the repeats, ms)."""
+    from hexapose_client import models as m
+
+    from app.service import planning as service
+    from app.settings import Settings
+
+    robot, goal = pr.robot, pr.goal.euler
+    path = straight_path(pr)
+    motion = partial(quintic._quintic_motion, pr, path, T)
+    dense = motion(verification_grid(T))
+    settings = Settings()
+    rows: list[dict[str, object]] = []
+    for dt in (0.001, None):
+        opts = {} if dt is None else {"dt": dt}
+        req = m.PlanRequest.model_validate({"goal": {"euler": goal.tolist()}, "options": opts})
+        problem = PlanningProblem.create(robot, goal, **opts)
+        t_out = output_grid(T, problem.options.dt)
+        shared = len(t_out) == dense.n
+        checks: dict[str, float] = {}
+        best_checks: dict[str, float] = {}
+        for _ in range(_common.sized(20, 1)):
+            verify(robot, pr.stance, dense, pr.limits, timings=checks)
+            best_checks = {k: min(v, best_checks.get(k, v)) for k, v in checks.items()}
+        outcome = service.plan(req, settings)
+        timed = {
+            "problem set-up": lambda opts=opts: PlanningProblem.create(robot, goal, **opts),
+            "back-end: straight-path check": lambda: check_straight_path(pr),
+            "back-end: minimum T (path derivatives)": lambda: quintic.minimum_duration(pr, path),
+            "verifier's grid: the motion mapped": lambda: motion(verification_grid(T)),
+            "verifier (all checks)": lambda: verify(robot, pr.stance, dense, pr.limits),
+            # on the verifier's grid the output is the verified samples (planning.plan)
+            "output sampling (the verifier's samples)" if shared else "output sampling": (
+                (lambda: None) if shared else (lambda t=t_out: motion(t))
+            ),
+            "service: response built": lambda o=outcome, r=req: service.plan_response(
+                o.result, r.output, o.problem, r.geometry
+            ),
+            "service: serialised (pydantic)": lambda o=outcome: o.response.model_dump_json(
+                exclude_none=True
+            ),
+            "whole plan (core)": lambda p=problem: plan(p),
+        }
+        label = "1 kHz" if dt else f"default dt ({problem.options.dt:g} s)"
+        for what, fn in timed.items():
+            best = _common.best_of(fn, 20)
+            rows.append({"output": label, "stage": what, "ms": best * 1e3, "x bare": best / bare_s})
+            if what == "verifier (all checks)":
+                rows += [
+                    {"output": label, "stage": f"  {k}", "ms": v * 1e3, "x bare": v / bare_s}
+                    for k, v in best_checks.items()
+                ]
+    return rows
 
 
 if __name__ == "__main__":

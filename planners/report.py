@@ -6,15 +6,18 @@ and the CLI, so a check is named the same way everywhere.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 
 from .errors import UnknownNameError
 from .robot import JOINT_NAMES
+
+_T = TypeVar("_T")
 
 
 class Check(StrEnum):
@@ -179,3 +182,22 @@ class ReportBuilder:
         return CheckResult(
             name, "failed" if n_failed else "passed", worst, n_failed, n, first, detail
         )
+
+
+class StageClock:
+    """Seconds since the last lap, recorded under each stage's name into ``timings`` (nothing
+    without it). Called with a value, it laps and returns the value, so that a check is
+    clocked where it is made."""
+
+    def __init__(self, timings: dict[str, float] | None) -> None:
+        self.timings, self.last = timings, time.perf_counter()
+
+    def lap(self, name: str) -> None:
+        if self.timings is not None:
+            now = time.perf_counter()
+            self.timings[name] = now - self.last
+            self.last = now
+
+    def __call__(self, name: str, value: _T) -> _T:
+        self.lap(name)
+        return value

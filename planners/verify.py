@@ -39,6 +39,7 @@ from .report import (
     CheckResult,
     FeasibilityReport,
     ReportBuilder,
+    StageClock,
     WorstCase,
 )
 from .robot import GRAVITY, Robot
@@ -71,15 +72,19 @@ def verify(
     traj: Trajectory,
     limits: Limits | None = None,
     options: VerifyOptions | None = None,
+    *,
+    timings: dict[str, float] | None = None,
 ) -> FeasibilityReport:
     """Check ``traj`` densely against ``limits`` (default: the robot's). Never raises for an
     infeasible trajectory; raises :class:`FieldError` only when ``traj`` does not match
-    ``stance``. Checks come in :data:`CHECKS` order."""
+    ``stance``. Checks come in :data:`CHECKS` order. A ``timings`` dict receives the seconds
+    of each stage (the torques, then each check), for ``bench/bench_plan.py``."""
     if traj.support != stance.support:
         raise FieldError(
             ("stance", "support"),
             f"trajectory support {list(traj.support)} differs from stance {list(stance.support)}",
         )
+    clock = StageClock(timings)
     lim = limits or Limits.from_robot(robot)
     opt = options or VerifyOptions()
     ctx = ReportBuilder(traj.t, traj.support)
@@ -96,16 +101,23 @@ def verify(
     else:
         forces = traj.foot_forces
     tau = joint_torques(J, traj.R, forces)
+    clock.lap("torques")
     checks = [
-        _reachability(ctx, robot, stance, traj),
-        _joint_position(ctx, traj.q, lim.q_min[idx], lim.q_max[idx]),
-        servo_range(ctx, robot, traj),
-        *_rate_checks(ctx, traj, lim, tau, model),
-        _singularity(ctx, normalised_manipulability(traj.q, L, trig), lim.manipulability_floor),
-        _stability(ctx, stance.stability_margin(com), lim.min_stability_margin),
-        _foot_drift(ctx, robot, stance, traj, trig, lim.foot_drift_tol),
-        consistency(ctx, traj.t, traj.q, traj.qd, traj.qdd, lim, opt, traj.breaks),
-        *_force_checks(ctx, robot, stance, traj.foot_forces, com, F, M, lim, opt),
+        clock("reachability", _reachability(ctx, robot, stance, traj)),
+        clock("joint_position", _joint_position(ctx, traj.q, lim.q_min[idx], lim.q_max[idx])),
+        clock("servo_range", servo_range(ctx, robot, traj)),
+        *clock("rates", _rate_checks(ctx, traj, lim, tau, model)),
+        clock(
+            "singularity",
+            _singularity(ctx, normalised_manipulability(traj.q, L, trig), lim.manipulability_floor),
+        ),
+        clock("stability", _stability(ctx, stance.stability_margin(com), lim.min_stability_margin)),
+        clock("foot_drift", _foot_drift(ctx, robot, stance, traj, trig, lim.foot_drift_tol)),
+        clock(
+            "consistency",
+            consistency(ctx, traj.t, traj.q, traj.qd, traj.qdd, lim, opt, traj.breaks),
+        ),
+        *clock("forces", _force_checks(ctx, robot, stance, traj.foot_forces, com, F, M, lim, opt)),
     ]
     feasible = all(c.passed for c in checks)
     return FeasibilityReport(
