@@ -27,6 +27,7 @@ SMOKE_ARGS: dict[str, list[str]] = {
     "bench_ranges": [],
     "bench_simulate": [],
     "bench_ruckig": [],
+    "bench_serialise": [],
     "bench_start": [],
     "bench_sweep": ["--items", "4"],
     "bench_toppra": [],
