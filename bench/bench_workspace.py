@@ -2,7 +2,9 @@
 
 Run: ``python bench/bench_workspace.py``. Target (issue 3): ≥ 2 M poses/s (41³ in ≤ 35 ms);
 101³ reported too. Each time is the best of several runs of the full ``map_workspace`` call
-(grid construction included).
+(grid construction included). Issue 22's target: at 101³, a pose (every check, the body
+clearance included) costs ≤ 0.4× six legs of fused IK + Jacobian (``bench_kinematics.py``'s
+measure, taken here in the same run): the column "x six IK+J legs".
 """
 
 from __future__ import annotations
@@ -11,7 +13,20 @@ import _common  # first: sets one-thread env before numpy loads
 import numpy as np
 
 from planners import Stance, get_preset
+from planners.kinematics import fk, ik
 from planners.workspace import GridSpec, map_workspace
+
+
+def six_legs_ik_j(robot, n_rows: int) -> float:
+    """Seconds per pose of six legs of fused IK + Jacobian (random reachable feet)."""
+    rng = np.random.default_rng(0)
+    q = np.empty((n_rows, 6, 3))
+    q[..., 0] = rng.uniform(-1.3, 1.3, q.shape[:2])
+    q[..., 1] = rng.uniform(-1.4, 1.4, q.shape[:2])
+    q[..., 2] = rng.uniform(-np.pi + 0.05, -0.05, q.shape[:2])
+    L, eta = robot.link_lengths, robot.eta
+    p = fk(q, L, eta)
+    return _common.best_of(lambda: ik(p, L, eta, with_jacobian=True)) / n_rows
 
 
 def main() -> None:
@@ -19,6 +34,7 @@ def main() -> None:
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
     rows = []
+    per_six = six_legs_ik_j(robot, _common.sized(1_000_000 // 6, 1000))
     for n, repeats in _common.sized(((41, 15), (101, 3)), ((11, 1),)):
         a = np.radians(np.linspace(-20.0, 20.0, n))
         grid = GridSpec(a, a, a)
@@ -31,10 +47,13 @@ def main() -> None:
                 "ms": t * 1e3,
                 "M poses/s": grid.size / t / 1e6,
                 "feasible": round(ws.feasible_fraction, 4),
+                "ns/pose": t / grid.size * 1e9,
+                "x six IK+J legs": t / grid.size / per_six,
             }
         )
     _common.report("workspace", rows)
-    print("target: >= 2 M poses/s; 41^3 in <= 35 ms")
+    print(f"six legs of fused IK + J: {per_six * 1e9:.0f} ns per pose")
+    print("targets: >= 2 M poses/s; 41^3 in <= 35 ms; 101^3 <= 0.4x six IK+J legs per pose")
 
 
 if __name__ == "__main__":

@@ -56,7 +56,69 @@ def clearance_fails(
     """True where a leg hits the body. All arrays broadcast together: ``u`` the unit leg
     direction in the body XY plane, ``d_near, d_far`` the radial extent of femur and tibia (m),
     ``hip_x, hip_y`` the hip mount (m); ``edges`` the outline's inward edge lines (see
-    :func:`planners.geometry.edge_lines`). NaN inputs give False (IK flags them already)."""
+    :func:`planners.geometry.edge_lines`). NaN inputs give False (IK flags them already).
+
+    With every hip on or inside every edge line, the ray's interval inside the (offset) outline
+    starts at or behind the hip, so an overlap of more than ``_TOUCH`` is a point test: the coxa
+    hits where the point at d = ``_TOUCH`` is strictly inside the outline, the femur and tibia
+    where the point at d = d_near + ``_TOUCH`` is strictly inside the outline offset by the
+    radius — no division; links that start behind the hip pass through it, which lies at least
+    the radius inside that outline, so they hit. Where that does not hold (a hip outside an edge
+    line; no radius), the interval overlap itself decides (:func:`_fails_by_intervals`)."""
+    a = [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]  # hip-shaped
+    if not all(np.all(ak >= 0.0) for ak in a):
+        return _fails_by_intervals(ux, uy, d_near, d_far, hip_x, hip_y, edges, radius, l1)
+    shape = np.broadcast_shapes(*(np.shape(v) for v in (ux, uy, d_near, d_far, hip_x, hip_y)))
+    d_links = d_near + _TOUCH
+    coxa = np.full(shape, l1 > _TOUCH)
+    links = np.broadcast_to(d_far - d_near > _TOUCH, shape).copy()
+    with np.errstate(invalid="ignore"):
+        for ak, (nx, ny, _) in zip(a, edges, strict=True):
+            b = nx * ux + ny * uy
+            coxa &= _strictly_inside(ak, b, _TOUCH)
+            links &= _strictly_inside(ak + radius, b, d_links)
+    behind = np.broadcast_to(d_near < 0.0, shape)  # the links reach behind the hip
+    fails = coxa | links
+    if radius >= _TOUCH:
+        # a link through the hip (which lies ≥ radius inside the offset outline) overlaps the
+        # outline by more than min(radius, d_far) on its way: a hit
+        through = behind & (d_far >= _TOUCH)
+        fails |= through
+        behind = behind & ~through
+    if behind.any():
+        ux_b, uy_b, near_b, far_b, hx_b, hy_b = (
+            np.broadcast_to(v, shape)[behind] for v in (ux, uy, d_near, d_far, hip_x, hip_y)
+        )
+        fails[behind] = _fails_by_intervals(
+            ux_b, uy_b, near_b, far_b, hx_b, hy_b, edges, radius, l1
+        )
+    return fails & np.isfinite(ux) & np.isfinite(uy)
+
+
+def _strictly_inside(a: np.ndarray, b: np.ndarray, d: np.ndarray | float) -> np.ndarray:
+    """The point at distance ``d`` along the ray is strictly inside edge line ``a + d b ≥ 0``
+    (``a`` the hip's distance to it, ``b`` its normal's component along the ray); an edge
+    parallel to the ray within ``_TOUCH`` of the hip counts as outside, as in
+    :func:`_inside_interval`."""
+    inside = a + d * b > 0.0
+    if np.any((a > 0.0) & (a <= _TOUCH)):
+        inside &= (b != 0.0) | (a > _TOUCH)
+    return inside
+
+
+def _fails_by_intervals(
+    ux: np.ndarray,
+    uy: np.ndarray,
+    d_near: np.ndarray,
+    d_far: np.ndarray,
+    hip_x: np.ndarray,
+    hip_y: np.ndarray,
+    edges: list[tuple[float, float, float]],
+    radius: float,
+    l1: float,
+) -> np.ndarray:
+    """:func:`clearance_fails` by the overlap of each link's extent with the ray's interval
+    inside the (offset) outline: the general rule, for any hip."""
     shape = np.broadcast_shapes(np.shape(ux), np.shape(hip_x))
     a = np.stack([np.broadcast_to(nx * hip_x + ny * hip_y + c, shape) for nx, ny, c in edges])
     b = np.stack([np.broadcast_to(nx * ux + ny * uy, shape) for nx, ny, _ in edges])

@@ -6,9 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from helpers import quintic_trajectory
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners import Stance, get_preset
-from planners.clearance import clearance_fails
+from planners.clearance import _fails_by_intervals, clearance_fails
 from planners.geometry import edge_lines
 from planners.kinematics import IKReason, ik
 from planners.planning import PlanningProblem, Status, plan
@@ -70,6 +72,50 @@ def test_clearance_function_on_a_square_body() -> None:
     ux = np.array([1.0, -1.0, np.nan])
     got = clearance_fails(ux, np.zeros(3), 0.1, 0.3, radius=0.0, **args)
     assert got.tolist() == [False, True, False]
+
+
+def _random_legs(seed: int, n: int, radius: float):
+    """A random convex outline (a jittered regular polygon), hips on its vertices, on its edges
+    and inside it, and ``n`` random legs per hip: directions, extents (some reaching behind the
+    hip), NaN directions (r = 0)."""
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(3, 9))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, k)) if k > 3 else np.array([0.0, 2.1, 4.2])
+    poly = np.stack([np.cos(ang), np.sin(ang)], axis=1) * rng.uniform(0.05, 0.2)
+    edges = edge_lines(poly)
+    w = rng.uniform(0.0, 1.0, 4)
+    hips = np.concatenate(
+        [poly, 0.5 * (poly + np.roll(poly, -1, 0)), [w[:3] @ poly[:3] / w[:3].sum()]]
+    )
+    m = len(hips)
+    phi = rng.uniform(0, 2 * np.pi, (n, m))
+    ux, uy = np.cos(phi), np.sin(phi)
+    ux[0, :] = uy[1, :] = np.nan
+    d_near = rng.uniform(-0.05, 0.2, (n, m))
+    d_far = d_near + rng.uniform(0.0, 0.2, (n, m))
+    args = (ux, uy, d_near, d_far, hips[:, 0], hips[:, 1], edges, radius, 0.05)
+    return args
+
+
+@pytest.mark.parametrize("radius", [0.0, 1e-10, 0.016])
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=40, deadline=None)
+def test_the_point_test_gives_the_interval_overlaps_verdict(radius: float, seed: int) -> None:
+    """The division-free point test (hips on or inside every edge line) decides exactly as the
+    overlap of each link's extent with the ray's interval inside the outline, on random convex
+    outlines with hips on vertices, on edges and inside, and links reaching behind the hip."""
+    args = _random_legs(seed, 300, radius)
+    got, want = clearance_fails(*args), _fails_by_intervals(*args)
+    assert got.dtype == bool and got.shape == want.shape
+    np.testing.assert_array_equal(got, want)
+    assert want.any() and not want.all()  # both verdicts occur
+
+
+def test_a_hip_outside_the_outline_is_decided_by_the_intervals() -> None:
+    ux, uy, d_near, d_far, hx, hy, edges, radius, l1 = _random_legs(7, 200, 0.016)
+    hx, hy = hx * 1.5, hy * 1.5  # the vertex hips now lie outside their edge lines
+    args = (ux, uy, d_near, d_far, hx, hy, edges, radius, l1)
+    np.testing.assert_array_equal(clearance_fails(*args), _fails_by_intervals(*args))
 
 
 def test_body_clearance_is_named_by_ik_check_pose_kernel_and_verifier() -> None:
