@@ -95,10 +95,8 @@ class LanePool:
             if self.mode == "process":
                 from ._lifecycle import die_with_parent
 
-                ctx = mp.get_context("forkserver")
-                ctx.set_forkserver_preload(["app._forkserver", "app.jobs"])
                 self.pool = ProcessPoolExecutor(
-                    self.workers, mp_context=ctx, initializer=die_with_parent
+                    self.workers, mp_context=forkserver_context(), initializer=die_with_parent
                 )
             else:
                 self.pool = ThreadPoolExecutor(
@@ -121,6 +119,27 @@ class LanePool:
         return LaneState(
             self.workers, self.capacity, self.admitted, self.waiting, self.running, full, self.job_s
         )
+
+
+FORKSERVER_PRELOAD = ["app._forkserver", "app.jobs"]
+
+
+def forkserver_context() -> Any:
+    """The workers' multiprocessing context: a forkserver that has imported the jobs (so every
+    worker starts with the core loaded)."""
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
+    return ctx
+
+
+def start_forkserver() -> None:
+    """Start the workers' forkserver now: ``hexapose serve`` calls it before it imports the
+    service, so that the forkserver's imports (the core, its back-ends) run beside the
+    server's own (FastAPI, the API models) on another core instead of after them."""
+    forkserver_context()
+    from multiprocessing import forkserver
+
+    forkserver.ensure_running()
 
 
 class ComputeGate:
@@ -157,21 +176,24 @@ class ComputeGate:
         """Start every worker of every lane now rather than on the first requests, each
         warming its lane's back-ends (:func:`app.jobs.warm_up`). The light lanes are awaited
         (the service is ready when they are); the heavy lane's warm-up (the optimal back-end's
-        default NLPs, about 2 s) goes on behind it: a heavy request that arrives meanwhile
-        waits for it in its worker's queue, its budget counting the wait."""
+        default NLPs, about 2 s) starts then and goes on behind it: a heavy request that arrives
+        meanwhile waits for it in its worker's queue, its budget counting the wait."""
         from .jobs import warm_up
 
         loop = asyncio.get_running_loop()
-        awaited = []
-        for name, lane in self.lanes.items():
-            for _ in range(lane.workers):
-                fut = loop.run_in_executor(lane.executor(), warm_up, name, settings)
-                if name == "heavy":
-                    fut.add_done_callback(self._seen_future)
-                else:
-                    awaited.append(fut)
+        light = [(n, lane) for n, lane in self.lanes.items() if n != "heavy"]
+        awaited = [
+            loop.run_in_executor(lane.executor(), warm_up, name, settings)
+            for name, lane in light
+            for _ in range(lane.workers)
+        ]
         for r in await asyncio.gather(*awaited):
             self._seen(r)
+        # the heavy lane after the light ones: its NLP builds would take their cores meanwhile
+        heavy = self.lanes["heavy"]
+        for _ in range(heavy.workers):
+            fut = loop.run_in_executor(heavy.executor(), warm_up, "heavy", settings)
+            fut.add_done_callback(self._seen_future)
 
     def _seen_future(self, fut: asyncio.Future[Any]) -> None:
         if not fut.cancelled() and fut.exception() is None:

@@ -40,7 +40,7 @@ def one_start() -> dict[str, float | str]:
     url = f"http://127.0.0.1:{port}"
     t0 = time.monotonic()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
+        [sys.executable, "-m", "app", "serve", "--log-level", "warning"],
         env={**os.environ, "HEXAPOSE_PORT": str(port)},
     )
     row: dict[str, float | str] = {}

@@ -33,7 +33,7 @@ def live_server_proc(
     """uvicorn on a free loopback port, or with ``as_users_start_it`` ``hexapose serve``."""
     port = free_port()
     cmd = (
-        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"]
+        [sys.executable, "-m", "app", "serve", "--log-level", "warning"]
         if as_users_start_it
         else [
             sys.executable,

@@ -172,7 +172,7 @@ def test_api_key_is_checked_before_the_body_and_an_empty_one_is_refused() -> Non
         Settings(api_key="  ")
     port = free_port()
     out = subprocess.run(
-        [sys.executable, "-m", "app.cli", "serve", "--port", str(port)],
+        [sys.executable, "-m", "app", "serve", "--port", str(port)],
         env={**os.environ, "HEXAPOSE_API_KEY": ""},
         capture_output=True,
         text=True,
@@ -185,7 +185,7 @@ def test_api_key_is_checked_before_the_body_and_an_empty_one_is_refused() -> Non
 def test_serve_honours_host_and_port_from_the_environment() -> None:
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", "--log-level", "warning"],
+        [sys.executable, "-m", "app", "serve", "--log-level", "warning"],
         env={**os.environ, "HEXAPOSE_PORT": str(port), "HEXAPOSE_HOST": "127.0.0.1"},
         cwd=ROOT,
     )

@@ -24,6 +24,10 @@ def serve_cmd(
         s = Settings()
     except ValueError as e:
         fail(f"settings: {first_error(e)}")
+    if s.compute == "process" and workers == 1:  # the pool's forkserver, started early
+        from ..compute import start_forkserver
+
+        start_forkserver()
     uvicorn.run(
         "app.main:app",
         host=host or s.host,
