@@ -120,3 +120,15 @@ def test_force_balance_of_a_pure_moment_uses_the_moment_tolerance() -> None:
         PHX, STANCE, with_(TRAJ, foot_forces=g), options=VerifyOptions(balance_rtol=1e-3)
     )
     assert looser["force_balance"].passed
+
+
+def test_timings_name_every_stage_and_change_nothing() -> None:
+    """``verify(timings=…)`` (bench_plan's breakdown) records the torques and each check's
+    seconds, and gives the same report as without it."""
+    timings: dict[str, float] = {}
+    with_t = verify(PHX, STANCE, TRAJ, LIM, timings=timings)
+    assert with_t == verify(PHX, STANCE, TRAJ, LIM)
+    stages = ["torques", "reachability", "joint_position", "servo_range", "rates"]
+    stages += ["singularity", "stability", "foot_drift", "consistency", "forces"]
+    assert list(timings) == stages
+    assert all(v >= 0.0 for v in timings.values())
