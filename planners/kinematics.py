@@ -136,22 +136,59 @@ def fk_bias_acceleration(
     ``q, qd (..., 3)`` → ``(..., 3)`` m/s². Closed form from differentiating the FK twice;
     ``trig`` (from :func:`ik` or :func:`leg_trig`) saves recomputing the trigonometry of q.
     """
-    _, l2, l3 = lengths
     if trig is None and q is None:
         raise TypeError("give q or trig")
     g = trig if trig is not None else leg_trig(q, lengths)  # type: ignore[arg-type]
-    w1, w2 = qd[..., 0], qd[..., 1]
-    w23 = w2 + qd[..., 2]
+    out = np.empty(np.broadcast_shapes(qd.shape, np.shape(eta) + (3,)))
+    out[..., 0], out[..., 1], out[..., 2] = bias_components(
+        qd[..., 0], qd[..., 1], qd[..., 2], g, lengths, eta
+    )
+    return out
+
+
+def bias_components(
+    w1: np.ndarray, w2: np.ndarray, w3: np.ndarray, g: LegTrig, lengths: np.ndarray, eta: ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """J̇ q̇ (hip frame, m/s²) by component, for joint rates ``w1, w2, w3 (...)`` at ``g``."""
+    _, l2, l3 = lengths
+    w23 = w2 + w3
     a2, a23 = l2 * w2, l3 * w23
     rd = -(a2 * g.s2 + a23 * g.s23)
     rdd = -(a2 * w2 * g.c2 + a23 * w23 * g.c23)
     w1r = w1 * w1 * g.r
     w1rd = 2.0 * w1 * rd
-    out = np.empty(np.broadcast_shapes(qd.shape, np.shape(eta) + (3,)))
-    out[..., 0] = eta * (-g.c1 * w1r - g.s1 * w1rd + g.c1 * rdd)
-    out[..., 1] = -g.s1 * w1r + g.c1 * w1rd + g.s1 * rdd
-    out[..., 2] = -(a2 * w2 * g.s2 + a23 * w23 * g.s23)
-    return out
+    return (
+        eta * (-g.c1 * w1r - g.s1 * w1rd + g.c1 * rdd),
+        -g.s1 * w1r + g.c1 * w1rd + g.s1 * rdd,
+        -(a2 * w2 * g.s2 + a23 * w23 * g.s23),
+    )
+
+
+def leg_solve(
+    g: LegTrig,
+    lengths: np.ndarray,
+    eta: ArrayLike,
+    bx: np.ndarray,
+    by: np.ndarray,
+    bz: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The joint rates ``w`` with ``J w = b`` (hip frame) for the leg at ``g``, by the leg's own
+    structure instead of a 3 × 3 solve: p = (η c1 r, s1 r, z) gives θ̇1 = (c1 ḃy − η s1 ḃx) / r
+    and ṙ = η c1 ḃx + s1 ḃy, then a 2 × 2 system in (θ̇2, θ̇3) of determinant l2 l3 sin θ3.
+    Components ``(...)`` in and out; inf/NaN where J is singular (r = 0 or sin θ3 = 0), as for
+    :class:`Factor3`."""
+    _, l2, l3 = lengths
+    es1 = eta * g.s1
+    dr2, dr3 = -l2 * g.s2 - l3 * g.s23, -l3 * g.s23  # ∂r/∂θ2, ∂r/∂θ3
+    zr3 = l3 * g.c23
+    zr2 = l2 * g.c2 + zr3  # ∂z/∂θ2 (∂z/∂θ3 = zr3)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        w1 = (g.c1 * by - es1 * bx) / g.r
+        rdot = eta * g.c1 * bx + g.s1 * by
+        inv_det = 1.0 / (dr2 * zr3 - dr3 * zr2)  # l2 l3 sin θ3
+        w2 = (zr3 * rdot - dr3 * bz) * inv_det
+        w3 = (dr2 * bz - zr2 * rdot) * inv_det
+    return w1, w2, w3
 
 
 _BLOCK = 2048  # rows per block: temporaries stay in cache (see bench/bench_kinematics.py)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import FieldError
-from .kinematics import Factor3, LegTrig, cross3, fk_bias_acceleration, leg_trig, solve3
+from .kinematics import LegTrig, bias_components, cross3, leg_solve, leg_trig, solve3
 
 
 def feet_hip_from_pose(
@@ -72,7 +72,6 @@ def joint_rates(
 
 
 def joint_rates_and_accelerations(
-    J: np.ndarray,
     R: np.ndarray,
     omega_world: np.ndarray,
     omega_dot_world: np.ndarray,
@@ -87,31 +86,46 @@ def joint_rates_and_accelerations(
     qd: np.ndarray | None = None,
     trig: LegTrig | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """q̇ and q̈ that keep the feet planted, analytic, sharing one factorisation of J.
+    """q̇ and q̈ ``(n, m, 3)`` that keep the feet planted, analytic.
 
     With ``c = Rᵀ(O_P − p)`` the foot in the body frame, ``ω_b = Rᵀω`` and ``v_b = Rᵀṗ``:
     ``ċ = −(v_b + ω_b × c)``, ``c̈ = −(Rᵀp̈ − ω_b × v_b + Rᵀω̇ × c + ω_b × ċ)``, and
-    ``J q̇ = ċ``, ``J q̈ = c̈ − J̇ q̇``. Give ``q`` or its ``trig`` (from :func:`ik`) for J̇q̇; a
-    given ``qd`` is used in J̇q̇ instead of the one computed here.
+    ``J q̇ = ċ``, ``J q̈ = c̈ − J̇ q̇`` (hip frames are parallel to the body's), each solved by the
+    leg's structure (:func:`~planners.kinematics.leg_solve`). Give ``q`` or its ``trig`` (from
+    :func:`ik`) at which J is taken; a given ``qd`` is used in J̇q̇ instead of the one computed
+    here. Body motion ``(n, 3)``, ``R (n, 3, 3)``, ``feet_world (m, 3)``, ``eta (m,)``. Written
+    component by component on ``(n, m)`` arrays: the work is a few hundred flops per leg and
+    sample, and strided ``[..., k]`` views of stacked vectors would cost more than the flops.
     """
-
-    def to_body(v: np.ndarray) -> np.ndarray:
-        return rotate_transpose(R, v[..., None, :])[..., 0, :]
-
-    c = rotate_transpose(R, feet_world - p[..., None, :])
-    w_b, v_b = to_body(omega_world), to_body(v_world)
-    wd_b, a_b = to_body(omega_dot_world), to_body(a_world)
-    c_dot = -(v_b[..., None, :] + cross3(w_b[..., None, :], c))
-    F = Factor3.of(J)
-    qd_out = F.solve(c_dot)
-    lin = a_b - cross3(w_b, v_b)  # (..., 3)
-    c_ddot = -(lin[..., None, :] + cross3(wd_b[..., None, :], c) + cross3(w_b[..., None, :], c_dot))
     if trig is None:
         if q is None:
             raise TypeError("give q or trig")
         trig = leg_trig(q, lengths)
-    bias = fk_bias_acceleration(q, qd_out if qd is None else qd, lengths, eta, trig)
-    return qd_out, F.solve(c_ddot - bias)
+    Rc = [[R[..., i, k][..., None] for k in range(3)] for i in range(3)]  # (n, 1) each
+
+    def to_body(v: np.ndarray) -> list[np.ndarray]:  # Rᵀ v for v (n, 3): components (n, 1)
+        v0, v1, v2 = (v[..., i][..., None] for i in range(3))
+        return [Rc[0][k] * v0 + Rc[1][k] * v1 + Rc[2][k] * v2 for k in range(3)]
+
+    rel = feet_world - p[..., None, :]  # (n, m, 3) world frame
+    r0, r1, r2 = rel[..., 0], rel[..., 1], rel[..., 2]
+    c = [Rc[0][k] * r0 + Rc[1][k] * r1 + Rc[2][k] * r2 for k in range(3)]  # (n, m) body frame
+    w, vb = to_body(omega_world), to_body(v_world)
+    wd, ab = to_body(omega_dot_world), to_body(a_world)
+    cd = [-(vb[k] + _cross(w, c, k)) for k in range(3)]
+    qd_out = leg_solve(trig, lengths, eta, *cd)
+    lin = [ab[k] - _cross(w, vb, k) for k in range(3)]  # (n, 1)
+    cdd = [-(lin[k] + _cross(wd, c, k) + _cross(w, cd, k)) for k in range(3)]
+    rates = qd_out if qd is None else (qd[..., 0], qd[..., 1], qd[..., 2])
+    bias = bias_components(*rates, trig, lengths, eta)
+    qdd_out = leg_solve(trig, lengths, eta, *(cdd[k] - bias[k] for k in range(3)))
+    return np.stack(qd_out, axis=-1), np.stack(qdd_out, axis=-1)
+
+
+def _cross(a: list[np.ndarray], b: list[np.ndarray], k: int) -> np.ndarray:
+    """Component ``k`` of a × b for vectors given as lists of their three components."""
+    i, j = (k + 1) % 3, (k + 2) % 3
+    return a[i] * b[j] - a[j] * b[i]
 
 
 def estimate_pose(

@@ -107,6 +107,9 @@ class Trajectory:
         return euler_to_matrix(self.euler)
 
 
+_REGULAR_Q = np.array([0.0, 0.0, -np.pi / 2])  # a regular leg (knee at a right angle)
+
+
 @dataclass(frozen=True)
 class MappedMotion:
     """A trajectory built from body motion, with IK reachability per sample and leg."""
@@ -146,11 +149,10 @@ def map_body_motion(
     ok = sol.reachable
     if ok.all():
         J, trig = sol.jacobian, sol.trig
-    else:  # solvable everywhere; the NaN q marks what is unreachable
+    else:  # solvable everywhere (a regular stand-in leg); the NaN q marks what is unreachable
         J = np.where(ok[..., None, None], sol.jacobian, np.eye(3))
-        trig = leg_trig(np.nan_to_num(sol.q), robot.link_lengths)
+        trig = leg_trig(np.where(ok[..., None], sol.q, _REGULAR_Q), robot.link_lengths)
     qd, qdd = joint_rates_and_accelerations(
-        J,
         R,
         omega,
         omega_dot,

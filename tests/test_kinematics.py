@@ -15,8 +15,10 @@ from planners.kinematics import (
     ik_paper_literal,
     jacobian,
     jacobian_det,
+    leg_solve,
     leg_trig,
     manipulability,
+    solve3,
 )
 
 angle = st.floats(min_value=-1.0, max_value=1.0)
@@ -159,3 +161,19 @@ def test_ik_blocks_slice_a_per_point_eta_and_copy_everything(phantomx, rng) -> N
         want = np.concatenate([getattr(s.trig, name) for s in parts])
         np.testing.assert_array_equal(got, want, err_msg=name)
     assert (~big.reachable).sum() >= n // 7 - 1 and big.reachable.sum() > n // 2
+
+
+@pytest.mark.parametrize("eta", [1.0, -1.0])
+def test_the_legs_own_solve_inverts_its_jacobian(eta: float) -> None:
+    """leg_solve (θ̇1 from the horizontal rates, then a 2 × 2 system) gives J w = b to round-off,
+    and the same w as Cramer's rule on the 3 × 3 J, on both sides of the body."""
+    rng = np.random.default_rng(11)
+    q = random_reachable_q(rng, 2000)
+    L = get_preset("phantomx").link_lengths
+    J = jacobian(q, L, eta)
+    b = rng.normal(size=(2000, 3))
+    w = np.stack(leg_solve(leg_trig(q, L), L, eta, b[:, 0], b[:, 1], b[:, 2]), axis=-1)
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, w), b, atol=1e-9, rtol=1e-9)
+    cond = condition_number(J)
+    ok = cond < 1e4  # where J is well conditioned the two solves agree closely
+    np.testing.assert_allclose(w[ok], solve3(J[ok], b[ok]), rtol=1e-8, atol=1e-9)

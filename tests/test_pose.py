@@ -64,7 +64,6 @@ def test_joint_rates_and_accelerations_match_numerical_derivatives_of_ik(robot) 
     omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
     qd = joint_rates(sol.jacobian, R, omega, pd, p, stance.feet_world)
     qd2, qdd = joint_rates_and_accelerations(
-        sol.jacobian,
         R,
         omega,
         omega_dot,
