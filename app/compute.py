@@ -176,24 +176,21 @@ class ComputeGate:
         """Start every worker of every lane now rather than on the first requests, each
         warming its lane's back-ends (:func:`app.jobs.warm_up`). The light lanes are awaited
         (the service is ready when they are); the heavy lane's warm-up (the optimal back-end's
-        default NLPs, about 2 s) starts then and goes on behind it: a heavy request that arrives
-        meanwhile waits for it in its worker's queue, its budget counting the wait."""
+        default NLPs, about 2 s) goes on behind it: a heavy request that arrives meanwhile
+        waits for it in its worker's queue, its budget counting the wait."""
         from .jobs import warm_up
 
         loop = asyncio.get_running_loop()
-        light = [(n, lane) for n, lane in self.lanes.items() if n != "heavy"]
-        awaited = [
-            loop.run_in_executor(lane.executor(), warm_up, name, settings)
-            for name, lane in light
-            for _ in range(lane.workers)
-        ]
+        awaited = []
+        for name, lane in self.lanes.items():
+            for _ in range(lane.workers):
+                fut = loop.run_in_executor(lane.executor(), warm_up, name, settings)
+                if name == "heavy":
+                    fut.add_done_callback(self._seen_future)
+                else:
+                    awaited.append(fut)
         for r in await asyncio.gather(*awaited):
             self._seen(r)
-        # the heavy lane after the light ones: its NLP builds would take their cores meanwhile
-        heavy = self.lanes["heavy"]
-        for _ in range(heavy.workers):
-            fut = loop.run_in_executor(heavy.executor(), warm_up, "heavy", settings)
-            fut.add_done_callback(self._seen_future)
 
     def _seen_future(self, fut: asyncio.Future[Any]) -> None:
         if not fut.cancelled() and fut.exception() is None:

@@ -190,7 +190,8 @@ class StageClock:
     clocked where it is made."""
 
     def __init__(self, timings: dict[str, float] | None) -> None:
-        self.timings, self.last = timings, time.perf_counter()
+        # no clock read without timings: the verifier's cost stays what it was
+        self.timings, self.last = timings, time.perf_counter() if timings is not None else 0.0
 
     def lap(self, name: str) -> None:
         if self.timings is not None:
