@@ -176,7 +176,7 @@ def leg_solve(
     structure instead of a 3 × 3 solve: p = (η c1 r, s1 r, z) gives θ̇1 = (c1 ḃy − η s1 ḃx) / r
     and ṙ = η c1 ḃx + s1 ḃy, then a 2 × 2 system in (θ̇2, θ̇3) of determinant l2 l3 sin θ3.
     Components ``(...)`` in and out; inf/NaN where J is singular (r = 0 or sin θ3 = 0), as for
-    :class:`Factor3`."""
+    :class:`~planners.stack3.Factor3`."""
     _, l2, l3 = lengths
     es1 = eta * g.s1
     dr2, dr3 = -l2 * g.s2 - l3 * g.s23, -l3 * g.s23  # ∂r/∂θ2, ∂r/∂θ3
@@ -349,61 +349,6 @@ def ik_paper_literal(p: np.ndarray, lengths: np.ndarray, eta: ArrayLike) -> np.n
     q[..., 1] = np.arccos((l2**2 + D**2 - l3**2) / (2 * l2 * D)) - np.arctan2(z, xp)
     q[..., 2] = np.arccos((l2**2 + l3**2 - D**2) / (2 * l2 * l3)) - np.pi
     return q
-
-
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis, broadcasting (written out: faster than np.cross on stacks)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
-def dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a · b over the last axis of length 3 (written out: a reduction over 3 is slow)."""
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-@dataclass(frozen=True)
-class Factor3:
-    """A stack of 3 × 3 matrices prepared for repeated solves by Cramer's rule: rows of the
-    adjugate (cross products of J's columns) and 1 / det J."""
-
-    r0: np.ndarray
-    r1: np.ndarray
-    r2: np.ndarray
-    inv_det: np.ndarray
-
-    @classmethod
-    def of(cls, J: np.ndarray) -> Factor3:
-        c0, c1, c2 = J[..., :, 0], J[..., :, 1], J[..., :, 2]
-        r0 = cross3(c1, c2)
-        with np.errstate(divide="ignore"):  # exactly singular: inf, flagged downstream
-            inv_det = 1.0 / dot3(c0, r0)
-        return cls(r0, cross3(c2, c0), cross3(c0, c1), inv_det)
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        """x with ``J x = b``; inf/NaN where J is exactly singular (the verifier counts NaN as a
-        failure and its singularity check names the leg)."""
-        x = np.empty(np.broadcast_shapes(self.r0.shape, b.shape))
-        with np.errstate(invalid="ignore", over="ignore"):
-            x[..., 0] = dot3(self.r0, b) * self.inv_det
-            x[..., 1] = dot3(self.r1, b) * self.inv_det
-            x[..., 2] = dot3(self.r2, b) * self.inv_det
-        return x
-
-
-def solve3(J: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Solve ``J x = b`` for stacks of 3 × 3 systems, ``J (..., 3, 3)``, ``b (..., 3)``.
-
-    Cramer's rule with column cross products: x_k = b · (c_{k+1} × c_{k+2}) / det J. Exact for
-    regular J and much faster than LAPACK per tiny matrix; callers keep away from singular J
-    (the verifier's singularity floor), where any solve is ill-conditioned.
-    """
-    return Factor3.of(J).solve(b)
 
 
 def normalised_manipulability(

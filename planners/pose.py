@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import FieldError
-from .kinematics import LegTrig, bias_components, cross3, leg_solve, leg_trig, solve3
+from .kinematics import LegTrig, bias_components, leg_solve, leg_trig
+from .stack3 import cross3, solve3
 
 
 def feet_hip_from_pose(

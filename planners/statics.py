@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinematics import cross3, dot3
 from .pose import rotate_transpose
 from .robot import GRAVITY, Robot
 from .rotations import skew
+from .stack3 import cross3, dot3
 
 
 def body_wrench(

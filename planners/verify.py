@@ -21,7 +21,6 @@ from .errors import FieldError
 from .kinematics import (
     IK_REASON_TEXT,
     IKReason,
-    cross3,
     fk_from_trig,
     ik,
     jacobian_from_trig,
@@ -44,6 +43,7 @@ from .report import (
 )
 from .robot import GRAVITY, Robot
 from .servo import commands_of, servo_for, servo_ranges
+from .stack3 import cross3
 from .stance import Stance
 from .statics import body_wrench, foot_forces_min_norm, joint_torques
 from .trajectory import Trajectory

@@ -18,8 +18,8 @@ from planners.kinematics import (
     leg_solve,
     leg_trig,
     manipulability,
-    solve3,
 )
+from planners.stack3 import solve3
 
 angle = st.floats(min_value=-1.0, max_value=1.0)
 

@@ -13,16 +13,14 @@ from planners import get_preset
 from planners.kinematics import (
     IKReason,
     condition_number,
-    cross3,
-    dot3,
     fk,
     ik,
     jacobian,
     jacobian_det,
     leg_trig,
     normalised_manipulability,
-    solve3,
 )
+from planners.stack3 import cross3, dot3, solve3
 
 # dyadic lengths: every step of the reach test is exact in floating point
 L = np.array([0.0625, 0.0625, 0.125])
