@@ -14,20 +14,24 @@ from planners import get_preset
 from planners.kinematics import fk, ik, jacobian
 
 
+def reachable_feet(robot, n_rows: int) -> np.ndarray:
+    """Hip-frame feet ``(n_rows, 6, 3)`` of random joint angles on the IK's branch (seed 0)."""
+    rng = np.random.default_rng(0)
+    q = np.empty((n_rows, 6, 3))
+    q[..., 0] = rng.uniform(-1.3, 1.3, q.shape[:2])
+    q[..., 1] = rng.uniform(-1.4, 1.4, q.shape[:2])
+    q[..., 2] = rng.uniform(-np.pi + 0.05, -0.05, q.shape[:2])
+    return fk(q, robot.link_lengths, robot.eta)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=1_000_000, help="leg configurations (multiple of 6)")
     args = ap.parse_args()
     _common.pin_one_core()
     robot = get_preset("phantomx")
-    rng = np.random.default_rng(0)
-    n_rows = args.n // 6
-    q = np.empty((n_rows, 6, 3))
-    q[..., 0] = rng.uniform(-1.3, 1.3, q.shape[:2])
-    q[..., 1] = rng.uniform(-1.4, 1.4, q.shape[:2])
-    q[..., 2] = rng.uniform(-np.pi + 0.05, -0.05, q.shape[:2])
     L, eta = robot.link_lengths, robot.eta
-    p = fk(q, L, eta)
+    p = reachable_feet(robot, args.n // 6)
     n = p.shape[0] * 6
 
     t_ik = _common.best_of(lambda: ik(p, L, eta))

@@ -11,21 +11,17 @@ from __future__ import annotations
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
+from bench_kinematics import reachable_feet
 
 from planners import Stance, get_preset
-from planners.kinematics import fk, ik
+from planners.kinematics import ik
 from planners.workspace import GridSpec, map_workspace
 
 
 def six_legs_ik_j(robot, n_rows: int) -> float:
-    """Seconds per pose of six legs of fused IK + Jacobian (random reachable feet)."""
-    rng = np.random.default_rng(0)
-    q = np.empty((n_rows, 6, 3))
-    q[..., 0] = rng.uniform(-1.3, 1.3, q.shape[:2])
-    q[..., 1] = rng.uniform(-1.4, 1.4, q.shape[:2])
-    q[..., 2] = rng.uniform(-np.pi + 0.05, -0.05, q.shape[:2])
+    """Seconds per pose of six legs of fused IK + Jacobian (``bench_kinematics.py``'s feet)."""
+    p = reachable_feet(robot, n_rows)
     L, eta = robot.link_lengths, robot.eta
-    p = fk(q, L, eta)
     return _common.best_of(lambda: ik(p, L, eta, with_jacobian=True)) / n_rows
 
 

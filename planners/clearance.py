@@ -52,6 +52,8 @@ def clearance_fails(
     edges: list[tuple[float, float, float]],
     radius: float,
     l1: float,
+    *,
+    by_intervals: bool = False,
 ) -> np.ndarray:
     """True where a leg hits the body. All arrays broadcast together: ``u`` the unit leg
     direction in the body XY plane, ``d_near, d_far`` the radial extent of femur and tibia (m),
@@ -64,10 +66,10 @@ def clearance_fails(
     where the point at d = d_near + ``_TOUCH`` is strictly inside the outline offset by the
     radius — no division; links that start behind the hip pass through it, which lies at least
     the radius inside that outline, so they hit. Where that does not hold (a hip outside an edge
-    line; no radius), the interval overlap itself decides (:func:`_fails_by_intervals`)."""
+    line; no radius, or ``by_intervals``), the interval overlap itself decides."""
     a = [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]  # hip-shaped
-    if not all(np.all(ak >= 0.0) for ak in a):
-        return _fails_by_intervals(ux, uy, d_near, d_far, hip_x, hip_y, edges, radius, l1)
+    if by_intervals or not all(np.all(ak >= 0.0) for ak in a):
+        return _by_intervals(ux, uy, d_near, d_far, a, edges, radius, l1)
     shape = np.broadcast_shapes(*(np.shape(v) for v in (ux, uy, d_near, d_far, hip_x, hip_y)))
     d_links = d_near + _TOUCH
     coxa = np.full(shape, l1 > _TOUCH)
@@ -86,12 +88,11 @@ def clearance_fails(
         fails |= through
         behind = behind & ~through
     if behind.any():
-        ux_b, uy_b, near_b, far_b, hx_b, hy_b = (
-            np.broadcast_to(v, shape)[behind] for v in (ux, uy, d_near, d_far, hip_x, hip_y)
+        ux_b, uy_b, near_b, far_b = (
+            np.broadcast_to(v, shape)[behind] for v in (ux, uy, d_near, d_far)
         )
-        fails[behind] = _fails_by_intervals(
-            ux_b, uy_b, near_b, far_b, hx_b, hy_b, edges, radius, l1
-        )
+        a_b = [np.broadcast_to(ak, shape)[behind] for ak in a]
+        fails[behind] = _by_intervals(ux_b, uy_b, near_b, far_b, a_b, edges, radius, l1)
     return fails & np.isfinite(ux) & np.isfinite(uy)
 
 
@@ -106,21 +107,21 @@ def _strictly_inside(a: np.ndarray, b: np.ndarray, d: np.ndarray | float) -> np.
     return inside
 
 
-def _fails_by_intervals(
+def _by_intervals(
     ux: np.ndarray,
     uy: np.ndarray,
     d_near: np.ndarray,
     d_far: np.ndarray,
-    hip_x: np.ndarray,
-    hip_y: np.ndarray,
+    a_edges: list[np.ndarray],
     edges: list[tuple[float, float, float]],
     radius: float,
     l1: float,
 ) -> np.ndarray:
     """:func:`clearance_fails` by the overlap of each link's extent with the ray's interval
-    inside the (offset) outline: the general rule, for any hip."""
-    shape = np.broadcast_shapes(np.shape(ux), np.shape(hip_x))
-    a = np.stack([np.broadcast_to(nx * hip_x + ny * hip_y + c, shape) for nx, ny, c in edges])
+    inside the (offset) outline, the general rule for any hip; ``a_edges`` the hip's distance to
+    each edge line."""
+    shape = np.broadcast_shapes(np.shape(ux), *(np.shape(ak) for ak in a_edges))
+    a = np.stack([np.broadcast_to(ak, shape) for ak in a_edges])
     b = np.stack([np.broadcast_to(nx * ux + ny * uy, shape) for nx, ny, _ in edges])
     lo0, hi0 = _inside_interval(a, b, 0.0)
     coxa = np.minimum(hi0, l1) - np.maximum(lo0, 0.0) > _TOUCH

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import Stance, get_preset
-from planners.clearance import _fails_by_intervals, clearance_fails
+from planners.clearance import clearance_fails
 from planners.geometry import edge_lines
 from planners.kinematics import IKReason, ik
 from planners.planning import PlanningProblem, Status, plan
@@ -105,7 +105,7 @@ def test_the_point_test_gives_the_interval_overlaps_verdict(radius: float, seed:
     overlap of each link's extent with the ray's interval inside the outline, on random convex
     outlines with hips on vertices, on edges and inside, and links reaching behind the hip."""
     args = _random_legs(seed, 300, radius)
-    got, want = clearance_fails(*args), _fails_by_intervals(*args)
+    got, want = clearance_fails(*args), clearance_fails(*args, by_intervals=True)
     assert got.dtype == bool and got.shape == want.shape
     np.testing.assert_array_equal(got, want)
     assert want.any() and not want.all()  # both verdicts occur
@@ -115,7 +115,8 @@ def test_a_hip_outside_the_outline_is_decided_by_the_intervals() -> None:
     ux, uy, d_near, d_far, hx, hy, edges, radius, l1 = _random_legs(7, 200, 0.016)
     hx, hy = hx * 1.5, hy * 1.5  # the vertex hips now lie outside their edge lines
     args = (ux, uy, d_near, d_far, hx, hy, edges, radius, l1)
-    np.testing.assert_array_equal(clearance_fails(*args), _fails_by_intervals(*args))
+    want = clearance_fails(*args, by_intervals=True)
+    np.testing.assert_array_equal(clearance_fails(*args), want)
 
 
 def test_body_clearance_is_named_by_ik_check_pose_kernel_and_verifier() -> None:
