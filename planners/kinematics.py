@@ -173,8 +173,8 @@ def leg_solve(
     bz: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The joint rates ``w`` with ``J w = b`` (hip frame) for the leg at ``g``, by the leg's own
-    structure instead of a 3 × 3 solve: p = (η c1 r, s1 r, z) gives θ̇1 = (c1 ḃy − η s1 ḃx) / r
-    and ṙ = η c1 ḃx + s1 ḃy, then a 2 × 2 system in (θ̇2, θ̇3) of determinant l2 l3 sin θ3.
+    structure instead of a 3 × 3 solve: p = (η c1 r, s1 r, z) gives θ̇1 = (c1 b_y − η s1 b_x) / r
+    and ṙ = η c1 b_x + s1 b_y, then a 2 × 2 system in (θ̇2, θ̇3) of determinant l2 l3 sin θ3.
     Components ``(...)`` in and out; inf/NaN where J is singular (r = 0 or sin θ3 = 0), as for
     :class:`~planners.stack3.Factor3`."""
     _, l2, l3 = lengths
