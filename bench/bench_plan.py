@@ -12,6 +12,7 @@ response and serialisation; the HTTP part is ``bench_api.py``'s.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 
 import _common  # first: sets one-thread env before numpy loads
@@ -72,12 +73,18 @@ def main() -> None:
         f"binding: {res.details['bounds']['binding']}"
     )
     print("target: plan <= 4x the bare IK + Jacobian pass")
-    stage_rows = stages(pr, res.details["T"], best_ik)
+    stage_rows = stages(
+        pr,
+        res.details["T"],
+        lambda: ik(feet_hip, robot.link_lengths, robot.eta, with_jacobian=True),
+    )
     _common.report("plan_stages", stage_rows)
 
 
-def stages(pr: PlanningProblem, T: float, bare_s: float) -> list[dict[str, object]]:
-    """The plan at 1 kHz and at the default dt, stage by stage (best of the repeats, ms)."""
+def stages(pr: PlanningProblem, T: float, bare: Callable[[], object]) -> list[dict[str, object]]:
+    """The plan at 1 kHz and at the default dt, stage by stage (best of the repeats, ms); each
+    stage's "x bare" against the bare pass timed right after it (this machine's speed drifts
+    within a run)."""
     from hexapose_client import models as m
 
     from app.service import planning as service
@@ -122,6 +129,7 @@ def stages(pr: PlanningProblem, T: float, bare_s: float) -> list[dict[str, objec
         label = "1 kHz" if dt else f"default dt ({problem.options.dt:g} s)"
         for what, fn in timed.items():
             best = _common.best_of(fn, 20)
+            bare_s = _common.best_of(bare, 50)
             rows.append({"output": label, "stage": what, "ms": best * 1e3, "x bare": best / bare_s})
             if what == "verifier (all checks)":
                 rows += [
