@@ -19,6 +19,7 @@ from planners.planning import (
     plan,
     verification_grid,
 )
+from planners.problem import BodyState
 from planners.verify import verify
 
 PHX = get_preset("phantomx")
@@ -194,6 +195,30 @@ def test_a_goal_outside_the_workspace_is_infeasible_with_what_fails() -> None:
     assert res.status == Status.INFEASIBLE and res.trajectory is None
     assert "goal pose is outside the workspace" in res.message
     assert res.details["violation"]["at"] == "goal"
+
+
+@pytest.mark.parametrize("objective", ["min_jerk", "min_energy", "min_time"])
+@pytest.mark.parametrize("case", ["from_rest", "fixed_duration", "moving_start", "bad_start"])
+def test_an_end_outside_the_workspace_is_named_in_every_branch(quintic, objective, case) -> None:
+    """The ends are checked by the quintic's straight-path check where it runs from rest, by
+    the back-end's own otherwise: either way the answer names the end and what fails there."""
+    _, rq = quintic
+    goal, kw = np.radians([80.0, 0.0, 0.0]), {}
+    if case == "fixed_duration":
+        if objective == "min_time":
+            pytest.skip("min_time takes no duration")
+        kw["duration"] = 0.8
+    elif case == "moving_start":
+        kw["start"] = rq.state_at(0.2)
+    elif case == "bad_start":
+        kw["start"] = BodyState(PHX.default_body_position, np.radians([0.0, 70.0, 0.0]))
+        goal = G
+    pr = PlanningProblem.create(PHX, goal, objective=objective, budget_s=60.0, **kw)
+    res = get_backend("optimal").solve(pr, time.perf_counter() + 60.0)
+    end = "start" if case == "bad_start" else "goal"
+    assert res.status == Status.INFEASIBLE and res.motion is None, res.message
+    assert res.message.startswith(f"the {end} pose is outside the workspace: ")
+    assert res.details["violation"]["at"] == end and res.details["violation"]["failures"]
 
 
 def test_a_budget_too_small_to_converge(quintic) -> None:

@@ -70,13 +70,19 @@ class OptimalBackend:
                 "min_time chooses T; leave duration out or use min_jerk or min_energy",
             )
         solvers.check_solver(own.solver, own.objective)
-        ends = _check_ends(problem)
-        if ends is not None:
-            return ends
-        if is_null_move(problem):
+        null = is_null_move(problem)
+        if null or problem.options.duration is not None:
+            ends = _check_ends(problem)
+            if ends is not None:
+                return ends
+        if null:
             return hold(problem, {"objective": own.objective})
         setup = Setup.of(problem, own)
-        ref = _reference(problem, setup, own.objective, deadline)
+        ref, path_in_workspace = _reference(problem, setup, own.objective, deadline)
+        if not path_in_workspace and problem.options.duration is None:
+            ends = _check_ends(problem)
+            if ends is not None:
+                return ends
         if isinstance(ref, BackendOutput):
             return ref
         key = structure_key(problem, setup.d, setup.dy, own)
@@ -215,43 +221,55 @@ def _check_ends(problem: PlanningProblem) -> BackendOutput | None:
 
 def _reference(
     problem: PlanningProblem, setup: Setup, objective: str, deadline: float
-) -> float | BackendOutput:
+) -> tuple[float | BackendOutput, bool]:
     """T for min_jerk / min_energy (the request's, else the quintic's minimum) and the warm
-    start's T for min_time."""
+    start's T for min_time; and whether the quintic found the straight path, both ends
+    included, inside the workspace (then :func:`_check_ends` has nothing to find)."""
     from ..quintic import QuinticBackend
 
     opt = problem.options
-    bound = _lower_bound(problem)
     if opt.duration is not None and objective != "min_time":
-        if bound is not None and opt.duration < bound[0] * (1 - 1e-9):
-            T_low, limit, joint = bound
-            why = (
-                f"T = {opt.duration:.4f} s is shorter than any motion from rest to rest allows: "
-                f"the {limit.replace('_', ' ')} limit of {joint} needs at least {T_low:.4f} s"
-            )
-            info: dict[str, Any] = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}
-            q = QuinticBackend().solve(problem, deadline)  # the quintic at T, for plan() to verify
-            if q.motion is None:
-                return BackendOutput(Status.INFEASIBLE, None, why, info)
-            info["own_limit_scales"] = {
-                "basis": "the quintic reference at T, which the NLP admits: enough for the "
-                "optimum, which may need less"
-            }
-            return BackendOutput(
-                Status.INFEASIBLE, None, why, info, motion=q.motion, duration=q.duration
-            )
-        return float(opt.duration)
+        return _fixed_duration(problem, deadline), False
     q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
+    # from rest, the quintic answers ok or limits_too_tight only past its straight-path check
+    checked = problem.start.at_rest and q.status in (Status.OK, Status.LIMITS_TOO_TIGHT)
     if q.duration is not None and q.status == Status.OK:
-        return max(float(q.duration), opt.min_duration)
+        return max(float(q.duration), opt.min_duration), checked
     if q.status == Status.LIMITS_TOO_TIGHT:  # no duration helps the free pose either at rest
-        return BackendOutput(q.status, None, q.message, {"reference": "quintic", **q.details})
+        info = {"reference": "quintic", **q.details}
+        return BackendOutput(q.status, None, q.message, info), checked
     if objective == "min_time":
-        return 1.0  # a start for the search; the quintic found none along the straight path
+        return 1.0, checked  # a start for the search; the quintic found none along the path
     # no quintic to take T from (its straight path leaves the workspace, or no retargeting
     # quintic): the free pose may still get there; T is twice the rest-to-rest bound
+    bound = _lower_bound(problem)
     T_low = bound[0] if bound is not None else 0.0
-    return max(2.0 * T_low, REFERENCE_FLOOR_S, opt.min_duration)
+    return max(2.0 * T_low, REFERENCE_FLOOR_S, opt.min_duration), checked
+
+
+def _fixed_duration(problem: PlanningProblem, deadline: float) -> float | BackendOutput:
+    """The request's T, or ``infeasible`` at once where it is below the rest-to-rest bound."""
+    from ..quintic import QuinticBackend
+
+    opt = problem.options
+    assert opt.duration is not None
+    bound = _lower_bound(problem)
+    if bound is None or opt.duration >= bound[0] * (1 - 1e-9):
+        return float(opt.duration)
+    T_low, limit, joint = bound
+    why = (
+        f"T = {opt.duration:.4f} s is shorter than any motion from rest to rest allows: "
+        f"the {limit.replace('_', ' ')} limit of {joint} needs at least {T_low:.4f} s"
+    )
+    info: dict[str, Any] = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}
+    q = QuinticBackend().solve(problem, deadline)  # the quintic at T, for plan() to verify
+    if q.motion is None:
+        return BackendOutput(Status.INFEASIBLE, None, why, info)
+    info["own_limit_scales"] = {
+        "basis": "the quintic reference at T, which the NLP admits: enough for the "
+        "optimum, which may need less"
+    }
+    return BackendOutput(Status.INFEASIBLE, None, why, info, motion=q.motion, duration=q.duration)
 
 
 def _lower_bound(problem: PlanningProblem) -> tuple[float, str, str] | None:

@@ -105,7 +105,7 @@ def params(
     """The parameter vector for this request (layout of :class:`Layout`; CasADi reshapes
     column-major)."""
     lim: Limits = problem.limits
-    stance, robot = problem.stance, problem.robot
+    stance = problem.stance
     idx = stance.leg_index
     feet = stance.feet_world
     _, A_pinv, Nmat = equilibrium_basis(feet)
@@ -116,20 +116,7 @@ def params(
     weights = np.array([1.0, 1.0, 1.0, 1.0 / ell, 1.0 / ell, 1.0 / ell])[:d]
     dx = B @ y_goal  # x1 − x0
     J_ref = max(720.0 * float(np.sum((weights * dx) ** 2)) / T_ref**5, 1e-9)
-    z = np.zeros((1, 3))
-    rest = map_euler_motion(
-        robot,
-        stance,
-        np.zeros(1),
-        problem.start.position[None],
-        z,
-        z,
-        problem.start.euler[None],
-        z,
-        z,
-    ).trajectory
-    tau0 = trajectory_torques(robot, stance, rest)
-    E_ref = max(T_ref * float(np.nansum(tau0**2)), 1e-9)
+    E_ref = _energy_scale(problem, T_ref) if nlp.n_z else 1.0  # only min_energy has it
     vals = {
         "x0": x0,
         "B": B.flatten(order="F"),
@@ -159,6 +146,17 @@ def params(
     for name, sl in nlp.layout.slices.items():
         out[sl] = np.asarray(vals[name], dtype=float).ravel()
     return out
+
+
+def _energy_scale(problem: PlanningProblem, T_ref: float) -> float:
+    """min_energy's scale of the copper loss: T_ref · Σ τ² of the start pose held at rest."""
+    z = np.zeros((1, 3))
+    st = problem.start
+    rest = map_euler_motion(
+        problem.robot, problem.stance, np.zeros(1), st.position[None], z, z, st.euler[None], z, z
+    ).trajectory
+    tau0 = trajectory_torques(problem.robot, problem.stance, rest)
+    return max(T_ref * float(np.nansum(tau0**2)), 1e-9)
 
 
 def var_bounds(nlp: Nlp, y_start: np.ndarray, y_goal: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -71,6 +71,10 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
         "error_on_fail": False,
         "iteration_callback": nlp.stop,
     }
+    if nlp.order == 3:
+        # jerk controls: about a third fewer iterations to the same optimum (bench_optimal);
+        # acceleration controls keep the monotone update (cleaner bang-bang steps)
+        ipopt["ipopt.mu_strategy"] = "adaptive"
     if solver in ("auto", "ipopt") and objective == "min_jerk":
         ipopt["ipopt.hessian_approximation"] = "limited-memory"
         del ipopt["hess_lag"]
