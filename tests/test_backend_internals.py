@@ -152,6 +152,32 @@ def test_ruckig_reaches_a_goal_behind_or_below(dp) -> None:
     )
 
 
+@pytest.mark.parametrize(
+    ("euler_deg", "shift"),
+    [((3.0, 6.0, -7.0), (0.0, 0.0, 0.0)), ((-9.0, 2.0, 4.0), (0.01, -0.005, 0.008))],
+)
+def test_ruckig_reads_the_region_torques_off_its_table(euler_deg, shift) -> None:
+    """From rest the straight path's table gives region_torques' figure (the same N_REGION
+    poses are table points), and the back-end's posture limits are those it gives."""
+    from planners.backends import ruckig as rb
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.table import N_TABLE, REGION_STEP, PathTable
+
+    assert REGION_STEP * (rb.N_REGION - 1) == N_TABLE - 1
+    goal = np.radians(euler_deg)
+    pr = PlanningProblem.create(PHX, goal, goal_position=PHX.default_body_position + shift)
+    ends = PostureEnds.of(pr)
+    table = PathTable.of(pr, ends)
+    assert table is not None
+    want = rb.region_torques(pr, ends.x0, ends.x1, ends.d)
+    np.testing.assert_allclose(table.region_torques(), want, rtol=1e-12, atol=1e-15)
+    jerk = pr.limits.acceleration / rb.DEFAULT_JERK_RAMP_S
+    res = get_backend("ruckig").solve(pr, 1e18)
+    base = rb.posture_limits(pr, ends.x0, ends.v0, ends.x1, ends.d, jerk)
+    for kind, lim in base.items():
+        np.testing.assert_allclose(res.details["posture_limits"][kind], lim, rtol=1e-12)
+
+
 def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> None:
     """Velocity limits per posture coordinate, c_v w: the worst joint over the segment, moved
     by every coordinate at its limit at once, is exactly at its own velocity limit (and

@@ -229,7 +229,7 @@ def _reference(
 
     opt = problem.options
     if opt.duration is not None and objective != "min_time":
-        return _fixed_duration(problem, deadline), False
+        return _fixed_duration(problem, float(opt.duration), deadline), False
     q = QuinticBackend().solve(replace(problem, options=opt.replace(duration=None)), deadline)
     # from rest, the quintic answers ok or limits_too_tight only past its straight-path check
     checked = problem.start.at_rest and q.status in (Status.OK, Status.LIMITS_TOO_TIGHT)
@@ -247,18 +247,16 @@ def _reference(
     return max(2.0 * T_low, REFERENCE_FLOOR_S, opt.min_duration), checked
 
 
-def _fixed_duration(problem: PlanningProblem, deadline: float) -> float | BackendOutput:
-    """The request's T, or ``infeasible`` at once where it is below the rest-to-rest bound."""
+def _fixed_duration(problem: PlanningProblem, T: float, deadline: float) -> float | BackendOutput:
+    """The request's ``T``, or ``infeasible`` at once where it is below the rest-to-rest bound."""
     from ..quintic import QuinticBackend
 
-    opt = problem.options
-    assert opt.duration is not None
     bound = _lower_bound(problem)
-    if bound is None or opt.duration >= bound[0] * (1 - 1e-9):
-        return float(opt.duration)
+    if bound is None or T >= bound[0] * (1 - 1e-9):
+        return T
     T_low, limit, joint = bound
     why = (
-        f"T = {opt.duration:.4f} s is shorter than any motion from rest to rest allows: "
+        f"T = {T:.4f} s is shorter than any motion from rest to rest allows: "
         f"the {limit.replace('_', ' ')} limit of {joint} needs at least {T_low:.4f} s"
     )
     info: dict[str, Any] = {"lower_bound": {"T": T_low, "limit": limit, "joint": joint}}

@@ -24,11 +24,12 @@ by the share of its joint limit used — down past a limit, up while every limit
 the binding joint limit is used to 98 % (at most 8 rounds; the fastest plan within every limit is
 kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates and
 torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the body
-on it), and the chosen profile is checked once by a full joint pass (``details.dense_check``);
-should that find a limit broken, the rounds run again with a joint pass each. From a moving
-start every round is a joint pass. A joint jerk limit applies where the request or
-robot gives one; without one the default is a_max / 0.05 s per joint (the acceleration limit
-reached in 50 ms), stated in ``details.jerk_limit``.
+on it), whose torques at rest also give the posture limits' quasi-static torques (the 11 poses
+are table points), and the chosen profile is checked once by a full joint pass
+(``details.dense_check``); should that find a limit broken, the rounds run again with a joint
+pass each. From a moving start every round is a joint pass. A joint jerk limit applies where
+the request or robot gives one; without one the default is a_max / 0.05 s per joint (the
+acceleration limit reached in 50 ms), stated in ``details.jerk_limit``.
 
 Ruckig's intermediate-waypoint feature is never used: in the community build it sends the
 waypoints to a remote service. Only ``Ruckig.calculate`` for one target state runs, offline.

@@ -70,17 +70,25 @@ class RuckigBackend:
         }
         if is_null_move(problem):
             return hold(problem, details)
+        table = None
         if st.at_rest:  # phase-synchronised from rest: the straight path, checked as the quintic's
             violation = check_straight_path(problem)
             if violation is not None:
                 info = {**details, "violation": violation}
                 return BackendOutput(Status.INFEASIBLE, None, violation_message(violation), info)
-        refused = _torque_at_rest(problem, ends)
+            table = PathTable.of(problem, ends)
+        # the quasi-static torques on the straight segment: from rest, read off the table
+        tau_region = (
+            table.region_torques()
+            if table is not None
+            else region_torques(problem, ends.x0, ends.x1, ends.d)
+        )
+        refused = _torque_at_rest(problem, tau_region)
         if refused is not None:
             return BackendOutput(
                 Status.LIMITS_TOO_TIGHT, None, refused[0], {**details, "torque_at_rest": refused[1]}
             )
-        base = posture_limits(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk)
+        base = posture_limits(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk, tau_region)
         details["posture_limits"] = {k: v.tolist() for k, v in base.items()}
         T_low, kind = shortest_duration(base, ends.x1 - ends.x0)
         if not T_low <= MAX_T:
@@ -91,7 +99,7 @@ class RuckigBackend:
                 f"({MAX_T:g} s)"
             )
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
-        found = _scaling_rounds(problem, ends, base, details, deadline)
+        found = _scaling_rounds(problem, ends, base, details, deadline, table)
         if isinstance(found, BackendOutput):
             return found
         profile, scale, rounds = found
@@ -147,6 +155,7 @@ def _scaling_rounds(
     base: dict[str, np.ndarray],
     details: dict[str, Any],
     deadline: float,
+    table: PathTable | None,
 ) -> tuple[Profile, dict[str, float], list[dict[str, Any]]] | BackendOutput:
     """Ruckig under the posture limits, scaled in rounds (the kit's :func:`rescale`) until the
     binding joint limit is used to ``USE_TARGET`` and none is exceeded: (best profile, its
@@ -156,7 +165,6 @@ def _scaling_rounds(
     (:class:`~planners.backends.ruckig.table.PathTable`), and the profile they choose is checked
     once densely, by the same joint pass as every round from a moving start; should that check
     find a limit broken, the rounds run again, each checked densely."""
-    table = PathTable.of(problem, ends) if problem.start.at_rest else None
     if table is not None:
         found = _rounds(problem, ends, base, details, deadline, partial(_table_ratios, table))
         if isinstance(found, BackendOutput):
@@ -279,10 +287,10 @@ def _failed(code: int, inp: Any, info: dict[str, Any]) -> BackendOutput:
     return BackendOutput(Status.SOLVER_FAILED, None, f"ruckig: {words}", info)
 
 
-def _torque_at_rest(problem: PlanningProblem, ends: PostureEnds) -> tuple[str, dict] | None:
-    """A quasi-static torque over its limit on the straight segment: no timing helps."""
+def _torque_at_rest(problem: PlanningProblem, tau: np.ndarray) -> tuple[str, dict] | None:
+    """A quasi-static torque over its limit on the straight segment (``tau (dof,)``, the
+    largest |τ| per joint there): no timing helps."""
     lim, m = problem.limits, problem.stance.n
-    tau = region_torques(problem, ends.x0, ends.x1, ends.d)  # (dof,)
     cap = np.tile(np.minimum(lim.torque, lim.tau_stall), m)
     if not np.any(tau >= cap):
         return None

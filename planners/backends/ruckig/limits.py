@@ -38,9 +38,11 @@ def _joint_shares(
     x1: np.ndarray,
     d: int,
     jerk: np.ndarray,
+    tau_region: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The coordinate weights ``w (d,)`` and, per limit class, each joint's limit over its
-    weighted posture rate ``(dof,)``: the posture limit of the class is the smallest."""
+    weighted posture rate ``(dof,)``: the posture limit of the class is the smallest.
+    ``tau_region``: :func:`region_torques` where the caller has it."""
     lim: Limits = problem.limits
     w = np.abs(x1 - x0) + START_WEIGHT_S * np.abs(v0)
     w = np.maximum(w, 1e-6 * max(float(w.max()), 1e-12))
@@ -51,7 +53,7 @@ def _joint_shares(
     m = problem.stance.n
     v_joint = np.tile(lim.velocity, m)
     if np.isfinite(lim.omega_no_load).any():
-        tau = region_torques(problem, x0, x1, d)
+        tau = region_torques(problem, x0, x1, d) if tau_region is None else tau_region
         cap = np.tile(lim.omega_no_load, m) * (1.0 - tau / np.tile(lim.tau_stall, m))
         v_joint = np.minimum(v_joint, np.maximum(cap, 1e-9))
     S = np.where(np.isfinite(S) & (S > 0), S, np.inf)
@@ -70,9 +72,11 @@ def posture_limits(
     x1: np.ndarray,
     d: int,
     jerk: np.ndarray,
+    tau_region: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
-    """Velocity, acceleration and jerk limits per posture coordinate (module docstring)."""
-    w, shares = _joint_shares(problem, x0, v0, x1, d, jerk)
+    """Velocity, acceleration and jerk limits per posture coordinate (module docstring);
+    ``tau_region``: :func:`region_torques` where the caller has it."""
+    w, shares = _joint_shares(problem, x0, v0, x1, d, jerk, tau_region)
     c = {k: float(np.min(v)) for k, v in shares.items()}
     if not all(math.isfinite(v) and v > 0 for v in c.values()):
         c = dict.fromkeys(c, 1.0)  # nothing moves a joint: any limit will do

@@ -18,9 +18,11 @@ import numpy as np
 
 from ...planning import PlanningProblem
 from ..kit import PathDerivatives, PostureEnds, path_derivatives, straight_path
+from .limits import N_REGION
 from .profile import Profile
 
 N_TABLE = 201  # path points: linear interpolation errs by ~1e-5 of a rate there
+REGION_STEP = (N_TABLE - 1) // (N_REGION - 1)  # the N_REGION poses of limits.py are table points
 IN_PROPORTION = 1e-9  # relative: a profile further off the straight line is mapped exactly
 
 
@@ -47,6 +49,12 @@ class PathTable:
         if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
             raise TypeError("the path derivatives came without their torque terms")
         return cls(ends.x0, delta, k, p.d1, p.d2, p.tau, p.tau_sdd, p.tau_sd2)
+
+    def region_torques(self) -> np.ndarray:
+        """:func:`~planners.backends.ruckig.limits.region_torques` from the table: the largest
+        |τ| at rest per joint ``(dof,)`` over the same N_REGION poses, N·m."""
+        tau = np.abs(self.tau[::REGION_STEP])
+        return np.nanmax(tau.reshape(len(tau), -1), axis=0)
 
     def rates(
         self, profile: Profile, t: np.ndarray
