@@ -30,6 +30,7 @@ from .grid import (
     failure_names,
     grid_poses,
     map_workspace,
+    warm_up,
 )
 from .queries import (
     PathLimit,
@@ -62,4 +63,5 @@ __all__ = [
     "max_tilt",
     "path_limit",
     "tripod_intersection",
+    "warm_up",
 ]

@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..clearance import clearance_fails, leg_extent
+from ..clearance import _TOUCH, clearance_fails, leg_extent
+from ..errors import FieldError
 from ..geometry import edge_lines, inside_distance, signed_margin
 from ..limits import Limits
 from ..robot import LEG_NAMES, Robot
@@ -22,6 +23,8 @@ STABILITY_BIT = 36
 UNEVALUATED = np.uint64(1 << 63)  # cells left out when the compute budget ran out
 CODE_DTYPE = np.uint64
 _BLOCK = 8192  # poses per block: temporaries stay in cache
+_COMPILED_BLOCK = 65536  # poses per compiled call (a few ms): the deadline is checked between
+ENGINES = ("compiled", "numpy")
 
 
 def failure_names(code: int) -> list[str]:
@@ -69,11 +72,22 @@ class PoseChecker:
       D² (femur); equal to the interval test for ranges within (−π, π];
     - singularity: (r / Σl)² (1 − A²) ≥ floor², the square of the verifier's measure.
 
-    Tests compare it against the angle-based verifier.
+    ``engine="compiled"`` (the default) runs the numba form of these tests
+    (:mod:`planners.workspace.compiled`) wherever :attr:`compiled_applies`, the numpy form
+    elsewhere; ``"numpy"`` always runs the numpy form. Tests require the same codes from both and
+    compare them against the angle-based verifier.
     """
 
-    def __init__(self, robot: Robot, stance: Stance, limits: Limits | None = None) -> None:
-        self.robot, self.stance = robot, stance
+    def __init__(
+        self,
+        robot: Robot,
+        stance: Stance,
+        limits: Limits | None = None,
+        engine: str = "compiled",
+    ) -> None:
+        if engine not in ENGINES:
+            raise FieldError(("engine",), f"must be one of {ENGINES}, not {engine!r}")
+        self.robot, self.stance, self.engine = robot, stance, engine
         self.limits = lim = limits or Limits.from_robot(robot)
         idx = stance.leg_index
         self.eta = robot.eta[idx]
@@ -102,16 +116,69 @@ class PoseChecker:
         self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
         self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
+        outline = np.array(self.clear.edges, dtype=float).reshape(-1, 3)
+        # each hip's distance to each edge line of the outline, (m, e)
+        self.a_hip = self.hip[:, :1] * outline[:, 0] + self.hip[:, 1:2] * outline[:, 1]
+        self.a_hip += outline[:, 2]
+        self._outline = outline
+        self._legs = self._leg_rows()
+
+    def _leg_rows(self) -> np.ndarray:
+        """The per-leg constants as ``(m, 24)`` rows, in the order the compiled kernel reads
+        them (:func:`planners.workspace.compiled._leg_tests`)."""
+        l1, l2, l3 = self.l1, self.l2, self.l3
+        m = len(self.eta)
+        shared = [l1, l2, (l2 - l3) ** 2, (l2 + l3) ** 2, l2 * l2 - l3 * l3, l2 * l2 + l3 * l3]
+        shared += [0.5 / l2, 0.5 / (l2 * l3), self.sing2]
+        cols = [
+            self.stance.feet_world,
+            self.hip,
+            np.asarray(self.eta, float)[:, None],
+            self.cos_mid[:, 0:1],
+            self.sin_mid[:, 0:1],
+            self.cos_half[:, 0:1],
+            self.cos_mid[:, 1:2],
+            self.sin_mid[:, 1:2],
+            self.cos_half[:, 1:2],
+            self.d2_lo[:, None],
+            self.d2_hi[:, None],
+            np.tile(shared, (m, 1)),
+        ]
+        return np.ascontiguousarray(np.hstack([np.asarray(c, float) for c in cols]))
+
+    @property
+    def compiled_applies(self) -> bool:
+        """The compiled kernel's case: every hip on or inside every edge line of the outline,
+        and a link radius of at least the touch tolerance (the point test of
+        :func:`planners.clearance.clearance_fails`)."""
+        return bool(np.all(self.a_hip >= 0.0)) and self.clear.radius >= _TOUCH
 
     def codes(self, p: np.ndarray, R: np.ndarray, deadline: float | None = None) -> np.ndarray:
         """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint64. Past
         ``deadline`` (a ``time.perf_counter()`` value) the remaining cells are UNEVALUATED."""
         out = np.full(len(p), UNEVALUATED, dtype=CODE_DTYPE)
-        for s in range(0, len(p), _BLOCK):
+        compiled = self.engine == "compiled" and self.compiled_applies
+        block = _COMPILED_BLOCK if compiled else _BLOCK
+        run = self._compiled_block if compiled else self._codes_block
+        for s in range(0, len(p), block):
             if deadline is not None and time.perf_counter() > deadline:
                 break
-            out[s : s + _BLOCK] = self._codes_block(p[s : s + _BLOCK], R[s : s + _BLOCK])
+            out[s : s + block] = run(p[s : s + block], R[s : s + block])
         return out
+
+    def _compiled_block(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        from . import compiled
+
+        # the stability bit in the kernel where the margin is the edge-line distance (m > 0)
+        in_kernel = self.limits.min_stability_margin > 0 and self.edges is not None
+        hull = np.array(self.edges if in_kernel else [], dtype=float).reshape(-1, 3)
+        out = np.empty(len(p), dtype=CODE_DTYPE)
+        # writable C arrays only: numba compiles once per signature, read-only flag included
+        p, R, legs, com = (_writable(a) for a in (p, R, self._legs, self.robot.com))
+        outline, a_hip, bits = (_writable(a) for a in (self._outline, self.a_hip, self.bit_base))
+        floor, radius = float(self.limits.min_stability_margin), float(self.clear.radius)
+        compiled.codes(p, R, legs, bits, outline, a_hip, radius, com, hull, floor, out)
+        return out if in_kernel else out | self._stability_code(p, R)
 
     def _codes_block(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         # Arrays are laid out (m legs, N poses) so that every inner loop runs over poses;
@@ -172,14 +239,22 @@ class PoseChecker:
         code = np.zeros(n, dtype=CODE_DTYPE)
         for k, base in enumerate(self.bit_base):
             code |= leg_code[k] << base
+        return code | self._stability_code(p, R)
+
+    def _stability_code(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         com = p + R @ self.robot.com if np.any(self.robot.com) else p
         stable = self._margin(com[:, 0], com[:, 1]) >= self.limits.min_stability_margin
-        return code | (~stable).astype(CODE_DTYPE) << np.uint64(STABILITY_BIT)
+        return (~stable).astype(CODE_DTYPE) << np.uint64(STABILITY_BIT)
 
     def _margin(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         if self.limits.min_stability_margin > 0 and self.edges is not None:
             return inside_distance(x, y, self.edges)  # same verdict as the margin when m > 0
         return signed_margin(np.stack([x, y], axis=-1), self.hull)
+
+
+def _writable(a: np.ndarray) -> np.ndarray:
+    dtype = CODE_DTYPE if np.asarray(a).dtype == CODE_DTYPE else float
+    return np.require(a, dtype=dtype, requirements=("C", "W"))
 
 
 @dataclass(frozen=True)
@@ -275,8 +350,21 @@ def map_workspace(
     grid: GridSpec,
     limits: Limits | None = None,
     deadline: float | None = None,
+    engine: str = "compiled",
 ) -> WorkspaceMap:
-    """Q_N over ``grid`` (direct definition); see :attr:`WorkspaceMap.complete` for budgets."""
+    """Q_N over ``grid`` (direct definition); see :attr:`WorkspaceMap.complete` for budgets and
+    :class:`PoseChecker` for ``engine``."""
     p, R = grid_poses(robot, grid)
-    codes = PoseChecker(robot, stance, limits).codes(p, R, deadline)
+    codes = PoseChecker(robot, stance, limits, engine).codes(p, R, deadline)
     return WorkspaceMap(grid, codes.reshape(grid.shape))
+
+
+def warm_up() -> None:
+    """Load the compiled kernel (numba's import, and its functions from the on-disk cache, or
+    compiled into it the first time) so that no request pays for it: a worker's warm-up runs
+    this."""
+    from ..presets import get_preset
+
+    robot = get_preset("phantomx")
+    checker = PoseChecker(robot, Stance.default(robot))
+    checker.codes(robot.default_body_position[None], np.eye(3)[None])
