@@ -12,10 +12,14 @@ RUN python -m venv /opt/venv \
 
 FROM python:3.11-slim AS runtime
 ENV PATH=/opt/venv/bin:$PATH PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 \
-    MPLCONFIGDIR=/tmp/matplotlib HEXAPOSE_HOST=0.0.0.0 OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
-RUN useradd --system --uid 10001 --no-create-home hexapose
+    MPLCONFIGDIR=/tmp/matplotlib HEXAPOSE_HOST=0.0.0.0 OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 \
+    NUMBA_CACHE_DIR=/var/cache/hexapose/numba
+RUN useradd --system --uid 10001 --no-create-home hexapose \
+ && mkdir -p /var/cache/hexapose/numba && chown -R 10001 /var/cache/hexapose
 COPY --from=build /opt/venv /opt/venv
 USER 10001
+# compile the numba kernels (joint pass, workspace grid) into the image's cache, the user's own
+RUN python -c "import planners.trajectory as t, planners.workspace as w; t.warm_up(); w.warm_up()"
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=3s --start-period=10s --retries=3 \
   CMD ["python", "-c", "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]

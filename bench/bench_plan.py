@@ -4,7 +4,9 @@ Run: ``python bench/bench_plan.py``. Case (issue 4): phantomx, six-leg stance, o
 goal E = (11°, 7°, −7°) — a combined yaw/pitch/roll pose 15.1° from level (a pure 15° tilt is
 outside phantomx's workspace: its femur limits stop it near 11–13°). Target (issue 22): the plan
 (back-end plus the shared verifier) costs at most 4× the bare pass over the same number of
-samples. A second table breaks the plan down by stage (best of the repeats, each stage timed on
+samples; the joint pass that maps the body motion to every leg's q, J, q̇ and q̈
+(``map_body_motion``: numpy, and the compiled pass every back-end runs) is timed beside it. A
+second table breaks the plan down by stage (best of the repeats, each stage timed on
 its own with the plan's own functions): problem set-up, the back-end's steps, the verifier's
 torques and each of its checks (``verify(timings=…)``), output sampling, and the service's
 response and serialisation; the HTTP part is ``bench_api.py``'s.
@@ -24,6 +26,7 @@ from planners.backends.kit import check_straight_path, straight_path
 from planners.kinematics import ik
 from planners.planning import PlanningProblem, output_grid, plan, verification_grid
 from planners.pose import feet_hip_from_pose
+from planners.trajectory import map_body_motion
 from planners.verify import verify
 
 
@@ -40,6 +43,16 @@ def main() -> None:
     best_ik, med_ik, _ = _common.timed(
         lambda: ik(feet_hip, robot.link_lengths, robot.eta, with_jacobian=True), 200
     )
+    motion = (traj.t, traj.position, traj.velocity, traj.acceleration, traj.R, traj.omega)
+    passes = {
+        engine: _common.timed(
+            lambda engine=engine: map_body_motion(
+                robot, pr.stance, *motion, traj.omega_dot, traj.euler, engine=engine
+            ),
+            100,
+        )
+        for engine in ("numpy", "compiled")
+    }
     best_plan, med_plan, _ = _common.timed(lambda: plan(pr), 30)
     pr_it = PlanningProblem.create(robot, goal, dt=0.001, t_search="iterative")
     res_it = plan(pr_it)
@@ -52,6 +65,16 @@ def main() -> None:
             "median ms": med_ik * 1e3,
             "x bare": 1.0,
         },
+        *(
+            {
+                "what": f"joint pass (q, J, q̇, q̈), {engine}",
+                "samples": n,
+                "best ms": best * 1e3,
+                "median ms": med * 1e3,
+                "x bare": best / best_ik,
+            }
+            for engine, (best, med, _) in passes.items()
+        ),
         {
             "what": "quintic plan, closed-form T",
             "samples": n,

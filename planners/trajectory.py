@@ -130,6 +130,8 @@ def map_body_motion(
     omega: np.ndarray,
     omega_dot: np.ndarray,
     euler: np.ndarray | None = None,
+    *,
+    engine: str = "compiled",
 ) -> MappedMotion:
     """Joint motion of the support legs that keeps the feet planted for the given body motion.
 
@@ -137,12 +139,66 @@ def map_body_motion(
     trajectory's Euler angles where the caller knows them continuously (default: read off R,
     with ψ, φ in (−π, π]). q comes from IK, q̇ from the differential mapping, q̈ from its
     analytic derivative (docs/mathematics.md); NaN where a foot is out of reach (the body
-    clearance is left to the verifier, which tests it on every trajectory).
+    clearance is left to the verifier, which tests it on every trajectory). ``engine``:
+    ``"compiled"`` runs the numba joint pass (:mod:`planners.joint_pass`), ``"numpy"`` the
+    numpy one; tests require the same numbers from both.
     """
+    if engine not in ENGINES:
+        raise FieldError(("engine",), f"must be one of {ENGINES}, not {engine!r}")
+    joints = _joints_compiled if engine == "compiled" else _joints_numpy
+    q, qd, qdd, reachable, J = joints(
+        robot, stance, position, velocity, acceleration, R, omega, omega_dot
+    )
+    traj = Trajectory(
+        support=stance.support,
+        t=t,
+        position=position,
+        velocity=velocity,
+        acceleration=acceleration,
+        euler=matrix_to_euler(R) if euler is None else euler,
+        omega=omega,
+        omega_dot=omega_dot,
+        q=q,
+        qd=qd,
+        qdd=qdd,
+    )
+    return MappedMotion(traj, reachable, J)
+
+
+ENGINES = ("compiled", "numpy")
+_Joints = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _joints_compiled(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Joints:
+    from .joint_pass import joint_pass
+
+    idx = stance.leg_index
+    n, m = len(motion[0]), len(idx)
+    # writable C arrays only: numba compiles once per signature, read-only flag included
+    P, V, A, R, W, WD = (np.require(a, float, ("C", "W")) for a in motion)
+    feet, hip, eta, L = (
+        np.require(a, float, ("C", "W"))
+        for a in (stance.feet_world, robot.hip_body[idx], robot.eta[idx], robot.link_lengths)
+    )
+    q, qd, qdd = np.empty((n, m, 3)), np.empty((n, m, 3)), np.empty((n, m, 3))
+    J, reason = np.empty((n, m, 3, 3)), np.empty((n, m), dtype=np.int8)
+    joint_pass(P, V, A, R, W, WD, feet, hip, eta, L, q, qd, qdd, J, reason)
+    return q, qd, qdd, reason == 0, J
+
+
+def _joints_numpy(
+    robot: Robot,
+    stance: Stance,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    R: np.ndarray,
+    omega: np.ndarray,
+    omega_dot: np.ndarray,
+) -> _Joints:
     idx = stance.leg_index
     hip, eta = robot.hip_body[idx], robot.eta[idx]
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)
-    # no clearance test here: the verifier's reachability check makes it on every trajectory
     sol = ik(feet_hip, robot.link_lengths, eta, with_trig=True)
     if sol.jacobian is None or sol.trig is None:
         raise RuntimeError("ik(with_trig=True) returned no Jacobian")
@@ -167,20 +223,7 @@ def map_body_motion(
     if not ok.all():
         qd = np.where(ok[..., None], qd, np.nan)
         qdd = np.where(ok[..., None], qdd, np.nan)
-    traj = Trajectory(
-        support=stance.support,
-        t=t,
-        position=position,
-        velocity=velocity,
-        acceleration=acceleration,
-        euler=matrix_to_euler(R) if euler is None else euler,
-        omega=omega,
-        omega_dot=omega_dot,
-        q=sol.q,
-        qd=qd,
-        qdd=qdd,
-    )
-    return MappedMotion(traj, sol.reachable, J)
+    return sol.q, qd, qdd, ok, J
 
 
 def map_euler_motion(
@@ -207,3 +250,14 @@ def map_euler_motion(
         euler_accels_to_omega_dot(E, Ed, Edd),
         E,
     )
+
+
+def warm_up() -> None:
+    """Load the compiled joint pass (numba's import, and the pass from its on-disk cache, or
+    compiled into it the first time) so that no request pays for it: a worker's warm-up runs
+    this."""
+    from .presets import get_preset
+
+    robot = get_preset("phantomx")
+    p, z = robot.default_body_position[None], np.zeros((1, 3))
+    map_body_motion(robot, Stance.default(robot), np.zeros(1), p, z, z, np.eye(3)[None], z, z)

@@ -21,6 +21,8 @@ def test_dockerfile_is_multistage_slim_non_root_with_healthcheck() -> None:
     assert re.search(r"^HEALTHCHECK .*\n?.*CMD \[", text, re.M)
     cmd = re.findall(r"^CMD\s+(.+)$", text, re.M)[-1]
     assert json.loads(cmd)[:2] == ["hexapose", "serve"]  # exec form, runs the service
+    # numba's cache where the non-root user can write it, filled at build time
+    assert re.search(r"NUMBA_CACHE_DIR=(\S+)", text) and "w.warm_up()" in text
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -89,12 +91,14 @@ def test_demo_prints_every_leg_within_limits() -> None:
 
 
 def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
-    """A fresh worker's warm-up imports what back-ends import lazily, so no request pays it;
-    plain ``import planners`` stays light."""
+    """A fresh worker's warm-up imports what back-ends import lazily and loads the compiled
+    kernels, so no request pays for them; plain ``import planners`` stays light."""
     code = (
-        "import sys, planners; light = {'casadi', 'toppra'} & set(sys.modules); "
+        "import sys, planners; light = {'casadi', 'toppra', 'numba'} & set(sys.modules); "
         "from app.jobs import warm_up; assert warm_up(); "
-        "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules)"
+        "from planners.workspace import compiled; from planners import joint_pass; "
+        "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules, "
+        "bool(compiled.codes.signatures and joint_pass.joint_pass.signatures))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],
@@ -104,4 +108,4 @@ def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
         timeout=120,
         check=True,
     )
-    assert out.stdout.split() == ["[]", "True", "True"], out.stdout + out.stderr
+    assert out.stdout.split() == ["[]", "True", "True", "True"], out.stdout + out.stderr
