@@ -186,16 +186,8 @@ def _joints_compiled(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Join
     return q, qd, qdd, reason == 0, J
 
 
-def _joints_numpy(
-    robot: Robot,
-    stance: Stance,
-    position: np.ndarray,
-    velocity: np.ndarray,
-    acceleration: np.ndarray,
-    R: np.ndarray,
-    omega: np.ndarray,
-    omega_dot: np.ndarray,
-) -> _Joints:
+def _joints_numpy(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Joints:
+    position, velocity, acceleration, R, omega, omega_dot = motion
     idx = stance.leg_index
     hip, eta = robot.hip_body[idx], robot.eta[idx]
     feet_hip = feet_hip_from_pose(position, R, stance.feet_world, hip)

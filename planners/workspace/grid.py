@@ -174,8 +174,11 @@ class PoseChecker:
         hull = np.array(self.edges if in_kernel else [], dtype=float).reshape(-1, 3)
         out = np.empty(len(p), dtype=CODE_DTYPE)
         # writable C arrays only: numba compiles once per signature, read-only flag included
-        p, R, legs, com = (_writable(a) for a in (p, R, self._legs, self.robot.com))
-        outline, a_hip, bits = (_writable(a) for a in (self._outline, self.a_hip, self.bit_base))
+        p, R, legs, com, outline, a_hip = (
+            np.require(a, float, ("C", "W"))
+            for a in (p, R, self._legs, self.robot.com, self._outline, self.a_hip)
+        )
+        bits = np.require(self.bit_base, CODE_DTYPE, ("C", "W"))
         floor, radius = float(self.limits.min_stability_margin), float(self.clear.radius)
         compiled.codes(p, R, legs, bits, outline, a_hip, radius, com, hull, floor, out)
         return out if in_kernel else out | self._stability_code(p, R)
@@ -250,11 +253,6 @@ class PoseChecker:
         if self.limits.min_stability_margin > 0 and self.edges is not None:
             return inside_distance(x, y, self.edges)  # same verdict as the margin when m > 0
         return signed_margin(np.stack([x, y], axis=-1), self.hull)
-
-
-def _writable(a: np.ndarray) -> np.ndarray:
-    dtype = CODE_DTYPE if np.asarray(a).dtype == CODE_DTYPE else float
-    return np.require(a, dtype=dtype, requirements=("C", "W"))
 
 
 @dataclass(frozen=True)
