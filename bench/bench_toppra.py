@@ -5,7 +5,9 @@ Run: ``python bench/bench_toppra.py``. Case: phantomx bench path, E = (11°, 7°
 path object (its q, q', q'' from the analytic mapping), the velocity (with torque-speed) and
 acceleration constraints, the TOPPRA instance, and compute the parameterisation. The back-end
 adds the straight-path workspace check, the torque-at-rest check, the overshoot check on the
-verifier's grid and the profile. Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
+verifier's grid and the profile; it builds toppra's acceleration constraint once per limits
+(its constructor formats a repr string of every joint's limits), the bare code each time.
+Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
 """
 
 from __future__ import annotations
@@ -18,7 +20,12 @@ import numpy as np
 from planners import get_preset
 from planners.backends import toppra as tb
 from planners.backends.kit import straight_path
-from planners.backends.toppra.path import constraints, load_toppra, velocity_bounds
+from planners.backends.toppra.path import (
+    _ACCELERATION,
+    constraints,
+    load_toppra,
+    velocity_bounds,
+)
 from planners.planning import PlanningProblem, get_backend, plan
 
 
@@ -34,6 +41,7 @@ def bare(pr: PlanningProblem, n: int) -> float:
     with np.errstate(divide="ignore"):
         x_ref = np.min(np.where(np.abs(d1) > 0, (v / np.abs(d1)) ** 2, np.inf), axis=1)
     x_ref = np.clip(x_ref, 1e-8, 1e6)
+    _ACCELERATION.clear()  # a user's code builds toppra's acceleration constraint each time
     inst = toppra.algorithm.TOPPRA(
         constraints(toppra, jp, pr.limits, grid, tau, scale, x_ref),
         jp,

@@ -220,3 +220,22 @@ def test_seeded_random_goals_never_slower_than_the_quintic() -> None:
         assert res.details["T"] <= quintic.details["T"] * (1 + 1e-9)
         done += 1
     assert done >= 6
+
+
+def test_the_acceleration_constraint_is_built_once_per_limits_and_changes_with_them() -> None:
+    """The cached constraint (its constructor formats a repr string for every joint) is the
+    one for these limits: the same object again for the same limits, a new one for others, and
+    a tighter acceleration limit still gives a slower plan than the default one."""
+    from planners.backends.toppra.path import _acceleration_constraint, load_toppra
+
+    toppra = load_toppra()
+    a = np.full(18, 30.0)
+    c = _acceleration_constraint(toppra, a)
+    assert _acceleration_constraint(toppra, a.copy()) is c
+    other = _acceleration_constraint(toppra, a * 0.5)
+    assert other is not c and np.allclose(other.alim[:, 1], 15.0)
+    assert np.allclose(c.alim, np.stack([-a, a], axis=-1))
+    fast = plan(PlanningProblem.create(PHX, E_BENCH), "toppra")
+    slow_lim = replace(Limits.from_robot(PHX), acceleration=Limits.from_robot(PHX).acceleration / 4)
+    slow = plan(PlanningProblem.create(PHX, E_BENCH, limits=slow_lim), "toppra")
+    assert fast.ok and slow.ok and slow.details["T"] > fast.details["T"] * 1.2

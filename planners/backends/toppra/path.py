@@ -218,6 +218,26 @@ def velocity_bounds(
     return np.minimum(v, w0 * (1.0 - np.abs(tau) / stall) * scale["torque_speed"])
 
 
+_ACCELERATION: dict[bytes, Any] = {}  # bounded below: one entry per limits and scale
+
+
+def _acceleration_constraint(toppra: Any, a: np.ndarray) -> Any:
+    """toppra's joint acceleration constraint for the limits ``a (dof,)``, built once per
+    limits: its constructor formats every joint's limit row into a repr string (numpy's
+    array2string, milliseconds for 18 joints), and the object holds nothing else of a solve
+    (the path and gridpoints come with each ``compute_constraint_params``)."""
+    key = a.tobytes()
+    c = _ACCELERATION.get(key)
+    if c is None:
+        if len(_ACCELERATION) >= 64:
+            _ACCELERATION.clear()
+        c = _ACCELERATION[key] = toppra.constraint.JointAccelerationConstraint(
+            np.stack([-a, a], axis=-1),
+            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation,
+        )
+    return c
+
+
 def constraints(
     toppra: Any,
     jp: JointPath,
@@ -243,10 +263,7 @@ def constraints(
     a = np.tile(lim.acceleration, m) * scale["acceleration"]
     out = [
         toppra.constraint.JointVelocityConstraintVarying(vlim),
-        toppra.constraint.JointAccelerationConstraint(
-            np.stack([-a, a], axis=-1),
-            discretization_scheme=toppra.constraint.DiscretizationType.Interpolation,
-        ),
+        _acceleration_constraint(toppra, a),
     ]
     speed_line = np.isfinite(lim.omega_no_load).any()
     if np.isfinite(lim.torque).any() or speed_line:
