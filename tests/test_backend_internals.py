@@ -261,3 +261,30 @@ def test_a_torque_limit_without_a_speed_line_is_a_constraint_from_the_first_roun
     assert first["overshoot"].get("torque", 1.0) < 1.02
     jp = tb.joint_path(pr, straight_path(pr))
     assert 0.99 <= tb.profile_ratios(pr, jp, out.motion.profile)["torque"] <= 1.0
+
+
+def test_a_buffered_casadi_function_gives_what_its_dm_call_gives() -> None:
+    """Buffered reads arguments and writes results in CasADi's column-major order: a matrix
+    output of two matrix arguments equals the DM call's, twice in a row (the buffer is reused);
+    a sparse output and an argument of the wrong size are refused."""
+    import casadi as ca
+
+    from planners.backends.optimal.buffered import Buffered
+
+    A, b = ca.SX.sym("A", 3, 2), ca.SX.sym("b", 2)
+    top = ca.horzcat(ca.mtimes(A, b), A[:, 0] * b[1])  # (3, 2)
+    out = ca.densify(ca.vertcat(top, ca.sin(A[:2, :]) * 2.0 - A[1:, :]))  # (5, 2)
+    fn = ca.Function("f", [A, b], [out, ca.sumsqr(A)])
+    call = Buffered(fn)
+    rng = np.random.default_rng(3)
+    for _ in range(2):
+        a_val, b_val = rng.normal(size=(3, 2)), rng.normal(size=2)
+        got, s = call(a_val, b_val)
+        want = np.asarray(fn(a_val, b_val)[0])
+        assert got.shape == want.shape == (5, 2)
+        np.testing.assert_array_equal(got, want)
+        assert s[0, 0] == pytest.approx(float(np.sum(a_val**2)), rel=1e-15)
+    with pytest.raises(TypeError, match="not dense"):
+        Buffered(ca.Function("g", [b], [ca.diag(b)]))  # a 2 × 2 diagonal: 2 of 4 entries
+    with pytest.raises(TypeError, match="argument 1 has 3 values"):
+        call(a_val, np.zeros(3))

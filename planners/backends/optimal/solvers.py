@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import FieldError
+from .buffered import Buffered
 from .layout import Nlp, pack
 from .transcription import casadi
 
@@ -244,6 +245,7 @@ def run_nlp_solver(
 
 def _active_rows_qp(
     nlp: Nlp,
+    node_jac: Buffered,
     p: np.ndarray,
     active: dict[int, tuple[float, bool]],
     g: np.ndarray,
@@ -258,9 +260,8 @@ def _active_rows_qp(
     g_rows = np.zeros(len(rows))
     for node in np.unique(rows // nlp.n_rows).tolist():
         kk = min(node, N - 1)  # the last node's jerk is the last interval's
-        Jn = np.asarray(
-            nlp.node_jac(states[0, node], states[1, node], states[2, node], u[kk], p)
-        )  # (n_rows, 4 dy)
+        Jn = node_jac(states[0, node], states[1, node], states[2, node], u[kk], p)[0]
+        # (n_rows, 4 dy)
         sel = rows // nlp.n_rows == node
         Jr = Jn[rows[sel] % nlp.n_rows].reshape(-1, 4, dy)  # (r, [y ẏ ÿ u], dy)
         grad = np.einsum("rlc,lj->rjc", Jr[:, :3], S[:, node, :])
@@ -328,10 +329,11 @@ def active_set(
     # held ACTIVE_SET_BACKOFF inside its bound, as an interior point stays (the verifier's rule
     # |value| ≤ limit has no tolerance)
     active: dict[int, tuple[float, bool]] = {}
+    g_fn, node_jac = Buffered(nlp.g_fn), Buffered(nlp.node_jac)  # this call's own buffers
     for it in range(1, ACTIVE_SET_ITERATIONS + 1):
         if time.perf_counter() > deadline:
             return None
-        rows, A_rows, g_rows = _active_rows_qp(nlp, p, active, g, u, states, S)
+        rows, A_rows, g_rows = _active_rows_qp(nlp, node_jac, p, active, g, u, states, S)
         # a row dependent on the goal and the rows before it is not held: at the start node
         # only u_0 moves the rows, at the last the goal fixes the state
         keep = independent(A_goal, A_rows)
@@ -359,8 +361,8 @@ def active_set(
         step = float(np.max(np.abs(du))) / max(float(np.max(np.abs(u))), 1e-300)
         states = drift + S @ u
         w = pack(nlp, states.transpose(1, 0, 2).reshape(N + 1, 3 * dy), u, T)
-        g_all, f = nlp.g_fn(w, p)
-        g = np.asarray(g_all).ravel()[n_dyn:]
+        g_all, f = g_fn(w, p)
+        g = g_all.ravel()[n_dyn:]
         violated = np.flatnonzero((g < lo) | (g > hi))
         wrong = [
             int(i)
@@ -368,7 +370,7 @@ def active_set(
             if (lam_i < 0 if active[int(i)][1] else lam_i > 0)
         ]
         if not len(violated) and not wrong and (not len(rows) or step <= ACTIVE_SET_TOL):
-            return w, float(f), it
+            return w, float(f[0, 0]), it
         for i in wrong:
             del active[i]
         # joining: the most violated row of each node, most violated first

@@ -221,13 +221,14 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     c_f = h / P.get(p, "E_ref") * ca.DM(wq).T if energy else None  # (1, n_eval): ∂f/∂τ²_e
     nlp.derivatives = assemble(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
     if objective == "min_jerk" and order == 3:
-        nlp.g_fn = ca.Function("g", [w, p], [g, f])
+        nlp.g_fn = ca.Function("g", [w, p], [ca.densify(g), ca.densify(f)])
         v = ca.SX.sym("v", node.size1_in(0))
         pv = ca.SX.sym("p", P.size)
         J_state = ca.jacobian(node(v, pv)[0], v)[:, : 4 * dy]  # by (y, ẏ, ÿ, u)
         state = [ca.SX.sym(n, dy) for n in ("y", "yd", "ydd", "u")]
         full = ca.vertcat(*state, ca.SX.zeros(node.size1_in(0) - 4 * dy))
-        nlp.node_jac = ca.Function("node_jac", [*state, pv], [ca.substitute(J_state, v, full)])
+        J_node = ca.densify(ca.substitute(J_state, v, full))  # dense: read through a buffer
+        nlp.node_jac = ca.Function("node_jac", [*state, pv], [J_node])
     return nlp
 
 
