@@ -43,8 +43,9 @@ class Motion:
         k += 1 if nlp.free_time else 0
         self.z = w[k:].reshape(N + 1, nlp.n_z) if nlp.n_z else None
         self.problem, self.x0, self.B, self.d, self.N = problem, x0, B, len(x0), N
-        # the equilibrium map's factors, once per plan (not per sampling call)
-        _, self.A_pinv, self.Nmat = equilibrium_basis(problem.stance.feet_world)
+        # the equilibrium map's factors, once per plan (not per sampling call), with forces only
+        if self.z is not None:
+            _, self.A_pinv, self.Nmat = equilibrium_basis(problem.stance.feet_world)
 
     @property
     def n_breaks(self) -> int:
