@@ -158,3 +158,84 @@ def joint_pass(
             for k in range(3):
                 b[k] = -(lin[k] + _cross(wd, c, k) + _cross(w, cd, k)) - b[k]
             _solve(trig, L, eta[g], b[0], b[1], b[2], qdd[i, g])
+
+
+@_jit
+def support_torques(
+    P: Any,
+    R: Any,
+    A: Any,
+    W: Any,
+    WD: Any,
+    J: Any,
+    com: Any,
+    inertia: Any,
+    consts: Any,
+    feet: Any,
+    K_inv: Any,
+    tau: Any,
+) -> None:
+    """Joint torques ``tau (k, m, 3)`` holding the minimum-norm foot forces of the body's
+    Newton–Euler wrench (:func:`planners.statics.body_wrench`,
+    :func:`~planners.statics.foot_forces_min_norm`, :func:`~planners.statics.joint_torques`)
+    for body motions ``A, W, WD (k, 3)`` at the poses ``P (n, 3)``, ``R (n, 3, 3)`` and leg
+    Jacobians ``J (n, m, 3, 3)`` of sample ``i % n`` (so one pose serves several motions);
+    ``com (3,)`` and ``inertia (3, 3)`` body frame, ``consts`` = (mass, gravity), ``feet (m, 3)``
+    world, ``K_inv (3, 3)`` the inverse of the distribution's K."""
+    n, m = P.shape[0], feet.shape[0]
+    mass, g = consts[0], consts[1]
+    centre = np.zeros(3)
+    for f in range(m):
+        for a in range(3):
+            centre[a] += feet[f, a]
+    centre /= m
+    work = np.empty((11, 3))
+    r, c_dd, F, Iw, L, M = work[0], work[1], work[2], work[3], work[4], work[5]
+    d, rhs, mu, fw, fb = work[6], work[7], work[8], work[9], work[10]
+    IR = np.empty((3, 3))
+    for i in range(A.shape[0]):
+        s = i % n
+        for a in range(3):
+            r[a] = R[s, a, 0] * com[0] + R[s, a, 1] * com[1] + R[s, a, 2] * com[2]
+        for a in range(3):
+            c_dd[a] = (
+                A[i, a]
+                + _cross(WD[i], r, a)
+                + (
+                    W[i, (a + 1) % 3] * _cross(W[i], r, (a + 2) % 3)
+                    - W[i, (a + 2) % 3] * _cross(W[i], r, (a + 1) % 3)
+                )
+            )
+        for a in range(3):
+            F[a] = mass * (c_dd[a] + (g if a == 2 else 0.0))
+        # I_w = R I Rᵀ, L = I_w ω, M = I_w ω̇ + ω × L
+        for a in range(3):
+            for b in range(3):
+                IR[a, b] = R[s, a, 0] * inertia[0, b] + R[s, a, 1] * inertia[1, b]
+                IR[a, b] += R[s, a, 2] * inertia[2, b]
+        for a in range(3):
+            acc_l, acc_m = 0.0, 0.0
+            for b in range(3):
+                Iab = IR[a, 0] * R[s, b, 0] + IR[a, 1] * R[s, b, 1] + IR[a, 2] * R[s, b, 2]
+                acc_l += Iab * W[i, b]
+                acc_m += Iab * WD[i, b]
+            L[a], Iw[a] = acc_l, acc_m
+        for a in range(3):
+            M[a] = Iw[a] + _cross(W[i], L, a)
+            d[a] = centre[a] - (P[s, a] + r[a])
+        for a in range(3):
+            rhs[a] = M[a] - _cross(d, F, a)
+        for a in range(3):
+            mu[a] = K_inv[a, 0] * rhs[0] + K_inv[a, 1] * rhs[1] + K_inv[a, 2] * rhs[2]
+        for f in range(m):
+            for a in range(3):
+                b1, b2 = (a + 1) % 3, (a + 2) % 3
+                fw[a] = F[a] / m + (
+                    mu[b1] * (feet[f, b2] - centre[b2]) - mu[b2] * (feet[f, b1] - centre[b1])
+                )
+            for a in range(3):
+                fb[a] = R[s, 0, a] * fw[0] + R[s, 1, a] * fw[1] + R[s, 2, a] * fw[2]
+            for k in range(3):
+                tau[i, f, k] = -(
+                    J[s, f, 0, k] * fb[0] + J[s, f, 1, k] * fb[1] + J[s, f, 2, k] * fb[2]
+                )

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import FieldError
 from .pose import rotate_transpose
 from .robot import GRAVITY, Robot
 from .rotations import skew
@@ -108,6 +109,50 @@ def joint_torques(J: np.ndarray, R: np.ndarray, forces_world: np.ndarray) -> np.
     ``(n, m, 3)`` N·m."""
     f_body = rotate_transpose(R, forces_world)
     return -np.stack([dot3(J[..., :, k], f_body) for k in range(3)], axis=-1)
+
+
+def support_torques(
+    robot: Robot,
+    feet_world: np.ndarray,
+    position: np.ndarray,
+    R: np.ndarray,
+    J: np.ndarray,
+    acceleration: np.ndarray,
+    omega: np.ndarray,
+    omega_dot: np.ndarray,
+    *,
+    engine: str = "compiled",
+) -> np.ndarray:
+    """Joint torques ``(k, m, 3)`` N·m holding the minimum-norm foot forces of the body's
+    Newton–Euler wrench, for ``c`` body motions stacked in ``acceleration``, ``omega``,
+    ``omega_dot`` ``(k = c n, 3)`` at the ``n`` poses ``position (n, 3)``, ``R (n, 3, 3)`` with
+    leg Jacobians ``J (n, m, 3, 3)`` (motion ``i`` at pose ``i % n``): :func:`body_wrench`,
+    :func:`foot_forces_min_norm` and :func:`joint_torques` in one pass. ``engine``:
+    ``"compiled"`` (numba, :func:`planners.joint_pass.support_torques`) or ``"numpy"`` (those
+    three functions); tests require the same numbers from both."""
+    n, k = len(position), len(acceleration)
+    if engine == "numpy":
+        c = k // n
+        R_k = np.concatenate([R] * c)
+        F, M = body_wrench(robot, R_k, acceleration, omega, omega_dot)
+        com = np.concatenate([position + R @ robot.com] * c)
+        forces = foot_forces_min_norm(feet_world, com, robot.mass, force=F, moment=M)
+        return joint_torques(np.concatenate([J] * c), R_k, forces)
+    if engine != "compiled":
+        raise FieldError(("engine",), f"must be 'compiled' or 'numpy', not {engine!r}")
+    from .joint_pass import support_torques as kernel
+
+    feet = np.require(feet_world, float, ("C", "W"))
+    rho = feet - feet.mean(axis=0)
+    K = np.eye(3) * np.sum(rho * rho) - rho.T @ rho
+    args = [position, R, acceleration, omega, omega_dot, J, robot.com, robot.inertia_body]
+    args += [np.array([robot.mass, GRAVITY]), feet, np.linalg.inv(K)]
+    P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv = (
+        np.require(a, float, ("C", "W")) for a in args
+    )
+    tau = np.empty((k, len(feet), 3))
+    kernel(P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv, tau)
+    return tau
 
 
 def support_forces(

@@ -245,11 +245,14 @@ def map_euler_motion(
 
 
 def warm_up() -> None:
-    """Load the compiled joint pass (numba's import, and the pass from its on-disk cache, or
-    compiled into it the first time) so that no request pays for it: a worker's warm-up runs
-    this."""
+    """Load the compiled joint pass and support torques (numba's import, and the kernels from
+    its on-disk cache, or compiled into it the first time) so that no request pays for them: a
+    worker's warm-up runs this."""
     from .presets import get_preset
+    from .statics import support_torques
 
     robot = get_preset("phantomx")
-    p, z = robot.default_body_position[None], np.zeros((1, 3))
-    map_body_motion(robot, Stance.default(robot), np.zeros(1), p, z, z, np.eye(3)[None], z, z)
+    stance = Stance.default(robot)
+    p, z, R = robot.default_body_position[None], np.zeros((1, 3)), np.eye(3)[None]
+    mm = map_body_motion(robot, stance, np.zeros(1), p, z, z, R, z, z)
+    support_torques(robot, stance.feet_world, p, R, mm.jacobian, z, z, z)

@@ -25,11 +25,11 @@ CASES = {
 }
 
 
-def _motion(robot, seed: int, n: int, reach: float):
-    """Random body motion about the standing pose: orientations up to 30°, translations up to
-    ``reach`` (m), rates and accelerations of a fast transition."""
+def _motion(robot, seed: int, n: int, reach: float, angle: float = 30.0):
+    """Random body motion about the standing pose: orientations up to ``angle`` (°),
+    translations up to ``reach`` (m), rates and accelerations of a fast transition."""
     rng = np.random.default_rng(seed)
-    E = rng.uniform(-math.radians(30), math.radians(30), (n, 3))
+    E = rng.uniform(-math.radians(angle), math.radians(angle), (n, 3))
     p = robot.default_body_position + rng.uniform(-reach, reach, (n, 3))
     v, a = rng.normal(0, 0.2, (n, 3)), rng.normal(0, 3.0, (n, 3))
     w, wd = rng.normal(0, 1.5, (n, 3)), rng.normal(0, 20.0, (n, 3))
@@ -85,3 +85,33 @@ def test_an_unknown_engine_is_refused_by_name() -> None:
     R = np.eye(3)[None]
     with pytest.raises(FieldError, match=r"engine: must be one of"):
         map_body_motion(PHX, Stance.default(PHX), np.zeros(1), z, z, z, R, z, z, engine="jit")
+
+
+_COM = PHX.model_copy(update={"com_body": (0.02, -0.015, -0.01)})
+
+
+@pytest.mark.parametrize(
+    ("robot", "support"),
+    [(PHX, None), (_COM, None), (_COM, ("RF", "RR", "LM")), (MK4, ("RF", "RM", "LR", "LF"))],
+)
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_both_engines_give_the_same_support_torques(robot, support, seed: int) -> None:
+    """Two body motions stacked on one set of poses (motion i at pose i % n), a CoM off the
+    body origin and the robot's inertia: the compiled torques equal the numpy chain of
+    body_wrench, foot_forces_min_norm and joint_torques."""
+    from planners.statics import support_torques
+
+    stance = Stance.default(robot, support)
+    p, v, a, R, w, wd = _motion(robot, seed, 120, 0.01, angle=8.0)
+    mm = map_body_motion(robot, stance, np.arange(120) * 1e-3, p, v, a, R, w, wd)
+    assert mm.reachable.all()
+    rng = np.random.default_rng(seed)
+    acc = np.concatenate([a, rng.normal(0, 3.0, a.shape)])
+    om = np.concatenate([w, np.zeros_like(w)])
+    omd = np.concatenate([wd, rng.normal(0, 20.0, wd.shape)])
+    args = (robot, stance.feet_world, p, R, mm.jacobian, acc, om, omd)
+    fast = support_torques(*args)
+    ref = support_torques(*args, engine="numpy")
+    assert fast.shape == ref.shape == (240, stance.n, 3)
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

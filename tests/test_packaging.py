@@ -98,7 +98,8 @@ def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
         "from app.jobs import warm_up; assert warm_up(); "
         "from planners.workspace import compiled; from planners import joint_pass; "
         "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules, "
-        "bool(compiled.codes.signatures and joint_pass.joint_pass.signatures))"
+        "bool(compiled.codes.signatures and joint_pass.joint_pass.signatures "
+        "and joint_pass.support_torques.signatures))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],

@@ -22,13 +22,13 @@ from ..errors import FieldError
 from ..limits import Limits
 from ..paths import BodyMotion, PosturePath
 from ..planning import BackendOutput, PlanningProblem, Status
-from ..robot import GRAVITY, JOINT_NAMES
+from ..robot import JOINT_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
     euler_rate_matrix,
     euler_to_matrix,
 )
-from ..statics import body_wrench, foot_forces_min_norm, joint_torques
+from ..statics import support_torques
 from ..trajectory import MappedMotion, Trajectory, map_body_motion
 from ..verify import rate_ratio, torque_speed_ratio
 
@@ -105,34 +105,27 @@ def path_derivatives(
     """Unit-speed derivatives of the joint path: mapping with ṡ = 1, s̈ = 0 gives q̇ = Q', q̈ = Q''.
 
     Q''' (for jerk) is a central difference of the analytic Q'' with step 1e-4 in s (error
-    O(1e-8) relative). Torques come from the same wrench and distribution the verifier uses.
+    O(1e-8) relative). Torques come from the same wrench and distribution the verifier uses
+    (:func:`planners.statics.support_torques`, in one compiled pass for the three wrenches).
     """
     one, zero = np.ones_like(s), np.zeros_like(s)
     b = path.motion(s, one, zero)  # ṡ = 1: the joint path's derivatives, the ṡ² part of τ
     mm = map_motion(problem, s, b)
     traj = mm.trajectory
-    robot, feet = problem.robot, problem.stance.feet_world
     J, R, p = mm.jacobian, traj.R, traj.position
     a = path.motion(s, zero, one)  # s̈ = 1: the s̈ part
-    # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3, k)
-    R2 = np.concatenate([R, R])
-    F, M = body_wrench(
-        robot,
-        R2,
-        np.concatenate([b.acceleration, a.acceleration]),
-        np.concatenate([b.omega, np.zeros_like(p)]),
-        np.concatenate([b.omega_dot, a.omega_dot]),
-    )
-    com = p + R @ robot.com
-    weight = np.broadcast_to(np.array([0.0, 0.0, robot.mass * GRAVITY]), p.shape)
-    forces = foot_forces_min_norm(
-        feet,
-        np.concatenate([com, com, com]),
-        robot.mass,
-        force=np.concatenate([weight, F]),
-        moment=np.concatenate([np.zeros_like(p), M]),
-    )
-    tau, tau_b, tau_a = joint_torques(J, R, forces.reshape((3, *J.shape[:-1])))
+    # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3 k)
+    still = np.zeros_like(p)
+    tau, tau_b, tau_a = support_torques(
+        problem.robot,
+        problem.stance.feet_world,
+        p,
+        R,
+        J,
+        np.concatenate([still, b.acceleration, a.acceleration]),
+        np.concatenate([still, b.omega, still]),
+        np.concatenate([still, b.omega_dot, a.omega_dot]),
+    ).reshape((3, *J.shape[:-1]))
     tau_sd2, tau_sdd = tau_b - tau, tau_a - tau
     d3 = None
     if third:
