@@ -1,12 +1,14 @@
 """The joint pass compiled with numba: body motion → each support leg's q, J, q̇ and q̈, in one
-loop over samples and legs (:func:`planners.trajectory.map_body_motion` calls it).
+loop over samples and legs (:func:`planners.trajectory.map_body_motion` calls it); and the
+support torques of stacked body motions (:func:`planners.statics.support_torques` calls it).
 
 The same formulas as the numpy form, in the same order: the foot in the hip frame
 (:func:`planners.pose.feet_hip_from_pose`), the IK's algebraic solution and Jacobian
 (:func:`planners.kinematics.ik`), and the rates and accelerations by the leg's structure
 (:func:`planners.pose.joint_rates_and_accelerations`). A leg that cannot reach its foot gets
 NaN angles, rates and accelerations and the identity as its Jacobian, as in the numpy form.
-Tests require both forms to agree to rounding on every output.
+The support torques follow :mod:`planners.statics` the same way. Tests require both forms to
+agree to rounding on every output.
 
 numba is imported here and in :mod:`planners.workspace.compiled` only; functions are cached on
 disk, so a process after the first loads them instead of compiling them.
@@ -190,7 +192,7 @@ def support_torques(
             centre[a] += feet[f, a]
     centre /= m
     work = np.empty((11, 3))
-    r, c_dd, F, Iw, L, M = work[0], work[1], work[2], work[3], work[4], work[5]
+    r, c_dd, F, Iwd, L, M = work[0], work[1], work[2], work[3], work[4], work[5]
     d, rhs, mu, fw, fb = work[6], work[7], work[8], work[9], work[10]
     IR = np.empty((3, 3))
     for i in range(A.shape[0]):
@@ -219,9 +221,9 @@ def support_torques(
                 Iab = IR[a, 0] * R[s, b, 0] + IR[a, 1] * R[s, b, 1] + IR[a, 2] * R[s, b, 2]
                 acc_l += Iab * W[i, b]
                 acc_m += Iab * WD[i, b]
-            L[a], Iw[a] = acc_l, acc_m
+            L[a], Iwd[a] = acc_l, acc_m  # I_w ω, I_w ω̇
         for a in range(3):
-            M[a] = Iw[a] + _cross(W[i], L, a)
+            M[a] = Iwd[a] + _cross(W[i], L, a)
             d[a] = centre[a] - (P[s, a] + r[a])
         for a in range(3):
             rhs[a] = M[a] - _cross(d, F, a)

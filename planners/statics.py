@@ -131,6 +131,8 @@ def support_torques(
     ``"compiled"`` (numba, :func:`planners.joint_pass.support_torques`) or ``"numpy"`` (those
     three functions); tests require the same numbers from both."""
     n, k = len(position), len(acceleration)
+    if k % n:
+        raise FieldError(("acceleration",), f"{k} motions do not stack on {n} poses")
     if engine == "numpy":
         c = k // n
         R_k = np.concatenate([R] * c)

@@ -9,9 +9,10 @@ into SIMD code; the body clearance is the point test of :func:`planners.clearanc
 outline and a link radius of at least ``_TOUCH``; elsewhere the numpy form runs. Tests require
 both forms to give the same codes, bit for bit.
 
-numba is imported here and nowhere else, so ``import planners`` stays light; functions are
-cached on disk (numba's cache: next to this file, or the user's cache directory where that is
-read-only), so a process after the first loads them in milliseconds instead of compiling.
+numba is imported by the compiled modules only (this one and :mod:`planners.joint_pass`), so
+``import planners`` stays light; functions are cached on disk (numba's cache: next to this
+file, or the user's cache directory where that is read-only), so a process after the first
+loads them in milliseconds instead of compiling.
 """
 
 from __future__ import annotations
@@ -39,21 +40,14 @@ def _load_chunk(p: Any, R: Any, s: int, n: int, Rm: Any, P: Any) -> None:
 
 @_jit
 def _leg_tests(k: int, n: int, Rm: Any, P: Any, c: Any, sc: Any, bits: Any) -> None:
-    """One leg's tests over the chunk; its clearance inputs go to ``sc`` rows (u_x, u_y,
-    d_near + touch, coxa candidate, links candidate, d_near behind the hip and not unreachable).
-    ``c`` holds the leg's constants (:meth:`PoseChecker._leg_rows`)."""
+    """One leg's tests over the chunk into ``bits``; its clearance inputs go to ``sc`` rows
+    (u_x, u_y, d_near + touch, coxa candidate, links candidate). ``c`` holds the leg's
+    constants (:meth:`PoseChecker._leg_rows`)."""
     fx, fy, fz, hx, hy, hz, ek = c[0], c[1], c[2], c[3], c[4], c[5], c[6]
     cm0, sm0, ch0, cm1, sm1, ch1 = c[7], c[8], c[9], c[10], c[11], c[12]
     lo, hi, l1, l2 = c[13], c[14], c[15], c[16]
-    reach_lo, reach_hi, c_lo, s23, half_inv_l2, half_inv_l23, sing2 = (
-        c[17],
-        c[18],
-        c[19],
-        c[20],
-        c[21],
-        c[22],
-        c[23],
-    )
+    reach_lo, reach_hi, c_lo, s23 = c[17], c[18], c[19], c[20]
+    half_inv_l2, half_inv_l23, sing2 = c[21], c[22], c[23]
     for j in range(n):
         f0 = fx - P[0, j]
         f1 = fy - P[1, j]
