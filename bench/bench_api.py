@@ -1,8 +1,8 @@
 """Requests/s and latency of POST /v1/plan (quintic) against a local uvicorn on loopback.
 
 Run: ``python bench/bench_api.py [--workers 1 2] [--seconds 10]``. Needs ``wrk`` (Debian
-package) for the saturation run. Targets (issue 5): ≥ 300 requests/s; p99 ≤ 50 ms at
-100 requests/s.
+package) for the saturation run. Targets: issue 5's ≥ 300 requests/s and p99 ≤ 50 ms at
+100 requests/s; issue 22's, with two workers, ≥ 400 plans/s and p99 ≤ 30 ms.
 
 - saturation: ``wrk -t1 -c16`` for a fixed time, goals varied per request (nothing cached);
 - paced: a minimal asyncio HTTP/1.1 client on keep-alive connections sends 100 requests/s for a
@@ -175,7 +175,10 @@ def main() -> None:
                 }
             )
     _common.report("api", rows)
-    print(f"cpus: {os.cpu_count()}; targets: >= 300 req/s; p99 <= 50 ms at 100 req/s")
+    print(
+        f"cpus: {os.cpu_count()}; targets: >= 300 req/s, p99 <= 50 ms at 100 req/s (issue 5); "
+        ">= 400 plans/s, p99 <= 30 ms with 2 workers (issue 22)"
+    )
 
 
 if __name__ == "__main__":
