@@ -4,8 +4,11 @@ to its first answered plan, and each objective's first ``optimal`` request (ever
 Run: ``python bench/bench_start.py [--starts 3]``. Per start: seconds from the process's start
 to ``/healthz`` answering, to the first quintic plan answered (sent as soon as the port
 accepts), and then the latency and status of the first request of each ``optimal`` objective
-(default budget). Target (issue #22): first plan under 3 s; issue #20: every first ``optimal``
-request ``ok`` within the default budget.
+(default budget). The first row ("after install") starts with an empty numba cache
+(``NUMBA_CACHE_DIR`` a new directory), as the first start after an install does: its
+forkserver compiles the kernels before the service is ready; the others reuse that cache.
+Target (issue #22): first plan under 3 s; issue #20: every first ``optimal`` request ``ok``
+within the default budget.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 
 import _common
@@ -35,13 +39,13 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
-def one_start() -> dict[str, float | str]:
+def one_start(numba_cache: str) -> dict[str, float | str]:
     port = _port()
     url = f"http://127.0.0.1:{port}"
     t0 = time.monotonic()
     proc = subprocess.Popen(
         [sys.executable, "-m", "app", "serve", "--log-level", "warning"],
-        env={**os.environ, "HEXAPOSE_PORT": str(port)},
+        env={**os.environ, "HEXAPOSE_PORT": str(port), "NUMBA_CACHE_DIR": numba_cache},
     )
     row: dict[str, float | str] = {}
     try:
@@ -71,7 +75,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--starts", type=int, default=3)
     args = ap.parse_args()
-    rows = [{"start": k + 1, **one_start()} for k in range(_common.sized(args.starts, 1))]
+    with tempfile.TemporaryDirectory() as cache:
+        rows = [{"start": "after install", **one_start(cache)}]
+        rows += [{"start": k + 1, **one_start(cache)} for k in range(_common.sized(args.starts, 1))]
     _common.report("start", rows)
     print("targets: first plan < 3 s (issue #22); every first optimal request ok (issue #20)")
 
