@@ -67,7 +67,7 @@ def clearance_fails(
     radius — no division; links that start behind the hip pass through it, which lies at least
     the radius inside that outline, so they hit. Where that does not hold (a hip outside an edge
     line; no radius, or ``by_intervals``), the interval overlap itself decides."""
-    a = [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]  # hip-shaped
+    a = hip_distances(hip_x, hip_y, edges)  # hip-shaped
     if by_intervals or not all(np.all(ak >= 0.0) for ak in a):
         return _by_intervals(ux, uy, d_near, d_far, a, edges, radius, l1)
     shape = np.broadcast_shapes(*(np.shape(v) for v in (ux, uy, d_near, d_far, hip_x, hip_y)))
@@ -94,6 +94,14 @@ def clearance_fails(
         a_b = [np.broadcast_to(ak, shape)[behind] for ak in a]
         fails[behind] = _by_intervals(ux_b, uy_b, near_b, far_b, a_b, edges, radius, l1)
     return fails & np.isfinite(ux) & np.isfinite(uy)
+
+
+def hip_distances(
+    hip_x: np.ndarray, hip_y: np.ndarray, edges: list[tuple[float, float, float]]
+) -> list[np.ndarray]:
+    """Each hip's signed distance to each edge line (≥ 0 on the inner side), one hip-shaped
+    array per edge."""
+    return [nx * hip_x + ny * hip_y + c for nx, ny, c in edges]
 
 
 def _strictly_inside(a: np.ndarray, b: np.ndarray, d: np.ndarray | float) -> np.ndarray:

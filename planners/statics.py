@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import engines
 from .errors import FieldError
 from .pose import rotate_transpose
 from .robot import GRAVITY, Robot
@@ -95,13 +96,19 @@ def foot_forces_min_norm(
     feet = np.asarray(feet_world, dtype=float)
     com = np.asarray(com_world, dtype=float)
     m = len(feet)
-    rho = feet - feet.mean(axis=0)
-    K = np.eye(3) * np.sum(rho * rho) - rho.T @ rho
+    rho, K = _distribution(feet)
     F = np.broadcast_to(np.array([0.0, 0.0, mass * gravity]), com.shape) if force is None else force
     M = np.zeros_like(com) if moment is None else moment
     d = feet.mean(axis=0) - com  # (n, 3)
     mu = np.linalg.solve(K, (M - cross3(d, F)).T).T  # (n, 3)
     return F[:, None, :] / m + cross3(mu[:, None, :], rho[None, :, :])
+
+
+def _distribution(feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The feet about their centroid ``rho (m, 3)`` and the minimum-norm distribution's
+    ``K = Σ (|ρ_i|² I − ρ_i ρ_iᵀ)`` (3, 3) (:func:`foot_forces_min_norm`)."""
+    rho = feet - feet.mean(axis=0)
+    return rho, np.eye(3) * np.sum(rho * rho) - rho.T @ rho
 
 
 def joint_torques(J: np.ndarray, R: np.ndarray, forces_world: np.ndarray) -> np.ndarray:
@@ -133,20 +140,17 @@ def support_torques(
     n, k = len(position), len(acceleration)
     if k % n:
         raise FieldError(("acceleration",), f"{k} motions do not stack on {n} poses")
-    if engine == "numpy":
+    if not engines.compiled(engine):
         c = k // n
         R_k = np.concatenate([R] * c)
         F, M = body_wrench(robot, R_k, acceleration, omega, omega_dot)
         com = np.concatenate([position + R @ robot.com] * c)
         forces = foot_forces_min_norm(feet_world, com, robot.mass, force=F, moment=M)
         return joint_torques(np.concatenate([J] * c), R_k, forces)
-    if engine != "compiled":
-        raise FieldError(("engine",), f"must be 'compiled' or 'numpy', not {engine!r}")
     from .joint_pass import support_torques as kernel
 
     feet = np.require(feet_world, float, ("C", "W"))
-    rho = feet - feet.mean(axis=0)
-    K = np.eye(3) * np.sum(rho * rho) - rho.T @ rho
+    K = _distribution(feet)[1]
     args = [position, R, acceleration, omega, omega_dot, J, robot.com, robot.inertia_body]
     args += [np.array([robot.mass, GRAVITY]), feet, np.linalg.inv(K)]
     P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv = (

@@ -8,6 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from . import engines
 from .errors import FieldError
 from .kinematics import ik, leg_trig
 from .pose import feet_hip_from_pose, joint_rates_and_accelerations
@@ -143,9 +144,7 @@ def map_body_motion(
     ``"compiled"`` runs the numba joint pass (:mod:`planners.joint_pass`), ``"numpy"`` the
     numpy one; tests require the same numbers from both.
     """
-    if engine not in ENGINES:
-        raise FieldError(("engine",), f"must be one of {ENGINES}, not {engine!r}")
-    joints = _joints_compiled if engine == "compiled" else _joints_numpy
+    joints = _joints_compiled if engines.compiled(engine) else _joints_numpy
     q, qd, qdd, reachable, J = joints(
         robot, stance, position, velocity, acceleration, R, omega, omega_dot
     )
@@ -165,7 +164,6 @@ def map_body_motion(
     return MappedMotion(traj, reachable, J)
 
 
-ENGINES = ("compiled", "numpy")
 _Joints = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 

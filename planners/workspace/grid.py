@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..clearance import _TOUCH, clearance_fails, leg_extent
-from ..errors import FieldError
+from .. import engines
+from ..clearance import _TOUCH, clearance_fails, hip_distances, leg_extent
 from ..geometry import edge_lines, inside_distance, signed_margin
 from ..limits import Limits
 from ..robot import LEG_NAMES, Robot
@@ -24,7 +24,6 @@ UNEVALUATED = np.uint64(1 << 63)  # cells left out when the compute budget ran o
 CODE_DTYPE = np.uint64
 _BLOCK = 8192  # poses per block: temporaries stay in cache
 _COMPILED_BLOCK = 65536  # poses per compiled call (a few ms): the deadline is checked between
-ENGINES = ("compiled", "numpy")
 
 
 def failure_names(code: int) -> list[str]:
@@ -85,9 +84,7 @@ class PoseChecker:
         limits: Limits | None = None,
         engine: str = "compiled",
     ) -> None:
-        if engine not in ENGINES:
-            raise FieldError(("engine",), f"must be one of {ENGINES}, not {engine!r}")
-        self.robot, self.stance, self.engine = robot, stance, engine
+        self.robot, self.stance, self.compiled = robot, stance, engines.compiled(engine)
         self.limits = lim = limits or Limits.from_robot(robot)
         idx = stance.leg_index
         self.eta = robot.eta[idx]
@@ -116,11 +113,10 @@ class PoseChecker:
         self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
         self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
-        outline = np.array(self.clear.edges, dtype=float).reshape(-1, 3)
+        self._outline = np.array(self.clear.edges, dtype=float).reshape(-1, 3)
         # each hip's distance to each edge line of the outline, (m, e)
-        self.a_hip = self.hip[:, :1] * outline[:, 0] + self.hip[:, 1:2] * outline[:, 1]
-        self.a_hip += outline[:, 2]
-        self._outline = outline
+        cl = self.clear
+        self.a_hip = np.stack(hip_distances(cl.hip_x, cl.hip_y, cl.edges), axis=-1)
         self._legs = self._leg_rows()
 
     def _leg_rows(self) -> np.ndarray:
@@ -157,7 +153,7 @@ class PoseChecker:
         """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint64. Past
         ``deadline`` (a ``time.perf_counter()`` value) the remaining cells are UNEVALUATED."""
         out = np.full(len(p), UNEVALUATED, dtype=CODE_DTYPE)
-        compiled = self.engine == "compiled" and self.compiled_applies
+        compiled = self.compiled and self.compiled_applies
         block = _COMPILED_BLOCK if compiled else _BLOCK
         run = self._compiled_block if compiled else self._codes_block
         for s in range(0, len(p), block):

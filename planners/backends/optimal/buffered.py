@@ -1,6 +1,6 @@
 """A CasADi Function evaluated straight from and into numpy arrays (``Function.buffer``): no DM
 conversion of its arguments or results, which for the active set's constraint and Jacobian
-evaluations costs about as much as the evaluation itself (tens of ns per element)."""
+evaluations costs about as much as the evaluation itself."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ class Buffered:
             if not fn.sparsity_out(i).is_dense():
                 raise TypeError(f"output {i} of {fn.name()} is not dense")
         self._buf, self._run = fn.buffer()
-        self._n_in = fn.n_in()
-        self._sizes = [fn.nnz_in(i) for i in range(self._n_in)]
+        self._sizes = [fn.nnz_in(i) for i in range(fn.n_in())]
         self._shapes = [fn.size_out(i) for i in range(fn.n_out())]
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
