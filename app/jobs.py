@@ -129,8 +129,8 @@ def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobRes
     """Run once in each new worker process: the back-ends of its lane (all without one) do
     what their first request would otherwise pay for (their ``warm_up``: imports, the optimal
     back-end's default NLPs), so the first plan of each is fast; the compiled kernels (the joint
-    pass, the workspace's grid) are loaded too."""
-    from planners import trajectory, workspace
+    pass, the verifier's per-leg pass, the workspace's grid) are loaded too."""
+    from planners import trajectory, verify_legs, workspace
     from planners.planning import backend_names, warm_up_backends
 
     if settings is not None:
@@ -141,5 +141,6 @@ def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobRes
         names = [n for n in backend_names() if is_heavy(n, extra) == (lane == "heavy")]
     warm_up_backends(names)
     trajectory.warm_up()  # the compiled joint pass, which every back-end's motion goes through
+    verify_legs.warm_up()  # and the verifier's, which every plan ends in
     workspace.warm_up()  # both lanes map workspaces (large grids in the heavy one)
     return JobResult(cache=cache_stats())

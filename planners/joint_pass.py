@@ -176,11 +176,10 @@ def support_torques(
     feet: Any,
     K_inv: Any,
     tau: Any,
+    fz: Any,
 ) -> None:
-    """Joint torques ``tau (k, m, 3)`` holding the minimum-norm foot forces of the body's
-    Newton–Euler wrench (:func:`planners.statics.body_wrench`,
-    :func:`~planners.statics.foot_forces_min_norm`, :func:`~planners.statics.joint_torques`)
-    for body motions ``A, W, WD (k, 3)`` at the poses ``P (n, 3)``, ``R (n, 3, 3)`` and leg
+    """Joint torques ``tau (k, m, 3)`` and normal forces ``fz (k, m)`` of the minimum-norm foot
+    forces of the body's Newton–Euler wrench (:mod:`planners.statics`) for body motions ``A, W, WD (k, 3)`` at the poses ``P (n, 3)``, ``R (n, 3, 3)`` and leg
     Jacobians ``J (n, m, 3, 3)`` of sample ``i % n`` (so one pose serves several motions);
     ``com (3,)`` and ``inertia (3, 3)`` body frame, ``consts`` = (mass, gravity), ``feet (m, 3)``
     world, ``K_inv (3, 3)`` the inverse of the distribution's K."""
@@ -235,6 +234,7 @@ def support_torques(
                 fw[a] = F[a] / m + (
                     mu[b1] * (feet[f, b2] - centre[b2]) - mu[b2] * (feet[f, b1] - centre[b1])
                 )
+            fz[i, f] = fw[2]
             for a in range(3):
                 fb[a] = R[s, 0, a] * fw[0] + R[s, 1, a] * fw[1] + R[s, 2, a] * fw[2]
             for k in range(3):

@@ -129,6 +129,7 @@ def support_torques(
     omega_dot: np.ndarray,
     *,
     engine: str = "compiled",
+    normal_forces: np.ndarray | None = None,
 ) -> np.ndarray:
     """Joint torques ``(k, m, 3)`` N·m holding the minimum-norm foot forces of the body's
     Newton–Euler wrench, for ``c`` body motions stacked in ``acceleration``, ``omega``,
@@ -136,7 +137,8 @@ def support_torques(
     leg Jacobians ``J (n, m, 3, 3)`` (motion ``i`` at pose ``i % n``): :func:`body_wrench`,
     :func:`foot_forces_min_norm` and :func:`joint_torques` in one pass. ``engine``:
     ``"compiled"`` (numba, :func:`planners.joint_pass.support_torques`) or ``"numpy"`` (those
-    three functions); tests require the same numbers from both."""
+    three functions); tests require the same numbers from both. ``normal_forces (k, m)``, if
+    given, receives each foot's normal (world z) force."""
     n, k = len(position), len(acceleration)
     if k % n:
         raise FieldError(("acceleration",), f"{k} motions do not stack on {n} poses")
@@ -146,6 +148,8 @@ def support_torques(
         F, M = body_wrench(robot, R_k, acceleration, omega, omega_dot)
         com = np.concatenate([position + R @ robot.com] * c)
         forces = foot_forces_min_norm(feet_world, com, robot.mass, force=F, moment=M)
+        if normal_forces is not None:
+            normal_forces[...] = forces[..., 2]
         return joint_torques(np.concatenate([J] * c), R_k, forces)
     from .joint_pass import support_torques as kernel
 
@@ -157,7 +161,8 @@ def support_torques(
         np.require(a, float, ("C", "W")) for a in args
     )
     tau = np.empty((k, len(feet), 3))
-    kernel(P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv, tau)
+    fz = np.empty((k, len(feet))) if normal_forces is None else normal_forces
+    kernel(P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv, tau, fz)
     return tau
 
 

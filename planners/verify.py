@@ -12,23 +12,13 @@ Checks run densely at every sample; a sample whose value is NaN counts as failin
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 
 from .consistency import VerifyOptions, consistency
 from .errors import FieldError
-from .kinematics import (
-    IK_REASON_TEXT,
-    IKReason,
-    fk_from_trig,
-    ik,
-    jacobian_from_trig,
-    leg_trig,
-    normalised_manipulability,
-)
+from .kinematics import IK_REASON_TEXT, IKReason
 from .limits import Limits
-from .pose import feet_hip_from_pose, rotate
 from .report import (
     CHECKS,
     RATE_CHECKS,
@@ -45,9 +35,10 @@ from .robot import GRAVITY, Robot
 from .servo import commands_of, servo_for, servo_ranges
 from .stack3 import cross3
 from .stance import Stance
-from .statics import body_wrench, foot_forces_min_norm, joint_torques
+from .statics import body_wrench
 from .trajectory import Trajectory
 from .vendor import to_vendor
+from .verify_legs import leg_quantities
 
 __all__ = [
     "CHECKS",
@@ -74,11 +65,14 @@ def verify(
     options: VerifyOptions | None = None,
     *,
     timings: dict[str, float] | None = None,
+    engine: str = "compiled",
 ) -> FeasibilityReport:
     """Check ``traj`` densely against ``limits`` (default: the robot's). Never raises for an
     infeasible trajectory; raises :class:`FieldError` only when ``traj`` does not match
     ``stance``. Checks come in :data:`CHECKS` order. A ``timings`` dict receives the seconds
-    of each stage (the torques, then each check), for ``bench/bench_plan.py``."""
+    of each stage (the per-leg pass, then each check), for ``bench/bench_plan.py``. ``engine``
+    chooses the form of the per-leg pass (:func:`planners.verify_legs.leg_quantities`); both
+    give the same report."""
     if traj.support != stance.support:
         raise FieldError(
             ("stance", "support"),
@@ -89,50 +83,33 @@ def verify(
     opt = options or VerifyOptions()
     ctx = ReportBuilder(traj.t, traj.support)
     idx = stance.leg_index
-    L, eta = robot.link_lengths, robot.eta[idx]
-    # torques at the back-end's q (NaN q propagates and fails) for the body's dynamic wrench
-    trig = leg_trig(traj.q, L)  # one trigonometric pass serves the Jacobian and the FK replay
-    J = jacobian_from_trig(trig, L, eta)
-    com = traj.position + traj.R @ robot.com
-    F, M = body_wrench(robot, traj.R, traj.acceleration, traj.omega, traj.omega_dot)
+    legs = leg_quantities(robot, stance, traj, engine)
     model = "min_norm" if traj.foot_forces is None else "foot_forces"
-    if traj.foot_forces is None:
-        forces = foot_forces_min_norm(stance.feet_world, com, robot.mass, force=F, moment=M)
-    else:
-        forces = traj.foot_forces
-    tau = joint_torques(J, traj.R, forces)
-    clock.lap("torques")
+    clock.lap("per-leg pass")
     checks = [
-        clock("reachability", _reachability(ctx, robot, stance, traj)),
+        clock("reachability", _reachability(ctx, legs.reason, traj)),
         clock("joint_position", _joint_position(ctx, traj.q, lim.q_min[idx], lim.q_max[idx])),
         clock("servo_range", servo_range(ctx, robot, traj)),
-        *clock("rates", _rate_checks(ctx, traj, lim, tau, model)),
+        *clock("rates", _rate_checks(ctx, traj, lim, legs.tau, model)),
+        clock("singularity", _singularity(ctx, legs.manipulability, lim.manipulability_floor)),
         clock(
-            "singularity",
-            _singularity(ctx, normalised_manipulability(traj.q, L, trig), lim.manipulability_floor),
+            "stability",
+            _stability(ctx, stance.stability_margin(legs.com), lim.min_stability_margin),
         ),
-        clock("stability", _stability(ctx, stance.stability_margin(com), lim.min_stability_margin)),
-        clock("foot_drift", _foot_drift(ctx, robot, stance, traj, trig, lim.foot_drift_tol)),
+        clock("foot_drift", _foot_drift(ctx, legs.drift, lim.foot_drift_tol)),
         clock(
             "consistency",
             consistency(ctx, traj.t, traj.q, traj.qd, traj.qdd, lim, opt, traj.breaks),
         ),
-        *clock("forces", _force_checks(ctx, robot, stance, traj.foot_forces, com, F, M, lim, opt)),
+        *clock("forces", _force_checks(ctx, robot, stance, traj, legs.com, lim, opt)),
     ]
     feasible = all(c.passed for c in checks)
-    return FeasibilityReport(
-        feasible, tuple(checks), float(np.nanmin(forces[..., 2])), torque_model=model
-    )
+    return FeasibilityReport(feasible, tuple(checks), legs.min_normal_force, torque_model=model)
 
 
-def _reachability(
-    ctx: ReportBuilder, robot: Robot, stance: Stance, traj: Trajectory
-) -> CheckResult:
-    """Reachability of the pose itself, from IK (not from the back-end's q)."""
-    idx = stance.leg_index
-    feet_hip = feet_hip_from_pose(traj.position, traj.R, stance.feet_world, robot.hip_body[idx])
-    sol = ik(feet_hip, robot.link_lengths, robot.eta[idx], clearance=robot.clearance(idx))
-    unreach = (~sol.reachable).astype(float)
+def _reachability(ctx: ReportBuilder, reason: np.ndarray, traj: Trajectory) -> CheckResult:
+    """Reachability of the pose itself, from IK (not from the back-end's q): ``reason (n, m)``."""
+    unreach = (reason != IKReason.OK).astype(float)
     check = ctx.from_ratio(
         Check.REACHABILITY,
         2.0 * unreach,
@@ -141,7 +118,7 @@ def _reachability(
         -unreach,
         "every support foot reachable by IK, links clear of the body (value 1 = not)",
     )
-    return _with_reason(check, sol.reason, traj.support, traj.t)
+    return _with_reason(check, reason, traj.support, traj.t)
 
 
 def _joint_position(
@@ -282,14 +259,8 @@ def _stability(ctx: ReportBuilder, margin: np.ndarray, m_min: float) -> CheckRes
     )
 
 
-def _foot_drift(
-    ctx: ReportBuilder, robot: Robot, stance: Stance, traj: Trajectory, trig: Any, tol: float
-) -> CheckResult:
-    """FK replay of q through the pose: how far each planted foot moves, m."""
-    idx = stance.leg_index
-    L, eta, hip = robot.link_lengths, robot.eta[idx], robot.hip_body[idx]
-    feet = traj.position[:, None, :] + rotate(traj.R, hip + fk_from_trig(trig, L, eta))
-    drift = np.linalg.norm(feet - stance.feet_world, axis=-1)  # (n, m)
+def _foot_drift(ctx: ReportBuilder, drift: np.ndarray, tol: float) -> CheckResult:
+    """FK replay of q through the pose: how far each planted foot moves, ``drift (n, m)`` m."""
     return ctx.from_ratio(
         Check.FOOT_DRIFT,
         drift / tol,
@@ -304,10 +275,8 @@ def _force_checks(
     ctx: ReportBuilder,
     robot: Robot,
     stance: Stance,
-    forces: np.ndarray | None,
+    traj: Trajectory,
     com: np.ndarray,
-    F: np.ndarray,
-    M: np.ndarray,
     lim: Limits,
     opt: VerifyOptions,
 ) -> list[CheckResult]:
@@ -315,13 +284,14 @@ def _force_checks(
     about the CoM, residual within ``balance_rtol`` of m g, and of m g ℓ with ℓ the feet's
     largest distance from their centroid), and does each stay in its friction cone,
     |f_t| ≤ μ f_z (f_z ≥ 0 follows; an unloaded foot, f = 0, passes)?"""
-    n = len(ctx.t)
+    n, forces = len(ctx.t), traj.foot_forces
     if forces is None:
         why = "the plan carries no foot forces (torques from the minimum-norm distribution)"
         return [
             CheckResult(c, "skipped", n_samples=n, detail=why)
             for c in (Check.FORCE_BALANCE, Check.FRICTION_CONE)
         ]
+    F, M = body_wrench(robot, traj.R, traj.acceleration, traj.omega, traj.omega_dot)
     feet = stance.feet_world
     weight = robot.mass * GRAVITY
     ell = float(np.max(np.linalg.norm(feet - feet.mean(axis=0), axis=1)))

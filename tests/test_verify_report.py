@@ -13,7 +13,7 @@ from helpers import quintic_trajectory, with_
 from planners import Stance, get_preset
 from planners.kinematics import IK_REASON_TEXT
 from planners.limits import Limits
-from planners.robot import GRAVITY
+from planners.robot import GRAVITY, JOINT_NAMES
 from planners.statics import support_forces
 from planners.verify import CHECKS, VerifyOptions, verify
 
@@ -123,12 +123,55 @@ def test_force_balance_of_a_pure_moment_uses_the_moment_tolerance() -> None:
 
 
 def test_timings_name_every_stage_and_change_nothing() -> None:
-    """``verify(timings=…)`` (bench_plan's breakdown) records the torques and each check's
+    """``verify(timings=…)`` (bench_plan's breakdown) records the per-leg pass and each check's
     seconds, and gives the same report as without it."""
     timings: dict[str, float] = {}
     with_t = verify(PHX, STANCE, TRAJ, LIM, timings=timings)
     assert with_t == verify(PHX, STANCE, TRAJ, LIM)
-    stages = ["torques", "reachability", "joint_position", "servo_range", "rates"]
+    stages = ["per-leg pass", "reachability", "joint_position", "servo_range", "rates"]
     stages += ["singularity", "stability", "foot_drift", "consistency", "forces"]
     assert list(timings) == stages
     assert all(v >= 0.0 for v in timings.values())
+
+
+def _from_ratio_by_broadcast(ctx, ratio, value, limit, margin):
+    """The worst case read the plain way: NaN replaced by inf, the first maximum, every array
+    broadcast to the ratio's shape."""
+    r = np.where(np.isnan(ratio), np.inf, ratio)
+    flat = r.reshape(len(ctx.t), -1)
+    fail = (flat > 1.0).any(axis=1)
+    where = np.unravel_index(int(np.argmax(r)), r.shape)
+    picks = [float(np.broadcast_to(a, r.shape)[where]) for a in (value, limit, margin)]
+    return int(fail.sum()), where, float(r[where]), picks, fail
+
+
+@pytest.mark.parametrize("shape", [(40,), (40, 6), (40, 6, 3)])
+@pytest.mark.parametrize("specials", ["none", "nan", "inf", "nan_and_inf"])
+def test_the_worst_case_is_the_first_maximum_with_nan_as_inf(shape, specials) -> None:
+    """from_ratio against the plain reading on random ratios (NaN counts as inf, the first of
+    equal maxima wins), with value, limit and margin of every broadcastable shape."""
+    from planners.report import Check, ReportBuilder
+
+    rng = np.random.default_rng(len(shape) * 10 + len(specials))
+    ctx = ReportBuilder(np.linspace(0.0, 0.39, 40), STANCE.support)
+    for _ in range(30):
+        ratio = rng.uniform(0.0, 1.2, shape)
+        if specials in ("nan", "nan_and_inf"):
+            ratio.flat[rng.integers(ratio.size, size=3)] = np.nan
+        if specials in ("inf", "nan_and_inf"):
+            ratio.flat[rng.integers(ratio.size, size=3)] = np.inf
+        value = rng.normal(size=shape)
+        limit = rng.normal(size=shape[-1:]) if len(shape) > 1 else np.ones(1)
+        margin = rng.normal(size=(shape[0],) + (1,) * (len(shape) - 1))
+        got = ctx.from_ratio(Check.JOINT_VELOCITY, ratio, value, limit, margin, "")
+        n_failed, where, worst, picks, fail = _from_ratio_by_broadcast(
+            ctx, ratio, value, limit, margin
+        )
+        assert got.n_failed == n_failed and got.worst.sample == where[0]
+        assert got.worst.ratio == worst
+        assert [got.worst.value, got.worst.limit, got.worst.margin] == picks
+        assert got.first_failure_time == (float(ctx.t[np.argmax(fail)]) if n_failed else None)
+        if len(shape) > 1:
+            assert got.worst.leg == STANCE.support[where[1]]
+        if len(shape) == 3:
+            assert got.worst.joint == f"{STANCE.support[where[1]]}.{JOINT_NAMES[where[2]]}"
