@@ -55,35 +55,40 @@ def consistency(
     n = len(t)
     if n < 2:
         return CheckResult(Check.CONSISTENCY, "skipped", n_samples=n, detail="a single sample")
-    h = np.diff(t)[:, None, None]
+    dt = np.diff(t)
+    h = dt[:, None, None]
     step, alpha = _break_intervals(t, breaks)  # (n - 1,): one break inside, at fraction α
-    a3 = alpha[:, None, None]
-    corr = np.where(
-        step[:, None, None],
-        -(qdd[:-1] - qdd[1:]) * h * a3 * (1.0 - a3) / 2.0,
-        h * (qdd[1:] - qdd[:-1]) / 12.0,
-    )
-    res_v = np.diff(q, axis=0) / h - 0.5 * (qd[1:] + qd[:-1]) + corr
-    res_v = np.concatenate([res_v, np.zeros_like(q[:1])])  # interval k reported at sample k
-    slope = np.diff(qd, axis=0) / h  # mean q̈ over each interval
-    mean_qdd = np.where(
-        step[:, None, None], a3 * qdd[:-1] + (1.0 - a3) * qdd[1:], 0.5 * (qdd[1:] + qdd[:-1])
-    )
-    res_int = slope - mean_qdd  # per interval
-    uniform = n >= 3 and np.allclose(np.diff(t), t[1] - t[0], rtol=1e-9, atol=0.0)
+    stepped = bool(step.any())
+    dqdd = qdd[1:] - qdd[:-1]
+    if stepped:
+        a3, s3 = alpha[:, None, None], step[:, None, None]
+        corr = np.where(s3, dqdd * h * a3 * (1.0 - a3) / 2.0, h * dqdd / 12.0)
+        mean_qdd = np.where(s3, a3 * qdd[:-1] + (1.0 - a3) * qdd[1:], 0.5 * (qdd[1:] + qdd[:-1]))
+    else:  # smooth throughout: the rules for a step are not needed
+        corr, mean_qdd = h * dqdd / 12.0, None
+    res_v = np.empty_like(q)
+    res_v[:-1] = (q[1:] - q[:-1]) / h - 0.5 * (qd[1:] + qd[:-1]) + corr
+    res_v[-1] = 0.0  # interval k reported at sample k
+    h0 = t[1] - t[0]
+    uniform = n >= 3 and bool(np.all(np.abs(dt - h0) <= 1e-9 * abs(h0)))
+    res_int = None  # per interval: the mean q̈ from q̇ against the rule's mean of q̈
+    if stepped or not uniform:
+        res_int = (qd[1:] - qd[:-1]) / h - (
+            mean_qdd if mean_qdd is not None else 0.5 * (qdd[1:] + qdd[:-1])
+        )
+    res_a = np.zeros_like(q)
     if uniform:
-        h0 = t[1] - t[0]
         est = 2.0 * (q[2:] - 2.0 * q[1:-1] + q[:-2]) / h0**2 - (qd[2:] - qd[:-2]) / (2.0 * h0)
-        res_a = np.concatenate([np.zeros_like(q[:1]), qdd[1:-1] - est, np.zeros_like(q[:1])])
-        if step.any():  # a stencil across a step: the per-interval test of its two intervals
+        res_a[1:-1] = qdd[1:-1] - est
+        if res_int is not None:  # a stencil across a step: the test of its two intervals
             near = np.zeros(n, dtype=bool)
             near[1:-1] = step[:-1] | step[1:]
             left = np.concatenate([np.zeros_like(q[:1]), res_int])
             right = np.concatenate([res_int, np.zeros_like(q[:1])])
             worse = np.where(np.abs(left) >= np.abs(right), left, right)
             res_a = np.where(near[:, None, None], worse, res_a)
-    else:
-        res_a = np.concatenate([res_int, np.zeros_like(q[:1])])
+    elif res_int is not None:
+        res_a[:-1] = res_int
     tol_v = opt.consistency_rtol * np.where(np.isfinite(lim.velocity), lim.velocity, 1.0)
     tol_a = opt.consistency_rtol * np.where(np.isfinite(lim.acceleration), lim.acceleration, 1.0)
     rv, ra = np.abs(res_v) / tol_v, np.abs(res_a) / tol_a
@@ -94,7 +99,7 @@ def consistency(
         f"q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {opt.consistency_rtol:g} of "
         "the limit"
     )
-    if step.any():
+    if stepped:
         detail += f" ({int(step.sum())} intervals hold a declared acceleration step)"
     return ctx.from_ratio(
         Check.CONSISTENCY, np.maximum(rv, ra), value, limit, limit - np.abs(value), detail

@@ -149,23 +149,31 @@ class ReportBuilder:
         margin: np.ndarray,
         detail: str,
     ) -> CheckResult:
-        """A check from a ``(n, m, 3)`` or ``(n, m)`` or ``(n,)`` ratio array (> 1 fails)."""
-        r = np.where(np.isnan(ratio), np.inf, ratio)
+        """A check from a ``(n, m, 3)`` or ``(n, m)`` or ``(n,)`` ratio array (> 1 fails; NaN
+        counts as inf). ``value``, ``limit`` and ``margin`` broadcast to the ratio's shape; only
+        their worst element is read."""
+        r = np.asarray(ratio, dtype=float)
         n = len(self.t)
         flat = r.reshape(n, -1)
-        fail = (flat > 1.0).any(axis=1)
-        k, col = np.unravel_index(int(np.argmax(flat)), flat.shape)
+        fail = (~(flat <= 1.0)).any(axis=1)  # NaN fails
+        n_failed = int(fail.sum())
+        i = int(np.argmax(flat))  # the first maximum, or the first NaN
+        worst_ratio = float(flat.flat[i])
+        if not worst_ratio < np.inf:  # NaN as inf: the first sample that is either
+            i, worst_ratio = int(np.argmax(~(flat < np.inf))), np.inf
+        k, col = divmod(i, flat.shape[1])
         leg = joint = None
         if r.ndim >= 2:
             li = col // 3 if r.ndim == 3 else col
             leg = self.support[li]
             if r.ndim == 3:
                 joint = str(self.joint_names[li, col % 3])
-
-        where = np.unravel_index(int(k) * flat.shape[1] + int(col), r.shape)
+        where = np.unravel_index(i, r.shape)
 
         def pick(a: np.ndarray) -> float:
-            return float(np.broadcast_to(a, r.shape)[where])  # no copy of the broadcast
+            a = np.asarray(a)  # broadcast to r's shape: read the element the worst one sees
+            at = where[r.ndim - a.ndim :]
+            return float(a[tuple(w if s > 1 else 0 for w, s in zip(at, a.shape, strict=True))])
 
         worst = WorstCase(
             time=float(self.t[k]),
@@ -173,12 +181,11 @@ class ReportBuilder:
             value=pick(value),
             limit=pick(limit),
             margin=pick(margin),
-            ratio=float(flat[k, col]),
+            ratio=worst_ratio,
             leg=leg,
             joint=joint,
         )
-        n_failed = int(fail.sum())
-        first = float(self.t[np.argmax(fail)]) if n_failed else None
+        first = float(self.t[int(np.argmax(fail))]) if n_failed else None
         return CheckResult(
             name, "failed" if n_failed else "passed", worst, n_failed, n, first, detail
         )
