@@ -8,8 +8,9 @@ samples; the joint pass that maps the body motion to every leg's q, J, q̇ and q
 (``map_body_motion``: numpy, and the compiled pass every back-end runs) is timed beside it. A
 second table breaks the plan down by stage (best of the repeats, each stage timed on
 its own with the plan's own functions): problem set-up, the back-end's steps, the verifier's
-per-leg pass (reach, torques, foot drift, manipulability) and each of its checks (``verify(timings=…)``), output sampling, and the service's
-response and serialisation; the HTTP part is ``bench_api.py``'s.
+per-leg pass (reach, torques, foot drift, manipulability) and each of its checks
+(``verify(timings=…)``), output sampling, and the service's response and serialisation; the
+HTTP part is ``bench_api.py``'s.
 """
 
 from __future__ import annotations

@@ -179,8 +179,9 @@ def support_torques(
     fz: Any,
 ) -> None:
     """Joint torques ``tau (k, m, 3)`` and normal forces ``fz (k, m)`` of the minimum-norm foot
-    forces of the body's Newton–Euler wrench (:mod:`planners.statics`) for body motions ``A, W, WD (k, 3)`` at the poses ``P (n, 3)``, ``R (n, 3, 3)`` and leg
-    Jacobians ``J (n, m, 3, 3)`` of sample ``i % n`` (so one pose serves several motions);
+    forces of the body's Newton–Euler wrench (:mod:`planners.statics`) for body motions
+    ``A, W, WD (k, 3)`` at the poses ``P (n, 3)``, ``R (n, 3, 3)`` and leg Jacobians
+    ``J (n, m, 3, 3)`` of sample ``i % n`` (so one pose serves several motions);
     ``com (3,)`` and ``inertia (3, 3)`` body frame, ``consts`` = (mass, gravity), ``feet (m, 3)``
     world, ``K_inv (3, 3)`` the inverse of the distribution's K."""
     n, m = P.shape[0], feet.shape[0]
