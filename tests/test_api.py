@@ -361,3 +361,12 @@ def test_optimal_through_the_api(api) -> None:
     r = api.post("/v1/plan", json=body)
     assert r.status_code == 422
     assert r.json()["detail"][0]["loc"] == ["body", "options", "objective"]
+
+
+def test_a_solver_that_cannot_answer_the_objective_is_422_on_options_solver(api) -> None:
+    body = {"goal": GOAL, "backend": "optimal"}
+    body["options"] = {"objective": "min_time", "solver": "sqpmethod"}
+    r = api.post("/v1/plan", json=body)
+    assert r.status_code == 422, r.text
+    d = r.json()["detail"][0]
+    assert d["loc"][-2:] == ["options", "solver"] and "min_jerk only" in d["msg"]

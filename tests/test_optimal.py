@@ -415,3 +415,23 @@ def test_the_rest_to_rest_bound_is_below_every_feasible_plan(goal) -> None:
     for backend in ("quintic", "toppra"):
         res = plan(pr, backend)
         assert res.ok and res.duration >= T_low, (backend, res.duration, T_low)
+
+
+@pytest.mark.parametrize("solver", ["sqpmethod", "fatrop"])
+@pytest.mark.parametrize("objective", ["min_energy", "min_time"])
+def test_solvers_for_min_jerk_only_refuse_other_objectives_naming_the_field(
+    solver, objective
+) -> None:
+    """sqpmethod's QP cannot be stopped inside an iteration (minutes on these objectives, past
+    any budget) and fatrop's stages leave them out: a FieldError on options.solver before
+    anything is built, and the same objective with Ipopt is planned."""
+    from planners.errors import FieldError
+
+    pr = PlanningProblem.create(PHX, G, objective=objective, solver=solver, nodes=10)
+    with pytest.raises(FieldError, match=f"{solver} solves min_jerk only, not {objective}") as e:
+        plan(pr, "optimal")
+    assert e.value.loc == ("options", "solver")
+    ok = plan(
+        PlanningProblem.create(PHX, G, objective=objective, solver="ipopt", nodes=10), "optimal"
+    )
+    assert ok.status in (Status.OK, Status.INFEASIBLE), ok.message

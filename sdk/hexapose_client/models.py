@@ -138,7 +138,7 @@ class PlanOptions(PlanOptionsBase):
         "auto",
         description="optimal: auto (min_jerk's active-set SQP first, then Ipopt with a "
         "limited-memory Hessian), ipopt (Ipopt alone), ipopt_exact (exact Hessian), sqpmethod "
-        "(CasADi's SQP with qrqp) or fatrop (structure-exploiting; min_jerk only)",
+        "(CasADi's SQP with qrqp; min_jerk only) or fatrop (structure-exploiting; min_jerk only)",
     )
     t_search: Literal["closed_form", "iterative"] = Field(
         "closed_form",

@@ -26,7 +26,7 @@ from ..violation import check_straight_path, failure_values
 from . import solvers
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
-from .options import OptimalOptions
+from .options import OptimalOptions, check_solver
 from .sampler import Motion
 from .structures import Setup, build_too_late, nlp_for, prepare, structure_key
 from .transcription import casadi
@@ -69,7 +69,7 @@ class OptimalBackend:
                 ("options", "duration"),
                 "min_time chooses T; leave duration out or use min_jerk or min_energy",
             )
-        solvers.check_solver(own.solver, own.objective)
+        check_solver(own.solver, own.objective)
         null = is_null_move(problem)
         if null or problem.options.duration is not None:
             ends = _check_ends(problem)

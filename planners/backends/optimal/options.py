@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from ...errors import FieldError
 from ...options import BackendOptions, option
 
 OBJECTIVES = ("min_jerk", "min_energy", "min_time")
@@ -28,5 +29,24 @@ class OptimalOptions(BackendOptions):
         "auto",
         help="optimal: auto (min_jerk's active-set SQP first, then Ipopt with a limited-memory "
         "Hessian), ipopt (Ipopt alone), ipopt_exact (exact Hessian), sqpmethod (CasADi's SQP "
-        "with qrqp) or fatrop (structure-exploiting; min_jerk only)",
+        "with qrqp; min_jerk only) or fatrop (structure-exploiting; min_jerk only)",
     )
+
+
+# solvers that answer min_jerk only, and why not the other objectives
+MIN_JERK_ONLY = {
+    "fatrop": "min_time's free T and min_energy's internal forces are not laid out as stages",
+    "sqpmethod": "its QP solver (qrqp) runs without a stop between SQP iterations, and on "
+    "min_energy and min_time one iteration takes minutes, past any budget",
+}
+
+
+def check_solver(solver: str, objective: str) -> None:
+    """A :class:`FieldError` on ``options.solver`` for a solver that cannot answer
+    ``objective`` (within a budget)."""
+    if solver in MIN_JERK_ONLY and objective != "min_jerk":
+        raise FieldError(
+            ("options", "solver"),
+            f"{solver} solves min_jerk only, not {objective}: {MIN_JERK_ONLY[solver]}; "
+            "use auto, ipopt or ipopt_exact",
+        )

@@ -4,8 +4,8 @@
   not converge; every other objective by Ipopt (limited-memory Hessian for ``min_jerk``);
 - ``ipopt`` (Ipopt alone, as ``auto`` after the active set), ``ipopt_exact`` (exact Hessian),
   ``sqpmethod`` (CasADi's SQP with its active-set QP solver qrqp) and ``fatrop`` (the
-  structure-exploiting interior point, on the variables reordered stage-wise; ``min_jerk``
-  only: ``min_time``'s free T and ``min_energy``'s internal forces are not laid out as stages).
+  structure-exploiting interior point, on the variables reordered stage-wise); the last two
+  ``min_jerk`` only (:data:`.options.MIN_JERK_ONLY` says why).
 
 Every solver runs under one process-wide lock (MUMPS and the NLP's CasADi functions are not
 thread-safe) and stops at the request's deadline (an iteration callback).
@@ -20,7 +20,6 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import FieldError
 from .buffered import Buffered
 from .layout import Nlp, pack
 from .transcription import casadi
@@ -40,15 +39,6 @@ WARM = {
     "ipopt.warm_start_slack_bound_frac": 1e-9,
     "ipopt.warm_start_mult_bound_push": 1e-9,
 }
-
-
-def check_solver(solver: str, objective: str) -> None:
-    if solver == "fatrop" and objective != "min_jerk":
-        raise FieldError(
-            ("options", "solver"),
-            f"fatrop solves min_jerk only, not {objective}; "
-            "use auto, ipopt, ipopt_exact or sqpmethod",
-        )
 
 
 def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
