@@ -288,6 +288,11 @@ def test_ipopt_statuses_become_statuses(ipopt, status) -> None:
         assert "RF.femur velocity limit at node 3" in out.message and ipopt in out.message
     elif status == Status.SOLVER_FAILED:
         assert out.message == f"Ipopt: {ipopt}"
+    else:
+        assert out.message == "Ipopt ran out of the budget"
+    # the message names the solver that ran
+    other = solver_status(ipopt, nlp, lam, {}, [{"solver": "sqpmethod", "ipopt": ipopt}])
+    assert other is not None and other.message.startswith("CasADi's sqpmethod")
 
 
 def _ipopt_only(pr: PlanningProblem) -> PlanningProblem:

@@ -308,6 +308,7 @@ def solver_status(
     info = {**details, "ipopt_status": status, "round_log": rounds}
     if status in (*solvers.CONVERGED, "not_run"):
         return None
+    who = SOLVER_WORDS.get(rounds[-1].get("solver", "ipopt"), "Ipopt") if rounds else "Ipopt"
     if status in ("Infeasible_Problem_Detected", "Restoration_Failed"):
         k = int(np.argmax(np.abs(lam_g))) if len(lam_g) else -1
         binding = nlp.labels[k] if k >= 0 else "unknown"
@@ -315,14 +316,15 @@ def solver_status(
         return BackendOutput(
             Status.INFEASIBLE,
             None,
-            f"Ipopt: {status}; the constraint with the largest multiplier is {binding}",
+            f"{who}: {status}; the constraint with the largest multiplier is {binding}",
             info,
         )
     if status in ("Maximum_CpuTime_Exceeded", "User_Requested_Stop"):
-        return BackendOutput(
-            Status.BUDGET_EXCEEDED, None, "Ipopt ran out of the budget's CPU time", info
-        )
-    return BackendOutput(Status.SOLVER_FAILED, None, f"Ipopt: {status}", info)
+        return BackendOutput(Status.BUDGET_EXCEEDED, None, f"{who} ran out of the budget", info)
+    return BackendOutput(Status.SOLVER_FAILED, None, f"{who}: {status}", info)
+
+
+SOLVER_WORDS = {"ipopt": "Ipopt", "sqpmethod": "CasADi's sqpmethod", "fatrop": "fatrop"}
 
 
 def tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, float]) -> dict:
