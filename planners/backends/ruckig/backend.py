@@ -307,25 +307,25 @@ def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str
     """Worst share used of the joint velocity, acceleration and jerk limits on the verifier's
     grid, by the verifier's own checks (:func:`planners.backends.kit.rate_ratios`); None when a
     foot is out of reach somewhere (the joint motion is undefined there). One joint pass: its
-    Jacobian serves the torques in motion and at rest."""
-    from ...statics import foot_forces_min_norm, joint_torques, support_forces
+    Jacobian serves the torques in motion and at rest, both from one support-torque pass."""
+    from ...statics import support_torques
 
     t = verification_grid(profile.duration)
     mm = Motion(problem, profile, d).mapped(t)
     traj = mm.trajectory
     if not (np.isfinite(traj.qd).all() and np.isfinite(traj.qdd).all()):
         return None
-    robot, feet = problem.robot, problem.stance.feet_world
-    J, R = mm.jacobian, traj.R
-    tau = joint_torques(
-        J,
-        R,
-        support_forces(
-            robot, feet, traj.position, R, traj.acceleration, traj.omega, traj.omega_dot
-        ),
-    )
-    com = traj.position + R @ robot.com
-    tau0 = joint_torques(J, R, foot_forces_min_norm(feet, com, robot.mass))
+    still = np.zeros_like(traj.acceleration)
+    tau, tau0 = support_torques(  # in motion and at rest, stacked: one pass
+        problem.robot,
+        problem.stance.feet_world,
+        traj.position,
+        traj.R,
+        mm.jacobian,
+        np.concatenate([traj.acceleration, still]),
+        np.concatenate([traj.omega, still]),
+        np.concatenate([traj.omega_dot, still]),
+    ).reshape((2, *traj.qd.shape))
     return _joint_ratios(problem, t, traj.qd, traj.qdd, tau, tau0)
 
 

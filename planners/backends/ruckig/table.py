@@ -31,11 +31,13 @@ class PathTable:
     x0: np.ndarray  # (d,) the start's posture coordinates
     delta: np.ndarray  # (d,) goal − start
     k: int  # the coordinate that moves most: s is read from it
-    d1: np.ndarray  # (N_TABLE, m, 3) Q' at N_TABLE evenly spaced s in [0, 1]
-    d2: np.ndarray  # Q''
-    tau: np.ndarray  # the torques at rest, N·m
-    tau_sdd: np.ndarray  # their s̈ term
-    tau_sd2: np.ndarray  # their ṡ² term
+    rows: np.ndarray  # (N_TABLE, 5, m, 3) at N_TABLE evenly spaced s in [0, 1]: Q', Q'', the
+    # torques at rest (N·m), their s̈ term and their ṡ² term, interpolated together
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The torques at rest ``(N_TABLE, m, 3)``, N·m."""
+        return self.rows[:, 2]
 
     @classmethod
     def of(cls, problem: PlanningProblem, ends: PostureEnds) -> PathTable | None:
@@ -48,7 +50,8 @@ class PathTable:
         p: PathDerivatives = path_derivatives(problem, straight_path(problem), s)
         if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
             raise TypeError("the path derivatives came without their torque terms")
-        return cls(ends.x0, delta, k, p.d1, p.d2, p.tau, p.tau_sdd, p.tau_sd2)
+        rows = np.stack([p.d1, p.d2, p.tau, p.tau_sdd, p.tau_sd2], axis=1)
+        return cls(ends.x0, delta, k, rows)
 
     def region_torques(self) -> np.ndarray:
         """:func:`~planners.backends.ruckig.limits.region_torques` from the table: the largest
@@ -70,13 +73,11 @@ class PathTable:
         sd, sdd = (xd[:, k] / dk)[:, None, None], (xdd[:, k] / dk)[:, None, None]
         u = np.clip(s, 0.0, 1.0) * (N_TABLE - 1)
         i = np.minimum(u.astype(np.intp), N_TABLE - 2)
-        w = (u - i)[:, None, None]
-
-        def lerp(a: np.ndarray) -> np.ndarray:
-            return (1.0 - w) * a[i] + w * a[i + 1]
-
-        d1, d2, tau0 = lerp(self.d1), lerp(self.d2), lerp(self.tau)
+        w = (u - i)[:, None, None, None]
+        d1, d2, tau0, tau_sdd, tau_sd2 = np.moveaxis(
+            (1.0 - w) * self.rows[i] + w * self.rows[i + 1], 1, 0
+        )  # one interpolation of the five rows
         qd = d1 * sd
         qdd = d1 * sdd + d2 * sd * sd
-        tau = tau0 + lerp(self.tau_sdd) * sdd + lerp(self.tau_sd2) * sd * sd
+        tau = tau0 + tau_sdd * sdd + tau_sd2 * sd * sd
         return qd, qdd, tau, tau0
