@@ -18,8 +18,8 @@ RUN useradd --system --uid 10001 --no-create-home hexapose \
  && mkdir -p /var/cache/hexapose/numba && chown -R 10001 /var/cache/hexapose
 COPY --from=build /opt/venv /opt/venv
 USER 10001
-# compile the numba kernels (joint pass, verifier, workspace grid) into the image's cache, the user's own
-RUN python -c "import planners.trajectory as t, planners.verify_legs as v, planners.workspace as w; t.warm_up(); v.warm_up(); w.warm_up()"
+# compile the numba kernels (joint pass, verifier, workspace grid, quintic bounds) into the image's cache, the user's own
+RUN python -c "import planners.trajectory as t, planners.verify_legs as v, planners.workspace as w, planners.backends.quintic_bounds as q; t.warm_up(); v.warm_up(); w.warm_up(); q.warm_up()"
 EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=3s --start-period=10s --retries=3 \
   CMD ["python", "-c", "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]

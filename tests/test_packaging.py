@@ -97,10 +97,11 @@ def test_worker_warm_up_loads_the_heavy_back_end_libraries() -> None:
         "import sys, planners; light = {'casadi', 'toppra', 'numba'} & set(sys.modules); "
         "from app.jobs import warm_up; assert warm_up(); "
         "from planners.workspace import compiled; from planners import joint_pass, verify_kernel; "
+        "from planners.backends import quintic_kernel; "
         "print(sorted(light), 'casadi' in sys.modules, 'toppra' in sys.modules, "
         "bool(compiled.codes.signatures and joint_pass.joint_pass.signatures "
         "and joint_pass.support_torques.signatures and verify_kernel.pose_reach.signatures "
-        "and verify_kernel.q_legs.signatures))"
+        "and verify_kernel.q_legs.signatures and quintic_kernel.peaks.signatures))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code],

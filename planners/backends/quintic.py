@@ -45,6 +45,7 @@ from ..report import RATE_CHECKS
 from ..robot import JOINT_NAMES
 from ..trajectory import Trajectory, map_euler_motion
 from ..verify import verify
+from . import quintic_bounds
 from .kit import (
     MIN_T,
     map_path,
@@ -52,6 +53,7 @@ from .kit import (
     start_euler_rates,
     straight_path,
 )
+from .quintic_bounds import duration_peaks
 from .violation import check_straight_path, violation_message
 
 DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
@@ -82,6 +84,9 @@ class QuinticBackend:
         moving_start=True,
     )
     options: ClassVar[type[BackendOptions]] = QuinticOptions
+
+    def warm_up(self) -> None:
+        quintic_bounds.warm_up()  # the compiled bounds' pass: loaded at a worker's start
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         if not problem.start.at_rest:
@@ -158,36 +163,21 @@ def _quintic_motion(
     return map_path(problem, path, t, *_time_law(t / T, T)).trajectory
 
 
-def _refined_peak(val: np.ndarray) -> tuple[float, tuple[int, ...]]:
-    """Maximum over τ of every series ``val (k, ...)``, refined by a parabola through each
-    series' sampled peak and its neighbours (error O(h³)); returns (peak, index of the series
-    and sample that holds it)."""
-    k = np.argmax(val, axis=0)
-    km, kp = np.maximum(k - 1, 0), np.minimum(k + 1, len(val) - 1)
-    f0 = np.take_along_axis(val, k[None], 0)[0]
-    fm = np.take_along_axis(val, km[None], 0)[0]
-    fp = np.take_along_axis(val, kp[None], 0)[0]
-    curv = 2.0 * f0 - fm - fp
-    interior = (k > 0) & (k < len(val) - 1) & (curv > 0)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        peak = np.where(interior, f0 + (fp - fm) ** 2 / (8.0 * curv), f0)
-    peak = np.where(np.isfinite(peak), peak, f0)  # a limit ~ 0: the raw peak (inf) stands
-    where = np.unravel_index(int(np.argmax(peak)), peak.shape)
-    return float(peak[where]), (int(k[where]), *map(int, where))
-
-
-def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, Any]:
+def minimum_duration(
+    problem: PlanningProblem, path: PosturePath, engine: str = "compiled"
+) -> dict[str, Any]:
     """Closed-form minimal T of the quintic along ``path`` (see the module docstring).
 
     Returns ``{velocity, acceleration, [jerk], [torque_speed], min_duration: T bounds in s,
     T_min, binding: {limit, joint, tau}}``; ``T_min`` is inf when quasi-static torques alone
-    exceed the torque limits somewhere on the path.
+    exceed the torque limits somewhere on the path. ``engine``: the form of the bounds' pass
+    (:func:`planners.backends.quintic_bounds.duration_peaks`); both give the same T.
     """
     lim = problem.limits
     tau = np.linspace(0.0, 1.0, DENSE)
-    _, s1, s2, s3 = (a[:, None, None] for a in quintic_s(tau))
+    s, s1, s2, s3 = quintic_s(tau)
     jerk_on = bool(np.isfinite(lim.jerk).any())
-    pd = path_derivatives(problem, path, quintic_s(tau)[0], third=jerk_on)
+    pd = path_derivatives(problem, path, s, third=jerk_on)
     support = problem.stance.support
 
     def joint(leg: int, j: int) -> str:  # full joint name
@@ -216,27 +206,13 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
             "null_move": False,
         }
 
-    V = pd.d1 * s1  # q̇ · T
-    series: dict[str, np.ndarray] = {
-        "velocity": np.abs(V) / lim.velocity,  # T ≥ this
-        "acceleration": np.sqrt(np.abs(pd.d2 * s1**2 + pd.d1 * s2) / lim.acceleration),
-    }
-    if jerk_on:
-        d3 = pd.d3 if pd.d3 is not None else np.zeros_like(pd.d2)  # asked for above
-        Jk = d3 * s1**3 + 3.0 * pd.d2 * s1 * s2 + pd.d1 * s3
-        series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
-    tau0 = pd.tau
-    tau2 = pd.torques(s1[:, 0, 0], s2[:, 0, 0]) - tau0  # the dynamic part at T = 1
-    if np.isfinite(lim.torque).any():
-        series["torque"] = _torque_bound(tau0, tau2, lim.torque, np.zeros_like(V))
-    if np.isfinite(lim.omega_no_load).any():
-        c = lim.tau_stall * np.abs(V) / lim.omega_no_load
-        series["torque_speed"] = _torque_bound(tau0, tau2, lim.tau_stall, c)
+    d3 = (pd.d3 if pd.d3 is not None else np.zeros_like(pd.d2)) if jerk_on else None
+    tau2 = pd.torques(s1, s2) - pd.tau  # the dynamic part at T = 1
+    peaks = duration_peaks(pd.d1, pd.d2, d3, pd.tau, tau2, (s1, s2, s3), lim, engine)
     bounds: dict[str, Any] = {}
     T_best = problem.options.min_duration
     binding: dict[str, Any] = {"limit": "min_duration", "joint": None, "tau": None}
-    for name, val in series.items():
-        T_name, (k, leg, j) = _refined_peak(val)
+    for name, (T_name, (k, leg, j)) in peaks.items():
         bounds[name] = T_name
         if T_name > T_best:
             T_best = T_name
@@ -248,23 +224,6 @@ def minimum_duration(problem: PlanningProblem, path: PosturePath) -> dict[str, A
         hold = max(problem.options.dt, problem.options.min_duration)  # any T would do
         return {**bounds, "T_min": hold, "binding": binding, "null_move": True}
     return {**bounds, "T_min": T_best * (1.0 + SAFETY), "binding": binding, "null_move": False}
-
-
-def _first_root(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Smallest w > 0 with a w² + b w + c = 0 for c < 0, b ≥ 0 (inf when the quadratic stays
-    negative); the cancellation-free form −2c / (b + √(b² − 4ac))."""
-    disc = b * b - 4.0 * a * c
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        w = -2.0 * c / (b + np.sqrt(np.maximum(disc, 0.0)))
-    return np.where((disc >= 0) & (b + np.sqrt(np.maximum(disc, 0.0)) > 0), w, np.inf)
-
-
-def _torque_bound(tau0: np.ndarray, tau2: np.ndarray, cap: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """T ≥ this per sample so that |τ0 + τ2 w²| + c w ≤ cap for every w = 1/T below it
-    (module docstring); ``(k, m, 3)`` arrays, ``cap (3,)``."""
-    w = np.minimum(_first_root(tau2, c, tau0 - cap), _first_root(-tau2, c, -tau0 - cap))
-    with np.errstate(divide="ignore"):
-        return np.where(np.isfinite(w), 1.0 / w, 0.0)
 
 
 def rate_checks_pass(problem: PlanningProblem, traj: Trajectory) -> bool:

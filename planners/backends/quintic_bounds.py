@@ -1,0 +1,162 @@
+"""The quintic's closed-form duration bounds from one dense pass over τ (the module docstring of
+:mod:`planners.backends.quintic` derives them): per limit and joint the smallest T over the
+samples, each peak refined between grid points, and the joint and instant that hold it.
+
+Two forms (:mod:`planners.engines`): ``"compiled"`` (the default,
+:mod:`planners.backends.quintic_kernel`) and ``"numpy"``; tests require the same bounds, joints
+and instants from both. Inputs with a NaN or an infinity (a path out of reach) take the numpy
+form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import engines
+from ..limits import Limits
+
+# the bounds in the order they are reported; the last three only with a finite limit
+SERIES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
+
+Peak = tuple[float, tuple[int, int, int]]  # T bound (s); (sample, leg, joint) that holds it
+
+
+def duration_peaks(
+    d1: np.ndarray,
+    d2: np.ndarray,
+    d3: np.ndarray | None,
+    tau0: np.ndarray,
+    tau2: np.ndarray,
+    s: tuple[np.ndarray, np.ndarray, np.ndarray],
+    lim: Limits,
+    engine: str = "compiled",
+) -> dict[str, Peak]:
+    """T bounds by limit class (:data:`SERIES` order; ``jerk`` with ``d3``, ``torque`` and
+    ``torque_speed`` with a finite limit) from the path derivatives Q', Q'', Q''' and the
+    torques at rest ``tau0`` and their dynamic part at T = 1 ``tau2`` (all ``(k, m, 3)``), and
+    the time law's derivatives ``s = (s', s'', s''') (k,)``."""
+    on = {
+        "velocity": True,
+        "acceleration": True,
+        "jerk": d3 is not None,
+        "torque": bool(np.isfinite(lim.torque).any()),
+        "torque_speed": bool(np.isfinite(lim.omega_no_load).any()),
+    }
+    if engines.compiled(engine) and _kernel_applies(d1, d2, d3, tau0, tau2, lim, on):
+        return _compiled(d1, d2, d3, tau0, tau2, s, lim, on)
+    s1, s2, s3 = (a[:, None, None] for a in s)
+    V = d1 * s1  # q̇ · T
+    series: dict[str, np.ndarray] = {
+        "velocity": np.abs(V) / lim.velocity,  # T ≥ this
+        "acceleration": np.sqrt(np.abs(d2 * s1**2 + d1 * s2) / lim.acceleration),
+    }
+    if d3 is not None:
+        Jk = d3 * s1**3 + 3.0 * d2 * s1 * s2 + d1 * s3
+        series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
+    if on["torque"]:
+        series["torque"] = _torque_bound(tau0, tau2, lim.torque, np.zeros_like(V))
+    if on["torque_speed"]:
+        c = lim.tau_stall * np.abs(V) / lim.omega_no_load
+        series["torque_speed"] = _torque_bound(tau0, tau2, lim.tau_stall, c)
+    return {name: _refined_peak(val) for name, val in series.items()}
+
+
+def _kernel_applies(
+    d1: np.ndarray,
+    d2: np.ndarray,
+    d3: np.ndarray | None,
+    tau0: np.ndarray,
+    tau2: np.ndarray,
+    lim: Limits,
+    on: dict[str, bool],
+) -> bool:
+    """Finite inputs, positive limits (velocity and acceleration may be infinite: their bound
+    is then 0) and finite ones for the jerk and torque bounds that are on: the cases where
+    both forms meet no NaN."""
+    arrays = [d1, d2, tau0, tau2] + ([d3] if d3 is not None else [])
+    if not all(np.isfinite(a).all() for a in arrays):
+        return False
+    rows = {"velocity": [lim.velocity], "acceleration": [lim.acceleration], "jerk": [lim.jerk]}
+    rows |= {"torque": [lim.torque], "torque_speed": [lim.tau_stall, lim.omega_no_load]}
+    for name, limit_rows in rows.items():
+        for row in limit_rows if on[name] else []:
+            finite = name in ("velocity", "acceleration") or np.isfinite(row).all()
+            if not (finite and np.all(row > 0)):
+                return False
+    return True
+
+
+def _compiled(
+    d1: np.ndarray,
+    d2: np.ndarray,
+    d3: np.ndarray | None,
+    tau0: np.ndarray,
+    tau2: np.ndarray,
+    s: tuple[np.ndarray, np.ndarray, np.ndarray],
+    lim: Limits,
+    on: dict[str, bool],
+) -> dict[str, Peak]:
+    from .quintic_kernel import peaks
+
+    rows = np.stack([lim.velocity, lim.acceleration, lim.jerk, lim.torque, lim.tau_stall])
+    rows = np.vstack([rows, lim.omega_no_load])
+    args = [d1, d2, d1 if d3 is None else d3, tau0, tau2, np.stack(s), rows]
+    d1_, d2_, d3_, t0, t2, s_rows, lim_rows = (np.require(a, float, ("C", "W")) for a in args)
+    flags = np.array([on[name] for name in SERIES], dtype=np.bool_)
+    T, at = np.empty(len(SERIES)), np.empty((len(SERIES), 3), dtype=np.int64)
+    peaks(d1_, d2_, d3_, t0, t2, s_rows, lim_rows, flags, T, at)
+    return {
+        name: (float(T[i]), (int(at[i, 0]), int(at[i, 1]), int(at[i, 2])))
+        for i, name in enumerate(SERIES)
+        if on[name]
+    }
+
+
+def _refined_peak(val: np.ndarray) -> Peak:
+    """Maximum over τ of every series ``val (k, ...)``, refined by a parabola through each
+    series' sampled peak and its neighbours (error O(h³)); returns (peak, index of the sample
+    and series that holds it)."""
+    k = np.argmax(val, axis=0)
+    km, kp = np.maximum(k - 1, 0), np.minimum(k + 1, len(val) - 1)
+    f0 = np.take_along_axis(val, k[None], 0)[0]
+    fm = np.take_along_axis(val, km[None], 0)[0]
+    fp = np.take_along_axis(val, kp[None], 0)[0]
+    curv = 2.0 * f0 - fm - fp
+    interior = (k > 0) & (k < len(val) - 1) & (curv > 0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        peak = np.where(interior, f0 + (fp - fm) ** 2 / (8.0 * curv), f0)
+    peak = np.where(np.isfinite(peak), peak, f0)  # a limit ~ 0: the raw peak (inf) stands
+    where = np.unravel_index(int(np.argmax(peak)), peak.shape)
+    leg, joint = (int(i) for i in where)
+    return float(peak[where]), (int(k[where]), leg, joint)
+
+
+def _first_root(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Smallest w > 0 with a w² + b w + c = 0 for c < 0, b ≥ 0 (inf when the quadratic stays
+    negative); the cancellation-free form −2c / (b + √(b² − 4ac))."""
+    disc = b * b - 4.0 * a * c
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        w = -2.0 * c / (b + np.sqrt(np.maximum(disc, 0.0)))
+    return np.where((disc >= 0) & (b + np.sqrt(np.maximum(disc, 0.0)) > 0), w, np.inf)
+
+
+def _torque_bound(tau0: np.ndarray, tau2: np.ndarray, cap: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """T ≥ this per sample so that |τ0 + τ2 w²| + c w ≤ cap for every w = 1/T below it
+    (the quintic module's docstring); ``(k, m, 3)`` arrays, ``cap (3,)``."""
+    w = np.minimum(_first_root(tau2, c, tau0 - cap), _first_root(-tau2, c, -tau0 - cap))
+    with np.errstate(divide="ignore"):
+        return np.where(np.isfinite(w), 1.0 / w, 0.0)
+
+
+def warm_up() -> None:
+    """Load the compiled bounds' pass (from numba's on-disk cache, or compiled into it the first
+    time) so that no request pays for it: the quintic back-end's warm-up runs this."""
+    k = 3
+    ones = np.ones((k, 1, 3))
+    s = (np.ones(k), np.ones(k), np.ones(k))
+    lim = Limits(
+        q_min=-np.ones((6, 3)), q_max=np.ones((6, 3)), velocity=np.ones(3),
+        acceleration=np.ones(3), jerk=np.ones(3), torque=np.ones(3), tau_stall=np.ones(3),
+        omega_no_load=np.ones(3),
+    )  # fmt: skip
+    duration_peaks(ones, ones, ones, 0.1 * ones, ones, s, lim)
