@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from planners import Stance, get_preset
 from planners.backends.kit import straight_path
 from planners.backends.quintic import DENSE, minimum_duration
-from planners.backends.quintic_bounds import _kernel_applies, duration_peaks
+from planners.backends.quintic_bounds import PathSeries, _kernel_applies, duration_peaks
 from planners.errors import FieldError
 from planners.limits import Limits
 from planners.paths import quintic_s
@@ -58,8 +58,8 @@ def test_both_forms_give_the_same_bounds_on_random_series(seed: int, k: int, m: 
     if seed % 5 == 0:  # ties over the samples and the joints: the first maximum wins in both
         d1[:], s = 1.0, (np.ones(k), s[1], s[2])
     lim = _limits()
-    fast = duration_peaks(d1, d2, d3, tau0, tau2, s, lim)
-    ref = duration_peaks(d1, d2, d3, tau0, tau2, s, lim, engine="numpy")
+    p = PathSeries(d1, d2, d3, tau0, tau2, s)
+    fast, ref = duration_peaks(p, lim), duration_peaks(p, lim, engine="numpy")
     assert set(fast) == {"velocity", "acceleration", "jerk", "torque", "torque_speed"}
     _same(fast, ref)
 
@@ -98,18 +98,16 @@ def test_the_numpy_form_runs_where_the_kernel_does_not_apply() -> None:
     s = (np.ones(k), np.ones(k), np.ones(k))
     on = dict.fromkeys(("velocity", "acceleration", "torque", "torque_speed"), True)
     on["jerk"] = False
-    assert _kernel_applies(d1, d2, None, tau0, tau2, _limits(), on)
+    p = PathSeries(d1, d2, None, tau0, tau2, s)
+    assert _kernel_applies(p, _limits(), on)
     d1_nan = d1.copy()
     d1_nan[3, 1, 2] = np.nan
-    assert not _kernel_applies(d1_nan, d2, None, tau0, tau2, _limits(), on)
+    assert not _kernel_applies(replace(p, d1=d1_nan), _limits(), on)
     partial = _limits(torque=np.array([1.2, np.inf, 1.1]))
-    assert not _kernel_applies(d1, d2, None, tau0, tau2, partial, on)
-    _same(
-        duration_peaks(d1, d2, None, tau0, tau2, s, partial),
-        duration_peaks(d1, d2, None, tau0, tau2, s, partial, engine="numpy"),
-    )
+    assert not _kernel_applies(p, partial, on)
+    _same(duration_peaks(p, partial), duration_peaks(p, partial, engine="numpy"))
     with pytest.raises(FieldError, match="engine"):
-        duration_peaks(d1, d2, None, tau0, tau2, s, _limits(), engine="numba")
+        duration_peaks(p, _limits(), engine="numba")
 
 
 def test_the_dense_grid_is_the_quintic_one() -> None:

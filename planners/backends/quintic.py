@@ -53,7 +53,7 @@ from .kit import (
     start_euler_rates,
     straight_path,
 )
-from .quintic_bounds import duration_peaks
+from .quintic_bounds import PathSeries, duration_peaks
 from .violation import check_straight_path, violation_message
 
 DENSE = 401  # τ samples of the dense pass (peak refinement error ≤ 5e-8 relative, see tests)
@@ -208,7 +208,8 @@ def minimum_duration(
 
     d3 = (pd.d3 if pd.d3 is not None else np.zeros_like(pd.d2)) if jerk_on else None
     tau2 = pd.torques(s1, s2) - pd.tau  # the dynamic part at T = 1
-    peaks = duration_peaks(pd.d1, pd.d2, d3, pd.tau, tau2, (s1, s2, s3), lim, engine)
+    series = PathSeries(pd.d1, pd.d2, d3, pd.tau, tau2, (s1, s2, s3))
+    peaks = duration_peaks(series, lim, engine)
     bounds: dict[str, Any] = {}
     T_best = problem.options.min_duration
     binding: dict[str, Any] = {"limit": "min_duration", "joint": None, "tau": None}

@@ -10,6 +10,8 @@ form.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import engines
@@ -21,60 +23,58 @@ SERIES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
 Peak = tuple[float, tuple[int, int, int]]  # T bound (s); (sample, leg, joint) that holds it
 
 
-def duration_peaks(
-    d1: np.ndarray,
-    d2: np.ndarray,
-    d3: np.ndarray | None,
-    tau0: np.ndarray,
-    tau2: np.ndarray,
-    s: tuple[np.ndarray, np.ndarray, np.ndarray],
-    lim: Limits,
-    engine: str = "compiled",
-) -> dict[str, Peak]:
-    """T bounds by limit class (:data:`SERIES` order; ``jerk`` with ``d3``, ``torque`` and
-    ``torque_speed`` with a finite limit) from the path derivatives Q', Q'', Q''' and the
-    torques at rest ``tau0`` and their dynamic part at T = 1 ``tau2`` (all ``(k, m, 3)``), and
-    the time law's derivatives ``s = (s', s'', s''') (k,)``."""
+@dataclass(frozen=True)
+class PathSeries:
+    """What the bounds read along the path, at ``k`` samples of τ: the path derivatives Q′,
+    Q″, Q‴ (``d3`` None without a jerk limit), the torques at rest ``tau0`` and their dynamic
+    part at T = 1 ``tau2`` (all ``(k, m, 3)``; N·m for the torques), and the time law's
+    derivatives ``s = (s′, s″, s‴)``, each ``(k,)``."""
+
+    d1: np.ndarray
+    d2: np.ndarray
+    d3: np.ndarray | None
+    tau0: np.ndarray
+    tau2: np.ndarray
+    s: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+    def arrays(self) -> list[np.ndarray]:
+        return [self.d1, self.d2, self.tau0, self.tau2] + ([self.d3] if self.d3 is not None else [])
+
+
+def duration_peaks(p: PathSeries, lim: Limits, engine: str = "compiled") -> dict[str, Peak]:
+    """T bounds by limit class (:data:`SERIES` order; ``jerk`` with ``p.d3``, ``torque`` and
+    ``torque_speed`` with a finite limit)."""
     on = {
         "velocity": True,
         "acceleration": True,
-        "jerk": d3 is not None,
+        "jerk": p.d3 is not None,
         "torque": bool(np.isfinite(lim.torque).any()),
         "torque_speed": bool(np.isfinite(lim.omega_no_load).any()),
     }
-    if engines.compiled(engine) and _kernel_applies(d1, d2, d3, tau0, tau2, lim, on):
-        return _compiled(d1, d2, d3, tau0, tau2, s, lim, on)
-    s1, s2, s3 = (a[:, None, None] for a in s)
-    V = d1 * s1  # q̇ · T
+    if engines.compiled(engine) and _kernel_applies(p, lim, on):
+        return _compiled(p, lim, on)
+    s1, s2, s3 = (a[:, None, None] for a in p.s)
+    V = p.d1 * s1  # q̇ · T
     series: dict[str, np.ndarray] = {
         "velocity": np.abs(V) / lim.velocity,  # T ≥ this
-        "acceleration": np.sqrt(np.abs(d2 * s1**2 + d1 * s2) / lim.acceleration),
+        "acceleration": np.sqrt(np.abs(p.d2 * s1**2 + p.d1 * s2) / lim.acceleration),
     }
-    if d3 is not None:
-        Jk = d3 * s1**3 + 3.0 * d2 * s1 * s2 + d1 * s3
+    if p.d3 is not None:
+        Jk = p.d3 * s1**3 + 3.0 * p.d2 * s1 * s2 + p.d1 * s3
         series["jerk"] = np.cbrt(np.abs(Jk) / lim.jerk)
     if on["torque"]:
-        series["torque"] = _torque_bound(tau0, tau2, lim.torque, np.zeros_like(V))
+        series["torque"] = _torque_bound(p.tau0, p.tau2, lim.torque, np.zeros_like(V))
     if on["torque_speed"]:
         c = lim.tau_stall * np.abs(V) / lim.omega_no_load
-        series["torque_speed"] = _torque_bound(tau0, tau2, lim.tau_stall, c)
+        series["torque_speed"] = _torque_bound(p.tau0, p.tau2, lim.tau_stall, c)
     return {name: _refined_peak(val) for name, val in series.items()}
 
 
-def _kernel_applies(
-    d1: np.ndarray,
-    d2: np.ndarray,
-    d3: np.ndarray | None,
-    tau0: np.ndarray,
-    tau2: np.ndarray,
-    lim: Limits,
-    on: dict[str, bool],
-) -> bool:
+def _kernel_applies(p: PathSeries, lim: Limits, on: dict[str, bool]) -> bool:
     """Finite inputs, positive limits (velocity and acceleration may be infinite: their bound
     is then 0) and finite ones for the jerk and torque bounds that are on: the cases where
     both forms meet no NaN."""
-    arrays = [d1, d2, tau0, tau2] + ([d3] if d3 is not None else [])
-    if not all(np.isfinite(a).all() for a in arrays):
+    if not all(np.isfinite(a).all() for a in p.arrays()):
         return False
     rows = {"velocity": [lim.velocity], "acceleration": [lim.acceleration], "jerk": [lim.jerk]}
     rows |= {"torque": [lim.torque], "torque_speed": [lim.tau_stall, lim.omega_no_load]}
@@ -86,21 +86,13 @@ def _kernel_applies(
     return True
 
 
-def _compiled(
-    d1: np.ndarray,
-    d2: np.ndarray,
-    d3: np.ndarray | None,
-    tau0: np.ndarray,
-    tau2: np.ndarray,
-    s: tuple[np.ndarray, np.ndarray, np.ndarray],
-    lim: Limits,
-    on: dict[str, bool],
-) -> dict[str, Peak]:
+def _compiled(p: PathSeries, lim: Limits, on: dict[str, bool]) -> dict[str, Peak]:
     from .quintic_kernel import peaks
 
     rows = np.stack([lim.velocity, lim.acceleration, lim.jerk, lim.torque, lim.tau_stall])
     rows = np.vstack([rows, lim.omega_no_load])
-    args = [d1, d2, d1 if d3 is None else d3, tau0, tau2, np.stack(s), rows]
+    d3 = p.d1 if p.d3 is None else p.d3  # read only when the jerk bound is on
+    args = [p.d1, p.d2, d3, p.tau0, p.tau2, np.stack(p.s), rows]
     d1_, d2_, d3_, t0, t2, s_rows, lim_rows = (np.require(a, float, ("C", "W")) for a in args)
     flags = np.array([on[name] for name in SERIES], dtype=np.bool_)
     T, at = np.empty(len(SERIES)), np.empty((len(SERIES), 3), dtype=np.int64)
@@ -159,4 +151,4 @@ def warm_up() -> None:
         acceleration=np.ones(3), jerk=np.ones(3), torque=np.ones(3), tau_stall=np.ones(3),
         omega_no_load=np.ones(3),
     )  # fmt: skip
-    duration_peaks(ones, ones, ones, 0.1 * ones, ones, s, lim)
+    duration_peaks(PathSeries(ones, ones, ones, 0.1 * ones, ones, s), lim)
