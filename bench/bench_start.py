@@ -6,7 +6,8 @@ to ``/healthz`` answering, to the first quintic plan answered (sent as soon as t
 accepts), and then the latency and status of the first request of each ``optimal`` objective
 (default budget). The first row ("after install") starts with an empty numba cache
 (``NUMBA_CACHE_DIR`` a new directory), as the first start after an install does: its
-forkserver compiles the kernels before the service is ready; the others reuse that cache.
+forkserver compiles the kernels before the service is ready; the others reuse that cache. The
+smoke mode runs one start on numba's cache where it is.
 Target (issue #22): first plan under 3 s; issue #20: every first ``optimal`` request ``ok``
 within the default budget.
 """
@@ -39,13 +40,16 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
-def one_start(numba_cache: str) -> dict[str, float | str]:
+def one_start(numba_cache: str | None) -> dict[str, float | str]:
+    """One fresh ``hexapose serve``, with numba's cache in ``numba_cache`` (None: where it is)."""
     port = _port()
     url = f"http://127.0.0.1:{port}"
     t0 = time.monotonic()
+    env = {**os.environ, "HEXAPOSE_PORT": str(port)}
+    if numba_cache is not None:
+        env["NUMBA_CACHE_DIR"] = numba_cache
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app", "serve", "--log-level", "warning"],
-        env={**os.environ, "HEXAPOSE_PORT": str(port), "NUMBA_CACHE_DIR": numba_cache},
+        [sys.executable, "-m", "app", "serve", "--log-level", "warning"], env=env
     )
     row: dict[str, float | str] = {}
     try:
@@ -75,9 +79,12 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--starts", type=int, default=3)
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as cache:
-        rows = [{"start": "after install", **one_start(cache)}]
-        rows += [{"start": k + 1, **one_start(cache)} for k in range(_common.sized(args.starts, 1))]
+    if _common.SMOKE:  # one start on the cache as it is: the compile is the figures' business
+        rows: list[dict[str, object]] = [{"start": 1, **one_start(None)}]
+    else:
+        with tempfile.TemporaryDirectory() as cache:
+            rows = [{"start": "after install", **one_start(cache)}]
+            rows += [{"start": k + 1, **one_start(cache)} for k in range(args.starts)]
     _common.report("start", rows)
     print("targets: first plan < 3 s (issue #22); every first optimal request ok (issue #20)")
 
