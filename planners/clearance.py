@@ -157,6 +157,17 @@ class BodyClearance:
     ) -> None:
         self.hip_x, self.hip_y = np.asarray(hip_xy[:, 0]), np.asarray(hip_xy[:, 1])
         self.edges, self.radius = edges, radius
+        self.edge_rows = np.array(edges, dtype=float).reshape(-1, 3)  # (e, 3) for the kernels
+        # each hip's distance to each edge line, (m, e)
+        self.hip_edge = (
+            np.array(hip_distances(self.hip_x, self.hip_y, edges)).reshape(-1, len(self.hip_x)).T
+        )
+
+    def point_test_applies(self, l1: float) -> bool:
+        """The compiled kernels' case (:func:`clearance_fails` by its point test alone): every
+        hip on or inside every edge line, and a link radius and coxa length ``l1`` of at least
+        the touch tolerance."""
+        return bool(np.all(self.hip_edge >= 0.0)) and self.radius >= _TOUCH and l1 >= _TOUCH
 
     def fails(self, p: np.ndarray, c2: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         """``p (..., m, 3)`` hip-frame feet and cos θ2 ``(..., m)`` → ``(..., m)`` bool."""

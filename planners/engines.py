@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import numpy as np
+
 from .errors import FieldError
 
 ENGINES = ("compiled", "numpy")
@@ -14,3 +18,10 @@ def compiled(engine: str) -> bool:
     if engine not in ENGINES:
         raise FieldError(("engine",), f"must be one of {ENGINES}, not {engine!r}")
     return engine == "compiled"
+
+
+def kernel_arrays(*arrays: Any, dtype: Any = float) -> list[np.ndarray]:
+    """Each array as a writable C-contiguous ``dtype`` array (a copy only where needed), as the
+    compiled kernels take them: numba compiles one signature per layout, read-only flag
+    included."""
+    return [np.require(a, dtype, ("C", "W")) for a in arrays]

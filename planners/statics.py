@@ -153,13 +153,10 @@ def support_torques(
         return joint_torques(np.concatenate([J] * c), R_k, forces)
     from .joint_pass import support_torques as kernel
 
-    feet = np.require(feet_world, float, ("C", "W"))
-    K = _distribution(feet)[1]
+    feet = np.asarray(feet_world, dtype=float)
     args = [position, R, acceleration, omega, omega_dot, J, robot.com, robot.inertia_body]
-    args += [np.array([robot.mass, GRAVITY]), feet, np.linalg.inv(K)]
-    P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv = (
-        np.require(a, float, ("C", "W")) for a in args
-    )
+    args += [np.array([robot.mass, GRAVITY]), feet, np.linalg.inv(_distribution(feet)[1])]
+    P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv = engines.kernel_arrays(*args)
     tau = np.empty((k, len(feet), 3))
     fz = np.empty((k, len(feet))) if normal_forces is None else normal_forces
     kernel(P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv, tau, fz)

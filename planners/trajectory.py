@@ -172,11 +172,9 @@ def _joints_compiled(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Join
 
     idx = stance.leg_index
     n, m = len(motion[0]), len(idx)
-    # writable C arrays only: numba compiles once per signature, read-only flag included
-    P, V, A, R, W, WD = (np.require(a, float, ("C", "W")) for a in motion)
-    feet, hip, eta, L = (
-        np.require(a, float, ("C", "W"))
-        for a in (stance.feet_world, robot.hip_body[idx], robot.eta[idx], robot.link_lengths)
+    P, V, A, R, W, WD = engines.kernel_arrays(*motion)
+    feet, hip, eta, L = engines.kernel_arrays(
+        stance.feet_world, robot.hip_body[idx], robot.eta[idx], robot.link_lengths
     )
     q, qd, qdd = np.empty((n, m, 3)), np.empty((n, m, 3)), np.empty((n, m, 3))
     J, reason = np.empty((n, m, 3, 3)), np.empty((n, m), dtype=np.int8)

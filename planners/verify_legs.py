@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import engines
-from .clearance import _TOUCH, hip_distances
-from .geometry import edge_lines
+from .clearance import BodyClearance
+from .engines import kernel_arrays
 from .kinematics import fk_from_trig, ik, jacobian_from_trig, leg_trig, normalised_manipulability
 from .pose import feet_hip_from_pose, rotate
 from .robot import Robot
@@ -72,16 +72,13 @@ def leg_quantities(
         )  # fmt: skip
     else:
         fz, tau = traj.foot_forces[..., 2], joint_torques(J, traj.R, traj.foot_forces)
-    reason = _pose_reach_compiled(robot, stance, traj) if compiled else None
-    if reason is None:  # the numpy form, or a body the kernel's point test does not cover
+    clear = robot.clearance(idx)
+    if compiled and clear.point_test_applies(float(L[0])):
+        reason = _pose_reach_compiled(robot, stance, traj, clear)
+    else:  # the numpy form, or a body the kernel's point test does not cover
         feet_hip = feet_hip_from_pose(traj.position, traj.R, stance.feet_world, hip)
-        reason = ik(feet_hip, L, eta, clearance=robot.clearance(idx)).reason
+        reason = ik(feet_hip, L, eta, clearance=clear).reason
     return LegQuantities(reason, tau, float(np.nanmin(fz)), drift, w, com)
-
-
-def _arrays(*arrays: np.ndarray) -> list[np.ndarray]:
-    # writable C arrays only: numba compiles once per signature, read-only flag included
-    return [np.require(a, float, ("C", "W")) for a in arrays]
 
 
 def _q_legs_compiled(
@@ -92,7 +89,7 @@ def _q_legs_compiled(
     idx = stance.leg_index
     n, m = traj.q.shape[:2]
     J, drift, w = np.empty((n, m, 3, 3)), np.empty((n, m)), np.empty((n, m))
-    q, P, R, feet, hip, eta, L = _arrays(
+    q, P, R, feet, hip, eta, L = kernel_arrays(
         traj.q, traj.position, traj.R, stance.feet_world, robot.hip_body[idx], robot.eta[idx],
         robot.link_lengths,
     )  # fmt: skip
@@ -100,26 +97,20 @@ def _q_legs_compiled(
     return J, drift, w
 
 
-def _pose_reach_compiled(robot: Robot, stance: Stance, traj: Trajectory) -> np.ndarray | None:
-    """The pose's IK reasons by the kernel; None where its clearance point test does not apply
-    (a hip outside an edge line of the outline, a link radius or coxa below the touch
-    tolerance: :func:`planners.clearance.clearance_fails` then decides by intervals)."""
+def _pose_reach_compiled(
+    robot: Robot, stance: Stance, traj: Trajectory, clear: BodyClearance
+) -> np.ndarray:
+    """The pose's IK reasons by the kernel, for a body whose clearance its point test decides
+    (:meth:`~planners.clearance.BodyClearance.point_test_applies`)."""
     from .verify_kernel import pose_reach
 
     idx = stance.leg_index
-    edges = edge_lines(robot.outline_hull)
-    hip = robot.hip_body[idx]
-    a_hip = np.array(hip_distances(hip[:, 0], hip[:, 1], edges)).reshape(-1, len(idx)).T
-    if not (np.all(a_hip >= 0.0) and robot.link_radius >= _TOUCH):
-        return None
-    if not robot.link_lengths[0] >= _TOUCH:
-        return None
     reason = np.empty(traj.q.shape[:2], dtype=np.int8)
-    P, R, feet, hip, eta, L, edge_rows, a_hip = _arrays(
-        traj.position, traj.R, stance.feet_world, hip, robot.eta[idx], robot.link_lengths,
-        np.array(edges, dtype=float).reshape(-1, 3), a_hip,
+    P, R, feet, hip, eta, L, edge_rows, hip_edge = kernel_arrays(
+        traj.position, traj.R, stance.feet_world, robot.hip_body[idx], robot.eta[idx],
+        robot.link_lengths, clear.edge_rows, clear.hip_edge,
     )  # fmt: skip
-    pose_reach(P, R, feet, hip, eta, L, edge_rows, a_hip, float(robot.link_radius), reason)
+    pose_reach(P, R, feet, hip, eta, L, edge_rows, hip_edge, float(clear.radius), reason)
     return reason
 
 

@@ -194,3 +194,24 @@ def test_map_keeps_all_the_volume_the_joint_limits_allow(name, height) -> None:
     allowed = sol.reachable.all(axis=1) & inside & sing & stable
     assert allowed.sum() > 100
     np.testing.assert_array_equal(ws.mask.ravel(), allowed)
+
+
+def test_the_point_test_applies_only_with_every_hip_inside_and_a_radius() -> None:
+    """BodyClearance's edge rows and hip distances are the kernels' inputs; the point test
+    (compiled workspace grid and verifier) applies with every hip on or inside every edge line
+    and a radius and coxa of at least the touch tolerance, and not with a hip moved out."""
+    from planners.clearance import BodyClearance
+
+    robot = get_preset("phantomx")
+    clear = robot.clearance(range(6))
+    edges = edge_lines(robot.outline_hull)
+    assert clear.edge_rows.shape == (len(edges), 3) and clear.hip_edge.shape == (6, len(edges))
+    nx, ny, c = edges[1]
+    np.testing.assert_allclose(
+        clear.hip_edge[:, 1], nx * robot.hip_body[:, 0] + ny * robot.hip_body[:, 1] + c
+    )
+    l1 = float(robot.link_lengths[0])
+    assert clear.point_test_applies(l1)
+    out = BodyClearance(robot.hip_body[:, :2] * 1.5, edges, robot.link_radius)
+    assert (out.hip_edge < 0).any() and not out.point_test_applies(l1)
+    assert not BodyClearance(robot.hip_body[:, :2], edges, 0.0).point_test_applies(l1)

@@ -22,7 +22,7 @@ from planners.rotations import euler_to_matrix
 from planners.statics import support_forces
 from planners.trajectory import Trajectory, map_body_motion
 from planners.verify import verify
-from planners.verify_legs import _pose_reach_compiled, leg_quantities
+from planners.verify_legs import leg_quantities
 
 PHX, MK4 = get_preset("phantomx"), get_preset("pxmark4")
 _COM = PHX.model_copy(update={"com_body": (0.02, 0.03, -0.01)})
@@ -154,9 +154,11 @@ def test_the_numpy_form_runs_where_the_point_test_does_not_apply() -> None:
     the numpy reasons are used; an unknown engine is named."""
     robot, stance = CASES["six"]
     traj = _trajectory(robot, stance, 2, 100, 0.05, 0.0)
-    assert _pose_reach_compiled(robot, stance, traj) is not None
+    l1 = float(robot.link_lengths[0])
+    assert robot.clearance(stance.leg_index).point_test_applies(l1)
     thin = robot.model_copy(update={"link_radius": 0.0})
-    assert _pose_reach_compiled(thin, stance, traj) is None
+    assert not thin.clearance(stance.leg_index).point_test_applies(l1)
+    assert not robot.clearance(stance.leg_index).point_test_applies(0.0)  # no coxa
     _same_quantities(thin, stance, traj)
     with pytest.raises(FieldError, match="engine"):
         leg_quantities(robot, stance, traj, engine="numba")

@@ -93,7 +93,7 @@ def _compiled(p: PathSeries, lim: Limits, on: dict[str, bool]) -> dict[str, Peak
     rows = np.vstack([rows, lim.omega_no_load])
     d3 = p.d1 if p.d3 is None else p.d3  # read only when the jerk bound is on
     args = [p.d1, p.d2, d3, p.tau0, p.tau2, np.stack(p.s), rows]
-    d1_, d2_, d3_, t0, t2, s_rows, lim_rows = (np.require(a, float, ("C", "W")) for a in args)
+    d1_, d2_, d3_, t0, t2, s_rows, lim_rows = engines.kernel_arrays(*args)
     flags = np.array([on[name] for name in SERIES], dtype=np.bool_)
     T, at = np.empty(len(SERIES)), np.empty((len(SERIES), 3), dtype=np.int64)
     peaks(d1_, d2_, d3_, t0, t2, s_rows, lim_rows, flags, T, at)

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import engines
-from ..clearance import _TOUCH, clearance_fails, hip_distances, leg_extent
+from ..clearance import clearance_fails, leg_extent
+from ..engines import kernel_arrays
 from ..geometry import edge_lines, inside_distance, signed_margin
 from ..limits import Limits
 from ..robot import LEG_NAMES, Robot
@@ -113,10 +114,6 @@ class PoseChecker:
         self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
         self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
-        self._outline = np.array(self.clear.edges, dtype=float).reshape(-1, 3)
-        # each hip's distance to each edge line of the outline, (m, e)
-        cl = self.clear
-        self.a_hip = np.stack(hip_distances(cl.hip_x, cl.hip_y, cl.edges), axis=-1)
         self._legs = self._leg_rows()
 
     def _leg_rows(self) -> np.ndarray:
@@ -144,10 +141,9 @@ class PoseChecker:
 
     @property
     def compiled_applies(self) -> bool:
-        """The compiled kernel's case: every hip on or inside every edge line of the outline,
-        and a link radius of at least the touch tolerance (the point test of
-        :func:`planners.clearance.clearance_fails`)."""
-        return bool(np.all(self.a_hip >= 0.0)) and self.clear.radius >= _TOUCH
+        """The compiled kernel's case: the body clearance decided by its point test alone
+        (:meth:`planners.clearance.BodyClearance.point_test_applies`)."""
+        return self.clear.point_test_applies(self.l1)
 
     def codes(self, p: np.ndarray, R: np.ndarray, deadline: float | None = None) -> np.ndarray:
         """Failure bitmasks for poses ``p (N, 3)``, ``R (N, 3, 3)`` → ``(N,)`` uint64. Past
@@ -169,12 +165,11 @@ class PoseChecker:
         in_kernel = self.limits.min_stability_margin > 0 and self.edges is not None
         hull = np.array(self.edges if in_kernel else [], dtype=float).reshape(-1, 3)
         out = np.empty(len(p), dtype=CODE_DTYPE)
-        # writable C arrays only: numba compiles once per signature, read-only flag included
-        p, R, legs, com, outline, a_hip = (
-            np.require(a, float, ("C", "W"))
-            for a in (p, R, self._legs, self.robot.com, self._outline, self.a_hip)
+        cl = self.clear
+        p, R, legs, com, outline, a_hip = kernel_arrays(
+            p, R, self._legs, self.robot.com, cl.edge_rows, cl.hip_edge
         )
-        bits = np.require(self.bit_base, CODE_DTYPE, ("C", "W"))
+        bits = kernel_arrays(self.bit_base, dtype=CODE_DTYPE)[0]
         floor, radius = float(self.limits.min_stability_margin), float(self.clear.radius)
         compiled.codes(p, R, legs, bits, outline, a_hip, radius, com, hull, floor, out)
         return out if in_kernel else out | self._stability_code(p, R)
