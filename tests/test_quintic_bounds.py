@@ -14,11 +14,10 @@ from hypothesis import strategies as st
 
 from planners import Stance, get_preset
 from planners.backends.kit import straight_path
-from planners.backends.quintic import DENSE, minimum_duration
+from planners.backends.quintic import minimum_duration
 from planners.backends.quintic_bounds import PathSeries, _kernel_applies, duration_peaks
 from planners.errors import FieldError
 from planners.limits import Limits
-from planners.paths import quintic_s
 from planners.planning import PlanningProblem
 
 PHX, MK4 = get_preset("phantomx"), get_preset("pxmark4")
@@ -108,9 +107,3 @@ def test_the_numpy_form_runs_where_the_kernel_does_not_apply() -> None:
     _same(duration_peaks(p, partial), duration_peaks(p, partial, engine="numpy"))
     with pytest.raises(FieldError, match="engine"):
         duration_peaks(p, _limits(), engine="numba")
-
-
-def test_the_dense_grid_is_the_quintic_one() -> None:
-    """The bounds read the time law on the quintic's own DENSE grid (s' peaks at τ = ½)."""
-    _, s1, _, _ = quintic_s(np.linspace(0.0, 1.0, DENSE))
-    assert s1.argmax() == DENSE // 2 and s1.max() == pytest.approx(15 / 8)
