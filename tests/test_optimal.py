@@ -353,12 +353,12 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
 
     _, rq = quintic
     pr = PlanningProblem.create(PHX, G, objective="min_jerk", duration=rq.duration)
-    monkeypatch.setattr(optimal.solvers, "ACTIVE_SET_ITERATIONS", 1)  # a row binds: 1 is not enough
+    monkeypatch.setattr(optimal.active, "ACTIVE_SET_ITERATIONS", 1)  # a row binds: 1 is not enough
     res = plan(pr, "optimal")
     _passes_verifier(res, pr)
     assert [r["solver"] for r in res.details["round_log"]] == ["ipopt"]
     assert res.details["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-    monkeypatch.setattr(optimal.solvers, "ACTIVE_SET_ITERATIONS", 20)
+    monkeypatch.setattr(optimal.active, "ACTIVE_SET_ITERATIONS", 20)
     d = 3
     nlp, _ = optimal.nlp_for(pr, d, d, pr.options.of(OptimalOptions))
     scale = dict.fromkeys(optimal.SCALES, 1.0)
@@ -366,8 +366,9 @@ def test_the_active_set_hands_over_to_ipopt(quintic, monkeypatch) -> None:
     args = (np.zeros(3 * d), G, rq.duration)
     p = optimal.params(pr, nlp, np.zeros(d), np.eye(d), *args[1:], scale, extra)
     assert optimal.active_set(nlp, p, *args, time.perf_counter() - 1.0) is None
-    w, f, its = optimal.active_set(nlp, p, *args, time.perf_counter() + 60.0)
-    assert its > 1
+    sol = optimal.active_set(nlp, p, *args, time.perf_counter() + 60.0)
+    assert sol is not None and sol.iterations > 1
+    w, f = sol.w, sol.f
     g_all, f_w = nlp.g_fn(w, p)
     assert f == float(f_w)
     g = np.asarray(g_all).ravel()

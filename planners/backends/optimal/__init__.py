@@ -34,10 +34,11 @@ centroid: a body rotation of 1 rad moves a foot by about ℓ):
 
 **Solver.** The NLP is built once per structure (N, pose dimension, follow_path, objective,
 support set, robot, which limits are finite) and cached per process; start, goal, feet, limits
-and T are parameters. ``min_jerk`` first tries an exact active-set path (:func:`solvers.active_set`:
-the relaxation without node rows, then a primal active-set SQP on the rows that bind), whose
-fixed point is a KKT point of the same NLP; Ipopt takes over where it does not converge.
-Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the remaining
+and T are parameters. ``min_jerk`` and ``min_energy`` first try the active-set SQP
+(:func:`active.active_set`: the states eliminated, a primal active set on the rows that bind,
+Newton steps for min_jerk's quadratic and Gauss–Newton steps, Anderson-accelerated, for
+min_energy's sum of squared torques), whose fixed point is a KKT point of the same NLP; Ipopt
+takes over where it does not converge. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the remaining
 budget, warm-started from the quintic; one solve at a time per process (a lock: MUMPS is not
 thread-safe). Ipopt's status becomes a status: converged → the verifier decides; infeasible →
 ``infeasible`` naming the constraint with the largest multiplier; CPU time → ``budget_exceeded``;
@@ -50,13 +51,15 @@ the overshoot (plus 0.1 %) and the NLP solved again from its last solution, at m
 
 The package, one module per concern: :mod:`.options` (what a request may set),
 :mod:`.model` (the core's kinematics and statics in CasADi), :mod:`.transcription` (the NLP),
-:mod:`.solvers` (active set, Ipopt and the others, chosen by ``options.solver``), :mod:`.cache`
+:mod:`.active` and :mod:`.reduced` (the active-set SQP and its algebra), :mod:`.solvers`
+(Ipopt and the others, chosen by ``options.solver``), :mod:`.cache`
 (built NLPs per structure), :mod:`.sampler` (the solution as a motion) and :mod:`.backend` (the
 rounds and the statuses). casadi is imported by the first NLP build, not by this package.
 """
 
 from ..kit import TIGHTEN_MARGIN
-from . import solvers
+from . import active, solvers
+from .active import ACTIVE_SET_BACKOFF, active_set, independent
 from .backend import (
     MAX_ROUNDS,
     SCALES,
@@ -70,7 +73,6 @@ from .cache import CACHE, NlpCache
 from .layout import params, warm_start
 from .options import OBJECTIVES, SOLVERS, OptimalOptions
 from .sampler import Motion
-from .solvers import ACTIVE_SET_BACKOFF, active_set, independent
 from .transcription import REG_ENERGY, REG_TIME, casadi
 
 __all__ = [
@@ -87,6 +89,7 @@ __all__ = [
     "NlpCache",
     "OptimalBackend",
     "OptimalOptions",
+    "active",
     "active_set",
     "casadi",
     "independent",

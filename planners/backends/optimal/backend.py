@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,6 +24,7 @@ from ..kit import (
 )
 from ..violation import check_straight_path, failure_values
 from . import solvers
+from .active import WarmStart, active_set
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
 from .options import OptimalOptions, check_solver
@@ -108,7 +109,7 @@ def _rounds(
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
     y_start, y_goal = setup.y_start, setup.y_goal
     w0 = warm_start(nlp, y_start, y_goal, T_ref)  # the general quintic to the goal at T_ref
-    lam: tuple[np.ndarray, np.ndarray] | None = None
+    carry = _Carry()
     details: dict[str, Any] = {
         "objective": own.objective,
         "nodes": own.nodes,
@@ -130,10 +131,11 @@ def _rounds(
                 {**details, "round_log": rounds},
             )
         p = params(problem, nlp, setup.x0, setup.B, y_goal, T_ref, scale, extra)
-        out = _solve_once(nlp, own, p, (y_start, y_goal, T_ref, w0, lam), deadline)
-        w, f_opt, status, log, lam = out
+        out = _solve_once(nlp, own, p, (y_start, y_goal, T_ref, w0, carry), deadline)
+        w, f_opt, status, log, carry = out
         rounds.append({**log, "scale": dict(scale), "extra": dict(extra)})
-        bad = solver_status(status, nlp, lam[1] if lam else np.zeros(0), details, rounds)
+        lam_g = carry.lam[1] if carry.lam else np.zeros(0)
+        bad = solver_status(status, nlp, lam_g, details, rounds)
         if bad is not None:
             return bad
         motion = Motion(problem, nlp, w, setup.x0, setup.B, T_ref)
@@ -166,33 +168,49 @@ def _rounds(
     )
 
 
+@dataclass
+class _Carry:
+    """What one round hands the next: Ipopt's multipliers (its warm start), the active set's
+    end (its warm start), and whether the active set gave up (it is not tried again)."""
+
+    lam: tuple[np.ndarray, np.ndarray] | None = None
+    warm: WarmStart | None = None
+    active_failed: bool = False
+    gave_up_s: float | None = None  # s: how long it ran before giving up, in this round
+
+
 def _solve_once(
     nlp: Nlp, own: OptimalOptions, p: np.ndarray, state: tuple[Any, ...], deadline: float
-) -> tuple[np.ndarray, float, str, dict[str, Any], tuple[np.ndarray, np.ndarray] | None]:
-    """One solve of the NLP: the active set (``auto``, min_jerk), else the chosen solver.
-    Returns (w, objective, status, round log, multipliers for the next warm start)."""
-    y_start, y_goal, T_ref, w0, lam = state
-    if own.solver == "auto":
+) -> tuple[np.ndarray, float, str, dict[str, Any], _Carry]:
+    """One solve of the NLP: the active set (``auto``: min_jerk, min_energy), else the chosen
+    solver. Returns (w, objective, status, round log, what the next round starts from)."""
+    y_start, y_goal, T_ref, w0, carry = state
+    if own.solver == "auto" and not carry.active_failed:
         t0 = time.perf_counter()
         with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
-            fast = solvers.active_set(nlp, p, y_start, y_goal, T_ref, deadline)
+            fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, carry.warm)
         if fast is not None:  # a KKT point of the NLP: Ipopt not needed
-            w, f_opt, its = fast
-            log = {
+            done = {
                 "solver": "active_set",
                 "ipopt": "not_run",
-                "iterations": its,
+                "iterations": fast.iterations,
                 "solve_s": time.perf_counter() - t0,
             }
-            return w, f_opt, "not_run", log, lam
+            return fast.w, fast.f, "not_run", done, replace(carry, warm=fast.warm)
+        carry = replace(carry, active_failed=True, gave_up_s=time.perf_counter() - t0)
+        if time.perf_counter() >= deadline:  # it stopped at the deadline: nothing left for Ipopt
+            stop = {"solver": "active_set", "ipopt": "not_run", "iterations": 0}
+            return w0, math.nan, "User_Requested_Stop", {**stop, "solve_s": carry.gave_up_s}, carry
     lbx, ubx = var_bounds(nlp, y_start, y_goal)
     args: dict[str, Any] = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    if lam is not None:
-        args.update(lam_x0=lam[0], lam_g0=lam[1])
+    if carry.lam is not None:
+        args.update(lam_x0=carry.lam[0], lam_g0=carry.lam[1])
     w, f_opt, status, its, solve_s, lam_x, lam_g = solvers.run_nlp_solver(nlp, args, deadline)
     name = "ipopt" if own.solver in ("auto", "ipopt", "ipopt_exact") else own.solver
-    log = {"solver": name, "ipopt": status, "iterations": its, "solve_s": solve_s}
-    return w, f_opt, status, log, (lam_x, lam_g)
+    log: dict[str, Any] = {"solver": name, "ipopt": status, "iterations": its, "solve_s": solve_s}
+    if carry.gave_up_s is not None:  # this round's active set gave up first
+        log["active_set_gave_up_s"] = carry.gave_up_s
+    return w, f_opt, status, log, replace(carry, lam=(lam_x, lam_g), gave_up_s=None)
 
 
 def _check_ends(problem: PlanningProblem) -> BackendOutput | None:
@@ -324,7 +342,12 @@ def solver_status(
     return BackendOutput(Status.SOLVER_FAILED, None, f"{who}: {status}", info)
 
 
-SOLVER_WORDS = {"ipopt": "Ipopt", "sqpmethod": "CasADi's sqpmethod", "fatrop": "fatrop"}
+SOLVER_WORDS = {
+    "active_set": "The active-set SQP",
+    "ipopt": "Ipopt",
+    "sqpmethod": "CasADi's sqpmethod",
+    "fatrop": "fatrop",
+}
 
 
 def tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, float]) -> dict:

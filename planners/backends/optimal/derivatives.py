@@ -60,7 +60,7 @@ def assemble(
     n_v, n_eval = V.shape
     n_rows = node.size1_out(0)
     v, pv = SX.sym("v", n_v), SX.sym("p", p.numel())
-    rows_v, tau2_v = node(v, pv)
+    rows_v, tau2_v, _ = node(v, pv)
     mu, c = SX.sym("mu", n_rows), SX.sym("c")
     # values and derivatives from one pass over each node (no second evaluation of its IK)
     node_jac = ca.Function("node_jac", [v, pv], [rows_v, ca.jacobian(rows_v, v)])

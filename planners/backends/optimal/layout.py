@@ -76,8 +76,12 @@ class Nlp:
     energy_fn: Any  # (w, p) → ∫ Σ τ² dt
     layout: Layout
     order: int = 3  # 3: jerk controls, state (y, ẏ, ÿ); 2: acceleration controls, (y, ẏ)
-    g_fn: Any = None  # (w, p) → (g, J): every row and the objective (active-set path)
-    node_jac: Any = None  # (y, ẏ, ÿ, u, p) → (rows, 4 dy): one node's rows by its state
+    # the active set's (min_jerk, min_energy): (w, p) → (g, f), every row and the objective;
+    # (V (n_v, N+1), p) → node rows (n_rows, N+1) [, τ (3m, N+1), ∂τ/∂v (3m, n_v (N+1))];
+    # (v (n_v,), p, μ (n_rows,)) → (∂rows/∂v)ᵀ μ (n_v,) at one node
+    g_fn: Any = None
+    node_values: Any = None
+    node_vjp: Any = None
     n_rows: int = 0  # constraint rows per node
     solver: Any = None  # set by solvers.attach
     warm_solver: Any = None  # Ipopt started from a primal-dual point (a later round)
@@ -192,9 +196,12 @@ def warm_start(nlp: Nlp, y_start: np.ndarray, y_goal: np.ndarray, T: float) -> n
     return pack(nlp, Y, U, T)
 
 
-def pack(nlp: Nlp, Y: np.ndarray, U: np.ndarray, T: float) -> np.ndarray:
-    """The NLP's variables w from the node states ``Y (N+1, order·dy)`` (rows: y, ẏ[, ÿ]) and
-    the controls ``U (N, dy)``: vec Y, vec U, [T], [internal forces, zero]."""
+def pack(
+    nlp: Nlp, Y: np.ndarray, U: np.ndarray, T: float, Z: np.ndarray | None = None
+) -> np.ndarray:
+    """The NLP's variables w from the node states ``Y (N+1, order·dy)`` (rows: y, ẏ[, ÿ]), the
+    controls ``U (N, dy)`` and the internal forces ``Z (N+1, nz)`` (default zero): vec Y,
+    vec U, [T], [Z by node]."""
     parts = [Y.ravel(), U.ravel()] + ([np.array([T])] if nlp.free_time else [])
-    parts += [np.zeros(nlp.n_z * (nlp.N + 1))]
+    parts += [np.zeros(nlp.n_z * (nlp.N + 1)) if Z is None else np.asarray(Z).ravel()]
     return np.concatenate(parts)

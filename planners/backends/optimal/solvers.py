@@ -1,7 +1,7 @@
 """The solvers of the ``optimal`` back-end's NLP, chosen by ``options.solver`` (never patched in).
 
-- ``auto``: ``min_jerk`` by the exact active-set path (:func:`active_set`), Ipopt where it does
-  not converge; every other objective by Ipopt (limited-memory Hessian for ``min_jerk``);
+- ``auto``: ``min_jerk`` and ``min_energy`` by the active-set SQP (:mod:`.active`), Ipopt where
+  it does not converge (limited-memory Hessian for ``min_jerk``); ``min_time`` by Ipopt;
 - ``ipopt`` (Ipopt alone, as ``auto`` after the active set), ``ipopt_exact`` (exact Hessian),
   ``sqpmethod`` (CasADi's SQP with its active-set QP solver qrqp) and ``fatrop`` (the
   structure-exploiting interior point, on the variables reordered stage-wise); the last two
@@ -20,13 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from .buffered import Buffered
-from .layout import Nlp, pack
+from .layout import Nlp
 from .transcription import casadi
 
-ACTIVE_SET_ITERATIONS = 20  # min_jerk's active-set SQP, before Ipopt
-ACTIVE_SET_TOL = 1e-9  # its relative step at convergence
-ACTIVE_SET_BACKOFF = 1e-7  # its active rows' distance inside their bound (rows are scaled to ±1)
+IPOPT_TOL = 1e-8  # Ipopt's own (scaled) KKT tolerance
 LOCK = threading.Lock()  # one solve per process at a time
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 WARM = {
@@ -56,7 +53,7 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
         "print_time": False,
         "ipopt.sb": "yes",
         "ipopt.max_iter": 300,
-        "ipopt.tol": 1e-8,
+        "ipopt.tol": IPOPT_TOL,
         "ipopt.acceptable_tol": 1e-6,
         "ipopt.max_cpu_time": 600.0,
         "error_on_fail": False,
@@ -231,159 +228,3 @@ def run_nlp_solver(
     its = int(stats.get("iter_count", -1))
     lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
     return w, float(sol["f"]), status, its, solve_s, lam_x, lam_g
-
-
-def _active_rows_qp(
-    nlp: Nlp,
-    node_jac: Buffered,
-    p: np.ndarray,
-    active: dict[int, tuple[float, bool]],
-    g: np.ndarray,
-    u: np.ndarray,
-    states: np.ndarray,
-    S: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The rows in ``active`` linearised at u: (row indices, gradients by u, values)."""
-    N, dy = u.shape
-    rows = np.array(list(active), dtype=int)  # in the order they joined
-    A_rows = np.zeros((len(rows), N * dy))
-    g_rows = np.zeros(len(rows))
-    for node in np.unique(rows // nlp.n_rows).tolist():
-        kk = min(node, N - 1)  # the last node's jerk is the last interval's
-        Jn = node_jac(states[0, node], states[1, node], states[2, node], u[kk], p)[0]
-        # (n_rows, 4 dy)
-        sel = rows // nlp.n_rows == node
-        Jr = Jn[rows[sel] % nlp.n_rows].reshape(-1, 4, dy)  # (r, [y ẏ ÿ u], dy)
-        grad = np.einsum("rlc,lj->rjc", Jr[:, :3], S[:, node, :])
-        grad[:, kk, :] += Jr[:, 3]
-        A_rows[sel] = grad.reshape(-1, N * dy)
-        g_rows[sel] = g[rows[sel]]
-    return rows, A_rows, g_rows
-
-
-def active_set(
-    nlp: Nlp,
-    p: np.ndarray,
-    y_start: np.ndarray,
-    y_goal: np.ndarray,
-    T: float,
-    deadline: float,
-) -> tuple[np.ndarray, float, int] | None:
-    """``min_jerk`` by a primal active-set SQP on its few binding rows, before Ipopt.
-
-    With the states eliminated, the NLP is min Σ_k u_kᵀ H u_k (H = Bᵀ diag(wts)² B) over the
-    jerks U (N, dy), with the goal state linear in U and the node rows nonlinear. Its relaxation
-    (no node rows) is one linear solve; a relaxation's optimum that satisfies every row is the
-    NLP's optimum (the cost is convex and the dynamics linear, so the global one). Otherwise the
-    violated rows join the active set, held ``ACTIVE_SET_BACKOFF`` inside their bound by their
-    linearisation (each row's gradient from its node's Jacobian), rows whose multiplier has the
-    wrong sign leave, and the equality-constrained QP is solved again: a fixed point (feasible,
-    multipliers of the right sign, step ≈ 0) satisfies the KKT conditions of the NLP with its
-    active bounds moved in by the back-off (as an interior point's answer lies inside them);
-    ignoring the rows' curvature only slows convergence. Returns ``(w, objective,
-    iterations)``, or None for Ipopt to decide: not ``min_jerk`` with jerk controls, no
-    convergence in ``ACTIVE_SET_ITERATIONS`` or by the deadline, or a degenerate active set.
-    (Its length is the algorithm's, kept in one piece to be read against the description.)
-    """
-    if nlp.g_fn is None:
-        return None
-    dy, N = nlp.n_y, nlp.N
-    h = T / N
-    n_dyn = 3 * dy * N
-    s0 = y_start.reshape(3, dy)  # rows y, ẏ, ÿ
-    k = np.arange(N + 1)[:, None]  # node
-    j = np.arange(N)[None, :]  # interval
-    tau = (k - 1 - j) * h  # time from the end of interval j to node k
-    # (3, N+1, N): the node states per unit jerk in each interval
-    S = np.stack(
-        [h**3 / 6 + tau * h**2 / 2 + tau**2 * h / 2, h**2 / 2 + tau * h, np.full_like(tau, h)]
-    ) * (k > j)
-    tk = k * h  # (N+1, 1)
-    drift = np.stack(
-        [
-            s0[0] + tk * s0[1] + tk**2 / 2 * s0[2],
-            s0[1] + tk * s0[2],
-            np.broadcast_to(s0[2], (N + 1, dy)),
-        ]
-    )  # (3, N+1, dy)
-    goal = np.stack([y_goal, np.zeros(dy), np.zeros(dy)]) - drift[:, -1, :]  # (3, dy)
-    lay = nlp.layout
-    B = p[lay.slices["B"]].reshape(dy, -1).T  # (d, dy); stored column-major
-    H = np.kron(np.eye(N), B.T @ np.diag(p[lay.slices["weights"]] ** 2) @ B)  # (N dy, N dy)
-    A_goal = np.einsum("lj,cd->lcjd", S[:, -1, :], np.eye(dy)).reshape(3 * dy, N * dy)
-    lo, hi = nlp.lbg[n_dyn:], nlp.ubg[n_dyn:]
-    g = np.zeros(len(lo))
-    u = np.zeros((N, dy))
-    states = drift.copy()  # (3, N+1, dy) at u
-    # node row (index into g after the dynamics) → (its target, at its upper bound): a row is
-    # held ACTIVE_SET_BACKOFF inside its bound, as an interior point stays (the verifier's rule
-    # |value| ≤ limit has no tolerance)
-    active: dict[int, tuple[float, bool]] = {}
-    g_fn, node_jac = Buffered(nlp.g_fn), Buffered(nlp.node_jac)  # this call's own buffers
-    for it in range(1, ACTIVE_SET_ITERATIONS + 1):
-        if time.perf_counter() > deadline:
-            return None
-        rows, A_rows, g_rows = _active_rows_qp(nlp, node_jac, p, active, g, u, states, S)
-        # a row dependent on the goal and the rows before it is not held: at the start node
-        # only u_0 moves the rows, at the last the goal fixes the state
-        keep = independent(A_goal, A_rows)
-        for i in rows[~keep].tolist():
-            del active[i]
-        rows, A_rows, g_rows = rows[keep], A_rows[keep], g_rows[keep]
-        A = np.vstack([A_goal, A_rows])
-        b = np.concatenate(
-            [
-                (goal - np.einsum("lj,jc->lc", S[:, -1, :], u)).ravel(),
-                np.array([active[i][0] for i in rows]) - g_rows,
-            ]
-        )
-        m = len(b)
-        K = np.block([[H, A.T], [A, np.zeros((m, m))]])
-        try:
-            sol = np.linalg.solve(K, np.concatenate([-H @ u.ravel(), b]))
-        except np.linalg.LinAlgError:
-            return None  # dependent active rows: Ipopt handles degeneracy
-        if not np.all(np.isfinite(sol)):
-            return None
-        du = sol[: N * dy].reshape(N, dy)
-        lam = sol[N * dy + 3 * dy :]  # ≥ 0 at an upper bound, ≤ 0 at a lower one
-        u = u + du
-        step = float(np.max(np.abs(du))) / max(float(np.max(np.abs(u))), 1e-300)
-        states = drift + S @ u
-        w = pack(nlp, states.transpose(1, 0, 2).reshape(N + 1, 3 * dy), u, T)
-        g_all, f = g_fn(w, p)
-        g = g_all.ravel()[n_dyn:]
-        violated = np.flatnonzero((g < lo) | (g > hi))
-        wrong = [
-            int(i)
-            for i, lam_i in zip(rows, lam, strict=True)
-            if (lam_i < 0 if active[int(i)][1] else lam_i > 0)
-        ]
-        if not len(violated) and not wrong and (not len(rows) or step <= ACTIVE_SET_TOL):
-            return w, float(f[0, 0]), it
-        for i in wrong:
-            del active[i]
-        # joining: the most violated row of each node, most violated first
-        excess = np.maximum(lo - g, g - hi)[violated]
-        order = np.argsort(-excess, kind="stable")
-        _, first = np.unique(violated[order] // nlp.n_rows, return_index=True)
-        for r in violated[order][np.sort(first)].tolist():
-            upper = bool(g[r] > hi[r])
-            active[r] = (hi[r] - ACTIVE_SET_BACKOFF if upper else lo[r] + ACTIVE_SET_BACKOFF, upper)
-    return None
-
-
-def independent(A_fixed: np.ndarray, A_rows: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
-    """Which rows of ``A_rows (r, n)``, taken in order, are linearly independent of
-    ``A_fixed (f, n)`` (full row rank) and of the rows kept before them: (r,) bool, by
-    Gram–Schmidt (twice, for orthogonality in floating point)."""
-    Q = np.linalg.qr(A_fixed.T)[0].T  # (f, n) orthonormal rows spanning A_fixed
-    keep = np.zeros(len(A_rows), dtype=bool)
-    for i, a in enumerate(A_rows):
-        r = a - Q.T @ (Q @ a)
-        r = r - Q.T @ (Q @ r)
-        nr = float(np.linalg.norm(r))
-        if nr > rtol * float(np.linalg.norm(a)):
-            keep[i] = True
-            Q = np.vstack([Q, r / nr])
-    return keep

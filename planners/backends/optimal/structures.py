@@ -20,12 +20,13 @@ from .layout import Nlp
 from .options import OptimalOptions
 from .transcription import build, finite_limits
 
-BUILD_BASE_S, BUILD_PER_NODE_S = 0.3, 0.002  # expected_build_s
+BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
 
 
 def expected_build_s(nodes: int) -> float:
-    """A generous bound on one structure's build (transcription and solver set-up), seconds:
-    ``bench_optimal`` measures 0.1–0.45 s for 40 to 200 nodes on one core."""
+    """A generous bound on one structure's build (transcription, the active set's functions and
+    the solver's set-up), seconds: ``bench_optimal`` measures 0.1–0.45 s for 40 to 200 nodes
+    on one core (0.85 s at 200 allowed: the machine's speed varies about twofold)."""
     return BUILD_BASE_S + BUILD_PER_NODE_S * nodes
 
 

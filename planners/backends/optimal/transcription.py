@@ -69,9 +69,10 @@ def _node_rows(
     p: Any,
     s: dict[str, Any],
 ) -> tuple[_Rows, Any]:
-    """One node's constraint rows (and Σ τ²) from its state ``s`` (symbols y, yd, ydd, u, z):
-    reach and singularity per leg, every joint's position, rate and torque limits, the static
-    stability margin, and with ``energy`` the feet's normal force and friction cone."""
+    """One node's constraint rows and its joint torques τ ``(3m,)`` from its state ``s``
+    (symbols y, yd, ydd, u, z): reach and singularity per leg, every joint's position, rate
+    and torque limits, the static stability margin, and with ``energy`` the feet's normal
+    force and friction cone."""
     robot, stance = problem.robot, problem.stance
     m, idx = stance.n, stance.leg_index
     L, hips, eta = robot.link_lengths, robot.hip_body[idx], robot.eta[idx]
@@ -126,7 +127,7 @@ def _node_rows(
             rows.add(
                 (mu * fi[2]) ** 2 - fi[0] ** 2 - fi[1] ** 2, 0.0, ca.inf, f"{leg} friction cone"
             )
-    return rows, ca.sumsqr(tau)
+    return rows, tau
 
 
 def _joint_rows(
@@ -220,22 +221,33 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     )
     c_f = h / P.get(p, "E_ref") * ca.DM(wq).T if energy else None  # (1, n_eval): ∂f/∂τ²_e
     nlp.derivatives = assemble(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
-    if objective == "min_jerk" and order == 3:
-        nlp.g_fn = ca.Function("g", [w, p], [ca.densify(g), ca.densify(f)])
-        v = ca.SX.sym("v", node.size1_in(0))
-        pv = ca.SX.sym("p", P.size)
-        J_state = ca.jacobian(node(v, pv)[0], v)[:, : 4 * dy]  # by (y, ẏ, ÿ, u)
-        state = [ca.SX.sym(n, dy) for n in ("y", "yd", "ydd", "u")]
-        full = ca.vertcat(*state, ca.SX.zeros(node.size1_in(0) - 4 * dy))
-        J_node = ca.densify(ca.substitute(J_state, v, full))  # dense: read through a buffer
-        nlp.node_jac = ca.Function("node_jac", [*state, pv], [J_node])
+    if objective in ("min_jerk", "min_energy") and order == 3:
+        _active_set_functions(ca, nlp, node, w, p, g, f)
     return nlp
+
+
+def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, f: Any) -> None:
+    """What :mod:`.active` evaluates: every row and the objective from w (``g_fn``), the node
+    rows at every node [with τ and its Jacobian by the node's variables, for min_energy]
+    (``node_values``) and a node row's gradient (``node_vjp``), all dense."""
+    nlp.g_fn = ca.Function("g", [w, p], [ca.densify(g), ca.densify(f)])
+    n_v, n_eval = node.size1_in(0), nlp.N + 1
+    v, pv = ca.SX.sym("v", n_v), ca.SX.sym("p", p.numel())
+    rows, _, tau = node(v, pv)
+    cse = {"cse": True}  # common subexpressions shared: a fifth to a third fewer operations
+    mu = ca.SX.sym("mu", rows.numel())  # one row's gradient costs a third of the node's Jacobian
+    vjp = ca.densify(ca.jtimes(rows, v, mu, True))
+    nlp.node_vjp = ca.Function("node_vjp", [v, pv, mu], [vjp], cse)
+    outs = [rows] + ([tau, ca.densify(ca.jacobian(tau, v))] if nlp.n_z else [])
+    V = ca.MX.sym("V", n_v, n_eval)
+    each = ca.Function("node_values", [v, pv], outs, cse).map(n_eval).call([V, p])
+    nlp.node_values = ca.Function("node_values", [V, p], [ca.densify(o) for o in each])
 
 
 def _node_function(
     ca: Any, problem: PlanningProblem, d: int, dy: int, energy: bool, P: Layout
 ) -> tuple[Any, _Rows]:
-    """One node's rows and Σ τ² as an SX function of its variables v = (y, ẏ, ÿ, u, z) and p."""
+    """One node's rows, Σ τ² and τ as an SX function of its variables v = (y, ẏ, ÿ, u, z) and p."""
     m = problem.stance.n
     nz = 3 * m - 6 if energy else 0
     SX = ca.SX
@@ -246,8 +258,8 @@ def _node_function(
     for name, n in sizes.items():
         s[name] = v[k : k + n]
         k += n
-    rows, tau2 = _node_rows(ca, problem, d, dy, energy, P, p, s)
-    return ca.Function("node", [v, p], [ca.vertcat(*rows.exprs), tau2]), rows
+    rows, tau = _node_rows(ca, problem, d, dy, energy, P, p, s)
+    return ca.Function("node", [v, p], [ca.vertcat(*rows.exprs), ca.sumsqr(tau), tau]), rows
 
 
 def _tau2_function(ca: Any, node: Any) -> Any:
