@@ -1,16 +1,18 @@
 """The ``optimal`` back-end (CasADi/Ipopt): build time, warm solve times, and what each objective
 gives against the quintic and TOPP-RA.
 
-Run: ``python bench/bench_optimal.py [--repeats 5] [--nodes 40,200]``. Case: phantomx,
-E = (3°, 6°, −7°) from rest, N = 40 (or ``--nodes``), one core. Per objective: the cold NLP
-build (first call in a fresh cache), the warm back-end time p50/p95 (a new request of the same
-structure: the quintic reference, Ipopt warm-started from it, the tightening rounds;
-``plan()``'s own verification excluded), Ipopt iterations, and the plan's T, copper loss
+Run: ``python bench/bench_optimal.py [--repeats 5] [--nodes 40,200]``. Case: phantomx, E = (3°,
+6°, −7°) from rest, N = 40 (or ``--nodes``), one core. Per objective: the cold NLP build (first
+call in a fresh cache), the warm back-end time p50/p95 (a new request of the same structure: the
+quintic reference, the active set or Ipopt warm-started from it, the tightening rounds;
+``plan()``'s own verification excluded), the solver's iterations, and the plan's T, copper loss
 ∫ Σ τ² dt, energy ∫ Σ |τ q̇| dt and peak joint jerk on the verifier's grid, with the quintic's
-and TOPP-RA's; ``RSS MB``: the resident memory the cold request added (the structure's build
-and its first solve; after the first row it can be low, as the cleared cache's freed memory is
-reused). Targets (issue #20): warm p50 at N = 40 ``min_jerk`` ≤ 15 ms, ``min_energy`` ≤ 100 ms,
-``min_time`` ≤ 150 ms; build ≤ 1 s at N = 40, ≤ 5 s at N = 200; ≤ 300 MB per N = 200 structure.
+and TOPP-RA's; ``RSS MB``: the resident memory the cold request added (the structure's build and
+its first solve; after the first row it can be low, as the cleared cache's freed memory is
+reused); ``× quintic``: warm p50 over the quintic back-end's on the same goal, timed in the same
+run (the machine's speed cancels). Targets (issue #20): warm p50 at N = 40 ``min_jerk`` ≤ 15 ms,
+``min_energy`` ≤ 100 ms, ``min_time`` ≤ 150 ms; build ≤ 1 s at N = 40, ≤ 5 s at N = 200; ≤ 300
+MB per N = 200 structure.
 """
 
 from __future__ import annotations
@@ -55,9 +57,14 @@ def main() -> None:
     goal = np.radians([3.0, 6.0, -7.0])
     rows = []
     base = PlanningProblem.create(robot, goal)
+    quintic_ms = 0.0
     for name in ("quintic", "toppra"):
         res = plan(base, name)
-        rows.append({"plan": name, "status": res.status.value, **_figures(res, base)})
+        solve = lambda name=name: get_backend(name).solve(base, time.perf_counter() + 60.0)  # noqa: E731
+        p50 = 1e3 * _common.timed(solve, args.repeats)[1]
+        quintic_ms = quintic_ms or p50
+        row = {"plan": name, "status": res.status.value, **_figures(res, base)}
+        rows.append({**row, "warm p50 ms": p50, "× quintic": p50 / quintic_ms})
     backend = get_backend("optimal")
     cases = {
         "min_jerk": ("min_jerk", {}),
@@ -94,6 +101,7 @@ def main() -> None:
                 "cold s": cold,
                 "warm p50 ms": p50 * 1e3,
                 "warm p95 ms": p95 * 1e3,
+                "× quintic": p50 * 1e3 / quintic_ms,
                 "iterations": res.details.get("iterations"),
                 "rounds": res.details.get("rounds"),
                 "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
