@@ -38,11 +38,11 @@ and T are parameters. ``min_jerk`` and ``min_energy`` first try the active-set S
 (:func:`active.active_set`: the states eliminated, a primal active set on the rows that bind,
 Newton steps for min_jerk's quadratic and Gauss–Newton steps, Anderson-accelerated, for
 min_energy's sum of squared torques), whose fixed point is a KKT point of the same NLP; Ipopt
-takes over where it does not converge. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the remaining
-budget, warm-started from the quintic; one solve at a time per process (a lock: MUMPS is not
-thread-safe). Ipopt's status becomes a status: converged → the verifier decides; infeasible →
-``infeasible`` naming the constraint with the largest multiplier; CPU time → ``budget_exceeded``;
-other → ``solver_failed``, with Ipopt's status in ``details``.
+takes over where it does not converge. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the
+remaining budget, warm-started from the quintic; one solve at a time per process (a lock: MUMPS
+is not thread-safe). Ipopt's status becomes a status: converged → the verifier decides;
+infeasible → ``infeasible`` naming the constraint with the largest multiplier; CPU time →
+``budget_exceeded``; other → ``solver_failed``, with Ipopt's status in ``details``.
 
 **Between nodes** the output is the exact piecewise-cubic pose, sampled wherever asked; the
 verifier checks it densely. Where a limit is exceeded between nodes, that limit is tightened by
