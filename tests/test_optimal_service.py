@@ -125,7 +125,8 @@ def test_a_structure_that_cannot_be_built_in_the_budget_left_is_refused_at_once(
     out = OptimalBackend().solve(pr, deadline)
     assert out.status == Status.BUDGET_EXCEEDED
     assert "nodes = 150" in out.message and "budget_s" in out.message
-    assert out.details["expected_build_s"] == pytest.approx(expected_build_s(150))
+    assert out.details["expected_build_s"] == pytest.approx(expected_build_s(150, "min_energy"))
+    assert expected_build_s(150, "min_energy") > expected_build_s(150, "min_time")
     assert time.perf_counter() - t0 < 0.5
     assert len(CACHE) == 0  # nothing was built
     # with the time, the same request builds and is cached

@@ -88,7 +88,7 @@ class OptimalBackend:
             return ref
         key = structure_key(problem, setup.d, setup.dy, own)
         if key not in CACHE:
-            late = build_too_late(own.nodes, deadline)
+            late = build_too_late(own.nodes, deadline, own.objective)
             if late is not None:
                 return late
         nlp, hit = nlp_for(problem, setup.d, setup.dy, own)

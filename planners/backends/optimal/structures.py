@@ -21,19 +21,23 @@ from .options import OptimalOptions
 from .transcription import build, finite_limits
 
 BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
+BUILD_ENERGY = 2.0  # min_energy's factor: its internal forces and their torque Jacobians
 
 
-def expected_build_s(nodes: int) -> float:
+def expected_build_s(nodes: int, objective: str = "min_jerk") -> float:
     """A generous bound on one structure's build (transcription, the active set's functions and
-    the solver's set-up), seconds: ``bench_optimal`` measures 0.1–0.45 s for 40 to 200 nodes
-    on one core (0.85 s at 200 allowed: the machine's speed varies about twofold)."""
-    return BUILD_BASE_S + BUILD_PER_NODE_S * nodes
+    the solver's set-up), seconds: bench_optimal measures 0.1–0.45 s for 40 to 200 nodes on one
+    core, min_energy with a translation up to about 1 s (the machine's speed varies twofold)."""
+    factor = BUILD_ENERGY if objective == "min_energy" else 1.0
+    return factor * (BUILD_BASE_S + BUILD_PER_NODE_S * nodes)
 
 
-def build_too_late(nodes: int, deadline: float) -> BackendOutput | None:
+def build_too_late(
+    nodes: int, deadline: float, objective: str = "min_jerk"
+) -> BackendOutput | None:
     """A structure that cannot be built in what is left of the budget is refused at once."""
     left = deadline - time.perf_counter()
-    need = expected_build_s(nodes)
+    need = expected_build_s(nodes, objective)
     if left >= need:
         return None
     why = (
