@@ -185,7 +185,8 @@ def _solve_once(
     """One solve of the NLP: the active set (``auto``: min_jerk, min_energy), else the chosen
     solver. Returns (w, objective, status, round log, what the next round starts from)."""
     y_start, y_goal, T_ref, w0, carry = state
-    if own.solver == "auto" and not carry.active_failed:
+    serves = nlp.node_values is not None  # built for min_jerk and min_energy (jerk controls)
+    if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()
         with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
             fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, carry.warm)
