@@ -17,7 +17,7 @@ from .derivatives import quadrature
 from .layout import Nlp
 from .transcription import REG_ENERGY
 
-ANDERSON_MEMORY = 3  # steps the acceleration combines (bench_optimal: 2 to 8 about the same)
+ANDERSON_MEMORY = 3  # steps the acceleration combines (2 to 8 did about the same on the bench case)
 
 
 @dataclass(frozen=True)
