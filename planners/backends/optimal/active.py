@@ -24,14 +24,13 @@ eliminated node by node (a Schur complement), so each step is one dense solve in
 working set's multipliers (:mod:`.reduced`).
 
 While the working set stays the same, the steps are a fixed-point iteration, accelerated by
-Anderson mixing of the last few (Gauss–Newton's linear rate, about 0.3 per step here, becomes
-a handful of steps); a new working set starts it afresh. The first iterate is at rest (zero
-jerk and internal forces) or, where the start's drift leaves the IK's reach (a moving start),
-the minimum-jerk motion to the goal; a later tightening round starts from the last round's
-answer and working set (:class:`WarmStart`). A step into poses out of reach is halved. Ipopt
-decides where the working set keeps changing (cycling: ``ACTIVE_SET_CHANGES``), where the
-iterations run out, or where a step is singular; the next iteration is not begun where it
-would end past the deadline.
+Anderson mixing of the last few (Gauss–Newton's linear rate becomes a handful of steps); a new
+working set starts it afresh. The first iterate is at rest (zero jerk and internal forces) or,
+where the start's drift leaves the IK's reach (a moving start), the minimum-jerk motion to the
+goal; a later tightening round starts from the last round's answer and working set
+(:class:`WarmStart`). A step into poses out of reach is halved. Ipopt decides where the working
+set keeps changing (cycling: ``ACTIVE_SET_CHANGES``), where the iterations run out, or where a
+step is singular; the next iteration is not begun where it would end past the deadline.
 """
 
 from __future__ import annotations

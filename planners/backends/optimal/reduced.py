@@ -133,7 +133,7 @@ def objective(red: Reduced, u: np.ndarray, tau: Any, J_tau: Any) -> Quadratic:
     nz, K = red.nz, red.N + 1
     Hu = u @ red.H_jerk  # (N, dy); H_jerk symmetric
     f = 0.5 * float(np.sum(Hu * u))
-    H_uu = red.H_jerk_u.copy()
+    H_uu = red.H_jerk_u  # cached: never written in place (the torques' part adds a new array)
     g_u = Hu.ravel()
     if tau is None:  # the jerk cost alone
         empty = np.zeros((red.n_u, 0))

@@ -234,8 +234,8 @@ def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, 
     n_v, n_eval = node.size1_in(0), nlp.N + 1
     v, pv = ca.SX.sym("v", n_v), ca.SX.sym("p", p.numel())
     rows, _, tau = node(v, pv)
-    cse = {"cse": True}  # common subexpressions shared: a fifth to a third fewer operations
-    mu = ca.SX.sym("mu", rows.numel())  # one row's gradient costs a third of the node's Jacobian
+    cse = {"cse": True}  # common subexpressions shared: fewer operations, a longer build
+    mu = ca.SX.sym("mu", rows.numel())  # one row's gradient: cheaper than the node's Jacobian
     vjp = ca.densify(ca.jtimes(rows, v, mu, True))
     nlp.node_vjp = ca.Function("node_vjp", [v, pv, mu], [vjp], cse)
     outs = [rows] + ([tau, ca.densify(ca.jacobian(tau, v))] if nlp.n_z else [])
