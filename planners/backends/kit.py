@@ -113,7 +113,8 @@ def path_derivatives(
     mm = map_motion(problem, s, b)
     traj = mm.trajectory
     J, R, p = mm.jacobian, traj.R, traj.position
-    a = path.motion(s, zero, one)  # s̈ = 1: the s̈ part
+    # the s̈ = 1, ṡ = 0 motion needs no second mapping: its accelerations are the ṡ = 1 rates,
+    # v̇ = p' s̈ and ω̇ = ω' s̈ (the ṡ² terms vanish with ṡ)
     # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3 k)
     still = np.zeros_like(p)
     tau, tau_b, tau_a = support_torques(
@@ -122,9 +123,9 @@ def path_derivatives(
         p,
         R,
         J,
-        np.concatenate([still, b.acceleration, a.acceleration]),
+        np.concatenate([still, b.acceleration, b.velocity]),
         np.concatenate([still, b.omega, still]),
-        np.concatenate([still, b.omega_dot, a.omega_dot]),
+        np.concatenate([still, b.omega_dot, b.omega]),
     ).reshape((3, *J.shape[:-1]))
     tau_sd2, tau_sdd = tau_b - tau, tau_a - tau
     d3 = None
