@@ -235,6 +235,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         generate_unique_id_function=_unique_id,
         default_response_class=SafeJSONResponse,
         lifespan=lifespan,
+        swagger_ui_parameters={"syntaxHighlight": False},
     )
     app.state.settings = settings
     app.state.gate = gate = ComputeGate(

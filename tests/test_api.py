@@ -259,6 +259,8 @@ def test_docs_are_served_without_a_cdn(api) -> None:
     assert "/static-offline-docs/swagger-ui-bundle.js" in html and "cdn" not in html.lower()
     assert api.get("/static-offline-docs/swagger-ui-bundle.js").status_code == 200
     assert "redoc.standalone.js" in api.get("/redoc").text
+    # a sampled trajectory is long JSON, which Swagger UI's highlighter colours slowly
+    assert '"syntaxHighlight": false' in html
 
 
 def test_openapi_file_matches_the_code() -> None:

@@ -217,7 +217,7 @@ def test_docs_try_it_out_executes_every_example_of_every_post_with_200(url) -> N
         try:
             driver.set_page_load_timeout(60)
             driver.get(f"{url}/docs")
-            wait = WebDriverWait(driver, 30)
+            wait = WebDriverWait(driver, 30, poll_frequency=0.05)
             wait.until(ec.presence_of_element_located((By.CSS_SELECTOR, ".opblock-post")))
             n_ops = len(driver.find_elements(By.CSS_SELECTOR, ".opblock-post"))
             for i in range(n_ops):
@@ -225,11 +225,13 @@ def test_docs_try_it_out_executes_every_example_of_every_post_with_200(url) -> N
                 path = op.find_element(By.CSS_SELECTOR, ".opblock-summary-path").text
                 driver.execute_script("arguments[0].scrollIntoView(true);", op)
                 op.find_element(By.CSS_SELECTOR, ".opblock-summary").click()
-                btn = WebDriverWait(op, 10).until(
+                btn = WebDriverWait(op, 10, poll_frequency=0.05).until(
                     lambda o: o.find_element(By.CSS_SELECTOR, "button.try-out__btn")
                 )
                 driver.execute_script("arguments[0].click();", btn)
                 statuses.update(_execute_each_example(driver, op, path, bodies))
+                summary = op.find_element(By.CSS_SELECTOR, ".opblock-summary")
+                driver.execute_script("arguments[0].click();", summary)  # closed: a lighter page
             driver.save_screenshot(str(Path(profile) / "docs.png"))
         finally:
             driver.quit()
@@ -262,14 +264,14 @@ def _execute_each_example(driver, op, path, bodies) -> dict:
         clear = op.find_elements(By.CSS_SELECTOR, "button.btn-clear")
         if clear:  # the previous example's response: gone before this one is executed
             driver.execute_script("arguments[0].click();", clear[0])
-            WebDriverWait(op, 10).until(
+            WebDriverWait(op, 10, poll_frequency=0.05).until(
                 lambda o: not o.find_elements(By.CSS_SELECTOR, ".live-responses-table")
             )
-        exe = WebDriverWait(op, 10).until(
+        exe = WebDriverWait(op, 10, poll_frequency=0.05).until(
             lambda o: o.find_element(By.CSS_SELECTOR, "button.execute")
         )
         driver.execute_script("arguments[0].click();", exe)
-        cell = WebDriverWait(op, 60).until(
+        cell = WebDriverWait(op, 60, poll_frequency=0.05).until(
             lambda o: o.find_element(
                 By.CSS_SELECTOR, ".live-responses-table tbody .response-col_status"
             )
