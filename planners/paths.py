@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import FieldError
 from .rotations import (
@@ -70,6 +69,8 @@ class PosturePath:
             omega = euler_rates_to_omega(E, Ed)
             omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
         elif self.kind == "geodesic":
+            from scipy.spatial.transform import Rotation  # ~0.3 s to import: only when used
+
             R0 = euler_to_matrix(self.E0)
             rho = Rotation.from_matrix(R0.T @ euler_to_matrix(self.E1)).as_rotvec()  # body frame
             R = R0 @ Rotation.from_rotvec(s * rho).as_matrix()
