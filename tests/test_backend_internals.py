@@ -67,14 +67,14 @@ def _toppra(pr: PlanningProblem):
     return get_backend("toppra").solve(pr, float("inf"))
 
 
-def test_its_own_ratios_are_the_verifiers() -> None:
-    at_rest = path_derivatives(
-        PlanningProblem.create(PHX, E),
-        straight_path(PlanningProblem.create(PHX, E)),
-        np.linspace(0, 1, 401),
-    ).tau
+@pytest.mark.parametrize("shift", [None, (0.01, -0.015, 0.008)], ids=["rotate", "translate"])
+def test_its_own_ratios_are_the_verifiers(shift) -> None:
+    """translate: the body's origin moves too, so the wrench has a linear acceleration."""
+    goal_p = None if shift is None else PHX.default_body_position + np.asarray(shift)
+    pr0 = PlanningProblem.create(PHX, E, goal_position=goal_p)
+    at_rest = path_derivatives(pr0, straight_path(pr0), np.linspace(0, 1, 401)).tau
     lim = Limits.from_robot(PHX, torque=1.1 * np.abs(at_rest).max(axis=(0, 1)))
-    pr = PlanningProblem.create(PHX, E, limits=lim)
+    pr = PlanningProblem.create(PHX, E, goal_position=goal_p, limits=lim)
     out = _toppra(pr)
     assert out.status == Status.OK
     profile = out.motion.profile

@@ -27,6 +27,7 @@ from ...trajectory import Trajectory
 from ..kit import (
     MIN_T,
     hold,
+    map_motion,
     map_path,
     rate_ratios,
     rescale,
@@ -284,20 +285,31 @@ class _Motion:
 
 def profile_ratios(problem: PlanningProblem, jp: JointPath, profile: Profile) -> dict[str, float]:
     """Worst ratio of each rate limit on the verifier's grid (> 1: over), by name: the verifier's
-    own checks on the same q̇ = Q' ṡ, q̈ = Q'' ṡ² + Q' s̈ and Newton–Euler τ at the same
-    instants, without its position, clearance, drift and consistency work."""
+    own checks on the joint motion q(s(t)) mapped at the same instants and its Newton–Euler
+    torques, without its position, clearance, drift and consistency work. One joint pass at the
+    profile's own rates: with ṡ = 1 it would need the s̈ and ṡ² torque terms apart, three wrenches
+    a pose instead of one."""
+    from ...statics import support_torques
+
     t = verification_grid(profile.duration, len(profile.u) - 1)
     s, sd, sdd = profile.at(t)
-    _, d1, d2, _ = jp.evaluate(s)
-    tau0, tau_a, tau_b = jp.torque_terms(s)
-    shape = (len(t), jp.m, 3)
-    tau = (tau0 + tau_a * sdd[:, None] + tau_b * (sd * sd)[:, None]).reshape(shape)
-    qd = (d1 * sd[:, None]).reshape(shape)
-    qdd = (d2 * (sd * sd)[:, None] + d1 * sdd[:, None]).reshape(shape)
-    lim = problem.limits
+    body = jp.path.motion(s, sd, sdd)
+    mm = map_motion(problem, t, body)
+    traj, lim = mm.trajectory, problem.limits
+    torque = None
+    if np.isfinite(lim.torque).any() or np.isfinite(lim.omega_no_load).any():
+        torque = support_torques(
+            problem.robot,
+            problem.stance.feet_world,
+            traj.position,
+            traj.R,
+            mm.jacobian,
+            body.acceleration,
+            body.omega,
+            body.omega_dot,
+        )
     no_jerk = np.full(3, np.inf)  # TOPP-RA plans no jerk (and refuses a jerk limit)
-    torque = tau if np.isfinite(lim.torque).any() or np.isfinite(lim.omega_no_load).any() else None
-    return rate_ratios(t, qd, qdd, torque, lim, jerk_limit=no_jerk)
+    return rate_ratios(t, traj.qd, traj.qdd, torque, lim, jerk_limit=no_jerk)
 
 
 def _torque_at_rest(
