@@ -126,10 +126,11 @@ def main() -> None:
             )
 
         plan_ok(url)
-        res = asyncio.run(paced(url, 100.0, 5.0))
+        paced_s = _common.sized(5.0, 1.0)
+        res = asyncio.run(paced(url, 100.0, paced_s))
         rows.append(
             {
-                "what": "plans at 100 requests/s for 5 s",
+                "what": f"plans at 100 requests/s for {paced_s:g} s",
                 "value": round(res["p99 ms"], 1),
                 "unit": "ms p99",
                 "note": f"p50 {res['p50 ms']:.1f} ms, "
@@ -140,10 +141,11 @@ def main() -> None:
         kids = descendants(proc.pid)
         proc.kill()
         proc.wait(10)
-        time.sleep(3.0)
+        left_s = _common.sized(3.0, 1.0)
+        time.sleep(left_s)
         rows.append(
             {
-                "what": "processes left 3 s after kill -9 of the server",
+                "what": f"processes left {left_s:g} s after kill -9 of the server",
                 "value": len(running(kids)),
                 "unit": "processes",
                 "note": f"of {len(kids)} descendants",

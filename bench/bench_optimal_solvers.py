@@ -2,8 +2,9 @@
 its active-set SQP, then Ipopt with a limited-memory Hessian): what each costs and whether it
 gives the same answer.
 
-Run: ``python bench/bench_optimal_solvers.py [--repeats 5] [--objectives min_jerk min_time]``.
-Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40, one core (as ``bench_optimal.py``).
+Run: ``python bench/bench_optimal_solvers.py [--repeats 5] [--objectives min_jerk min_time]
+[--nodes 40]``. Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40 (the default), one core (as
+``bench_optimal.py``).
 
 The back-end's own NLP under each value of its ``options.solver``
 (planners/backends/optimal/solvers.py):
@@ -40,6 +41,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--objectives", nargs="*", default=["min_jerk", "min_time"])
+    ap.add_argument("--nodes", type=int, default=None, help="default: the back-end's (40)")
     ap.add_argument(
         "--solvers",
         nargs="*",
@@ -52,8 +54,14 @@ def main() -> None:
     backend = get_backend("optimal")
     rows = []
     for objective in args.objectives:
+        nodes = {} if args.nodes is None else {"nodes": args.nodes}
         pr = PlanningProblem.create(
-            robot, goal, objective=objective, budget_s=300.0, follow_path=objective == "min_time"
+            robot,
+            goal,
+            objective=objective,
+            budget_s=300.0,
+            follow_path=objective == "min_time",
+            **nodes,
         )
         reference = None
         for variant in args.solvers:

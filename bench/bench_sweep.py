@@ -42,7 +42,8 @@ def main() -> None:
             "vs plain": 1.0,
         }
     )
-    for workers, batch in ((1, 64), (2, 64), (2, 1)):
+    # smoke: one cluster (each takes seconds to start), two workers and a task per item
+    for workers, batch in _common.sized(((1, 64), (2, 64), (2, 1)), ((2, 1),)):
         with (
             LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None

@@ -22,7 +22,7 @@ SMOKE_ARGS: dict[str, list[str]] = {
     "bench_kinematics": ["--n", "6000"],
     "bench_mixed": ["--rate", "5", "--seconds", "1", "--heavy", "1", "--nodes", "8"],
     "bench_optimal": ["--repeats", "1", "--nodes", "8"],
-    "bench_optimal_solvers": ["--repeats", "1", "--objectives", "min_jerk"],
+    "bench_optimal_solvers": ["--repeats", "1", "--objectives", "min_jerk", "--nodes", "8"],
     "bench_plan": [],
     "bench_ranges": [],
     "bench_simulate": [],

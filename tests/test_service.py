@@ -76,7 +76,12 @@ def test_slow_readers_hold_their_place_not_memory() -> None:
         big = json.dumps({"goal": GOAL, "options": {"min_duration": 2.0, "dt": 0.0002}}).encode()
         readers = [raw_post(port, big) for _ in range(2)]  # ~13 MB each, never read
         try:
-            time.sleep(8.0)  # both jobs are done by now: only their unsent answers remain
+            done = 'hexapose_plans_total{backend="quintic",status="ok"} 2.0'
+            deadline = time.monotonic() + 30
+            while done not in httpx.get(url + "/metrics").text:  # counted once a job is done
+                assert time.monotonic() < deadline, "the two big plans did not finish"
+                time.sleep(0.2)
+            # both jobs are done: only their unsent answers remain
             r = httpx.post(url + "/v1/plan", json={"goal": GOAL, "output": "none"})
             assert r.status_code == 503  # capacity 2: both held until their last byte is sent
             assert httpx.get(url + "/readyz").status_code == 503
