@@ -112,7 +112,7 @@ def path_derivatives(
     b = path.motion(s, one, zero)  # ṡ = 1: the joint path's derivatives, the ṡ² part of τ
     mm = map_motion(problem, s, b)
     traj = mm.trajectory
-    J, R, p = mm.jacobian, traj.R, traj.position
+    J, R, p = mm.jacobian, b.R, traj.position  # b.R: the rotations mapped, not rebuilt from E
     # the s̈ = 1, ṡ = 0 motion needs no second mapping: its accelerations are the ṡ = 1 rates,
     # v̇ = p' s̈ and ω̇ = ω' s̈ (the ṡ² terms vanish with ṡ)
     # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3 k)

@@ -302,7 +302,7 @@ def profile_ratios(problem: PlanningProblem, jp: JointPath, profile: Profile) ->
             problem.robot,
             problem.stance.feet_world,
             traj.position,
-            traj.R,
+            body.R,  # the rotations mapped (traj.R would rebuild them from the Euler angles)
             mm.jacobian,
             body.acceleration,
             body.omega,
