@@ -48,6 +48,22 @@ def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, float, list[float
     return min(ts), sorted(ts)[len(ts) // 2], ts
 
 
+def interleaved(fns: dict[str, Callable[[], Any]], repeats: int) -> dict[str, tuple[float, float]]:
+    """(best, median) wall times, seconds, of each of ``fns`` over ``repeats`` rounds that call
+    each once in turn (after one warm-up call each): a ratio of two of them then compares calls
+    made moments apart, not runs made seconds apart on a machine whose speed drifts."""
+    repeats = sized(repeats, 1)
+    for fn in fns.values():
+        fn()
+    ts: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(repeats):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            ts[k].append(time.perf_counter() - t0)
+    return {k: (min(v), sorted(v)[len(v) // 2]) for k, v in ts.items()}
+
+
 def pin_one_core() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})

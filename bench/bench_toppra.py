@@ -7,7 +7,8 @@ acceleration constraints, the TOPPRA instance, and compute the parameterisation.
 adds the straight-path workspace check, the torque-at-rest check, the overshoot check on the
 verifier's grid and the profile; it builds toppra's acceleration constraint once per limits
 (its constructor formats a repr string of every joint's limits), the bare code each time.
-Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
+The three are timed in turn, one call each per round (30 rounds), so their ratios compare
+calls made moments apart. Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
 """
 
 from __future__ import annotations
@@ -41,7 +42,11 @@ def bare(pr: PlanningProblem, n: int) -> float:
     with np.errstate(divide="ignore"):
         x_ref = np.min(np.where(np.abs(d1) > 0, (v / np.abs(d1)) ** 2, np.inf), axis=1)
     x_ref = np.clip(x_ref, 1e-8, 1e6)
-    _ACCELERATION.clear()  # a user's code builds toppra's acceleration constraint each time
+    # a user's code builds toppra's acceleration constraint each time: drop this one's cached
+    # copy (only it: the back-end's own, timed in turn with this, stays)
+    _ACCELERATION.pop(
+        (np.tile(pr.limits.acceleration, jp.m) * scale["acceleration"]).tobytes(), None
+    )
     inst = toppra.algorithm.TOPPRA(
         constraints(toppra, jp, pr.limits, grid, tau, scale, x_ref),
         jp,
@@ -61,11 +66,15 @@ def main() -> None:
     T_quintic = plan(PlanningProblem.create(robot, goal)).details["T"]
     for n in _common.sized((100, 200, 400), (100,)):
         pr = PlanningProblem.create(robot, goal, gridpoints=n, dt=0.001)
-        b_best, _, _ = _common.timed(lambda pr=pr, n=n: bare(pr, n), 20)
-        s_best, s_med, _ = _common.timed(
-            lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 20
+        times = _common.interleaved(
+            {
+                "bare": lambda pr=pr, n=n: bare(pr, n),
+                "backend": lambda pr=pr: backend.solve(pr, time.perf_counter() + 10),
+                "plan": lambda pr=pr: plan(pr, "toppra"),
+            },
+            30,
         )
-        p_best, _, _ = _common.timed(lambda pr=pr: plan(pr, "toppra"), 10)
+        (b_best, _), (s_best, s_med), (p_best, _) = times["bare"], times["backend"], times["plan"]
         res = plan(pr, "toppra")
         assert res.ok, res.message
         rows.append(
