@@ -14,8 +14,7 @@ import numpy as np
 
 from .errors import FieldError
 from .rotations import (
-    euler_accels_to_omega_dot,
-    euler_rates_to_omega,
+    euler_motion,
     euler_to_matrix,
     matrix_to_euler,
 )
@@ -64,10 +63,8 @@ class PosturePath:
         position, velocity, acceleration = self.p0 + dp * s, dp * sd, dp * sdd
         if self.kind == "euler":
             dE = self.E1 - self.E0
-            E, Ed, Edd = self.E0 + dE * s, dE * sd, dE * sdd
-            R = euler_to_matrix(E)
-            omega = euler_rates_to_omega(E, Ed)
-            omega_dot = euler_accels_to_omega_dot(E, Ed, Edd)
+            E = self.E0 + dE * s
+            R, omega, omega_dot = euler_motion(E, dE * sd, dE * sdd)
         elif self.kind == "geodesic":
             from scipy.spatial.transform import Rotation  # ~0.3 s to import: only when used
 

@@ -29,10 +29,20 @@ def euler_grid_to_matrix(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -
 
 
 def _zyx(psi: np.ndarray, theta: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    cps, sps = np.cos(psi), np.sin(psi)
-    cth, sth = np.cos(theta), np.sin(theta)
-    cph, sph = np.cos(phi), np.sin(phi)
-    R = np.empty(np.broadcast_shapes(psi.shape, theta.shape, phi.shape) + (3, 3))
+    return _zyx_trig(
+        np.cos(psi), np.sin(psi), np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    )
+
+
+def _zyx_trig(
+    cps: np.ndarray,
+    sps: np.ndarray,
+    cth: np.ndarray,
+    sth: np.ndarray,
+    cph: np.ndarray,
+    sph: np.ndarray,
+) -> np.ndarray:
+    R = np.empty(np.broadcast_shapes(cps.shape, cth.shape, cph.shape) + (3, 3))
     R[..., 0, 0] = cps * cth
     R[..., 0, 1] = -sps * cph + cps * sth * sph
     R[..., 0, 2] = sps * sph + cps * sth * cph
@@ -89,6 +99,33 @@ def euler_accels_to_omega_dot(E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray) ->
     Wd_Ed[..., 1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
     Wd_Ed[..., 2] = -cth * dth * dph
     return euler_rates_to_omega(E, Edd) + Wd_Ed
+
+
+def euler_motion(
+    E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(R, ω, ω̇)``: :func:`euler_to_matrix`, :func:`euler_rates_to_omega` and
+    :func:`euler_accels_to_omega_dot` of ``E, Ė, Ë (..., 3)`` at once, each angle's cosine and
+    sine evaluated once; the same operations in the same order, so the same numbers to the bit."""
+    E, Ed, Edd = (np.asarray(a, dtype=float) for a in (E, Ed, Edd))
+    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
+    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
+    R = _zyx_trig(cps, sps, cth, sth, np.cos(E[..., 2]), np.sin(E[..., 2]))
+    dps, dth, dph = Ed[..., 0], Ed[..., 1], Ed[..., 2]
+    cc, sc = cps * cth, sps * cth  # W's third column: (cψ cθ, sψ cθ, −sθ)
+    omega, omega_dot = np.empty(E.shape), np.empty(E.shape)
+    omega[..., 0] = -sps * dth + cc * dph
+    omega[..., 1] = cps * dth + sc * dph
+    omega[..., 2] = dps - sth * dph
+    a_th, a_ph = Edd[..., 1], Edd[..., 2]
+    omega_dot[..., 0] = (-sps * a_th + cc * a_ph) + (
+        -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph
+    )
+    omega_dot[..., 1] = (cps * a_th + sc * a_ph) + (
+        -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
+    )
+    omega_dot[..., 2] = (Edd[..., 0] - sth * a_ph) + (-cth * dth * dph)
+    return R, omega, omega_dot
 
 
 def skew(v: np.ndarray) -> np.ndarray:

@@ -14,8 +14,7 @@ from .kinematics import ik, leg_trig
 from .pose import feet_hip_from_pose, joint_rates_and_accelerations
 from .robot import JOINT_NAMES, Robot
 from .rotations import (
-    euler_accels_to_omega_dot,
-    euler_rates_to_omega,
+    euler_motion,
     euler_to_matrix,
     matrix_to_euler,
 )
@@ -226,17 +225,9 @@ def map_euler_motion(
     Edd: np.ndarray,
 ) -> MappedMotion:
     """:func:`map_body_motion` for a posture given as Euler angles and their rates ``(n, 3)``."""
+    R, omega, omega_dot = euler_motion(E, Ed, Edd)
     return map_body_motion(
-        robot,
-        stance,
-        t,
-        position,
-        velocity,
-        acceleration,
-        euler_to_matrix(E),
-        euler_rates_to_omega(E, Ed),
-        euler_accels_to_omega_dot(E, Ed, Edd),
-        E,
+        robot, stance, t, position, velocity, acceleration, R, omega, omega_dot, E
     )
 
 

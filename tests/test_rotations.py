@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from planners.rotations import (
     euler_accels_to_omega_dot,
+    euler_motion,
     euler_rates_to_omega,
     euler_to_matrix,
     geodesic_angle,
@@ -23,6 +24,21 @@ def test_matrix_matches_scipy_zyx_and_round_trips(E: np.ndarray) -> None:
     np.testing.assert_allclose(R, Rotation.from_euler("ZYX", E).as_matrix(), atol=1e-14)
     np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-14)
     np.testing.assert_allclose(euler_to_matrix(matrix_to_euler(R)), R, atol=1e-12)
+
+
+rates = st.tuples(*[st.floats(-50, 50)] * 3).map(np.array)
+
+
+@given(E=euler, Ed=rates, Edd=rates, n=st.integers(1, 4))
+def test_euler_motion_is_the_three_functions_to_the_bit(E, Ed, Edd, n) -> None:
+    """One pass of trigonometry, the same numbers: R, ω and ω̇ exactly as euler_to_matrix,
+    euler_rates_to_omega and euler_accels_to_omega_dot give them, for one pose or a batch."""
+    Es, Eds, Edds = (np.stack([a * (1.0 - 0.1 * k) for k in range(n)]) for a in (E, Ed, Edd))
+    for args in ((E, Ed, Edd), (Es, Eds, Edds)):
+        R, omega, omega_dot = euler_motion(*args)
+        np.testing.assert_array_equal(R, euler_to_matrix(args[0]))
+        np.testing.assert_array_equal(omega, euler_rates_to_omega(args[0], args[1]))
+        np.testing.assert_array_equal(omega_dot, euler_accels_to_omega_dot(*args))
 
 
 def test_pitch_about_forward_axis_tilts_sideways() -> None:
