@@ -66,7 +66,7 @@ class PosturePath:
             E = self.E0 + dE * s
             R, omega, omega_dot = euler_motion(E, dE * sd, dE * sdd)
         elif self.kind == "geodesic":
-            from scipy.spatial.transform import Rotation  # ~0.3 s to import: only when used
+            from scipy.spatial.transform import Rotation  # slow to import: only when used
 
             R0 = euler_to_matrix(self.E0)
             rho = Rotation.from_matrix(R0.T @ euler_to_matrix(self.E1)).as_rotvec()  # body frame
