@@ -11,10 +11,12 @@ import pytest
 
 from planners import get_preset
 from planners.backends.kit import (
+    TIGHTEN_MARGIN,
     check_straight_path,
     describe_failures,
     failure_values,
     path_derivatives,
+    rescale,
     start_euler_rates,
     start_path_speed,
     straight_path,
@@ -256,3 +258,23 @@ def test_path_derivatives_are_frozen() -> None:
     d = path_derivatives(pr, straight_path(pr), np.linspace(0.0, 1.0, 3))
     with pytest.raises(dataclasses.FrozenInstanceError):
         d.s = np.zeros(3)  # type: ignore[misc]
+
+
+def test_rescale_tightens_what_is_over_and_relaxes_towards_its_aim() -> None:
+    """Over a limit: scale ÷ r (1 + margin), the others untouched; with relax (all within):
+    each scale × aim / r, by default the tightening's landing point 1 / (1 + margin)."""
+    scale = {"velocity": 1.0, "acceleration": 2.0}
+    assert rescale(scale, {"velocity": 1.5, "acceleration": 0.5}) == {"velocity": 1.5}
+    assert scale == {
+        "velocity": pytest.approx(1 / (1.5 * (1 + TIGHTEN_MARGIN))),
+        "acceleration": 2.0,
+    }
+    aimed = {"velocity": 1.0, "acceleration": 1.0}
+    assert rescale(aimed, {"velocity": 0.5, "acceleration": 0.8}, relax=True, aim=0.99) == {}
+    assert aimed == {"velocity": pytest.approx(1.98), "acceleration": pytest.approx(0.99 / 0.8)}
+    default = {"jerk": 1.0}
+    rescale(default, {"jerk": 0.5}, relax=True)
+    assert default["jerk"] == pytest.approx(1 / (0.5 * (1 + TIGHTEN_MARGIN)))
+    floored = {"jerk": 1.0}
+    rescale(floored, {"jerk": 0.0}, relax=True, aim=0.99)
+    assert floored["jerk"] == pytest.approx(990.0)  # r floored at 1e-3

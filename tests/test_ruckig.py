@@ -45,6 +45,10 @@ def test_rest_to_rest_is_verified_and_no_faster_than_the_jerk_free_optimum(name,
     # the binding joint limit is used nearly to the full (the scaling rounds)
     used = max(res.report[c].worst.ratio for c in ("joint_velocity", "joint_acceleration"))
     assert 0.9 < used <= 1.0
+    # a round with room everywhere scales up to the middle of the band the search stops in
+    rounds = res.details["round_log"]
+    first, second = (max(r["ratios"].values()) for r in rounds[:2])
+    assert first < 0.98 and 0.98 <= second <= 1.0 and len(rounds) == 2
 
 
 def test_default_jerk_limit_is_said_and_a_given_one_applies() -> None:

@@ -246,16 +246,23 @@ def hold(problem: PlanningProblem, details: dict[str, Any] | None = None) -> Bac
 
 
 def rescale(
-    scale: dict[str, float], ratios: dict[str, float], *, relax: bool = False
+    scale: dict[str, float],
+    ratios: dict[str, float],
+    *,
+    relax: bool = False,
+    aim: float = 1.0 / (1.0 + TIGHTEN_MARGIN),
 ) -> dict[str, float]:
     """The one tighten-and-retry rule. Each limit class whose measured ratio r (share of the
     limit used, > 1 over) is over 1 has its scale divided by r (1 + :data:`TIGHTEN_MARGIN`),
     so the next round lands just inside it. With ``relax`` (every ratio ≤ 1), every class is
-    moved the same way towards its own limit (r floored at 1e-3). Returns what was over."""
+    moved towards ``aim`` of its own limit instead: its scale times aim / r (r floored at
+    1e-3; the default aim is the tightening's landing point). Returns what was over."""
     over = {k: r for k, r in ratios.items() if r > 1.0}
     for name, r in ratios.items():
-        if r > 1.0 or relax:
-            scale[name] /= max(r, 1e-3) * (1.0 + TIGHTEN_MARGIN)
+        if r > 1.0:
+            scale[name] /= r * (1.0 + TIGHTEN_MARGIN)
+        elif relax:
+            scale[name] *= aim / max(r, 1e-3)
     return over
 
 

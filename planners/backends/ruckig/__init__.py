@@ -20,8 +20,9 @@ differential mapping), and weights w_i = |x_goal,i − x_start,i| + 0.6 s · |�
 (v_j from the velocity limit and the torque-speed line at the largest quasi-static torque on
 the segment; the 20 % and 30 % reserves leave room for the velocity-product terms of q̈ and q⃛).
 The result is then checked in joint space on the verifier's grid and each posture limit scaled
-by the share of its joint limit used — down past a limit, up while every limit has room — until
-the binding joint limit is used to 98 % (at most 8 rounds; the fastest plan within every limit is
+by the share of its joint limit used — down past a limit (to land just inside it), up while
+every limit has room (aiming at 99 %, the middle of the band the search stops in) — until the
+binding joint limit is used to 98–100 % (at most 8 rounds; the fastest plan within every limit is
 kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates and
 torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the body
 on it), whose torques at rest also give the posture limits' quasi-static torques (the 11 poses

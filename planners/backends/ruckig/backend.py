@@ -37,6 +37,7 @@ from .table import PathTable
 
 MAX_ROUNDS = 8
 USE_TARGET = 0.98  # stop once the binding joint limit is used to this share
+RELAX_AIM = (1.0 + USE_TARGET) / 2  # with room everywhere, scale up to this share: mid-band
 DEFAULT_JERK_RAMP_S = 0.05  # no jerk limit given: a_max reached in 50 ms
 
 
@@ -224,7 +225,7 @@ def _rounds(
                 break
         # over a limit: scale that limit down by its overshoot; all within: scale each up
         # towards its own limit (bounded rounds keep the best plan within every limit)
-        rescale(scale, ratios, relax=worst <= 1.0)
+        rescale(scale, ratios, relax=worst <= 1.0, aim=RELAX_AIM)
     if best is None:
         why = (
             f"a joint limit was still exceeded after {MAX_ROUNDS} rounds of scaling the "
