@@ -1,4 +1,4 @@
-"""A real uvicorn on loopback, started by tests."""
+"""A real service (``hexapose serve``, uvicorn) on loopback, started by tests."""
 
 from __future__ import annotations
 
@@ -28,29 +28,14 @@ def live_server(env: dict[str, str] | None = None, workers: int = 1) -> Iterator
 
 @contextmanager
 def live_server_proc(
-    env: dict[str, str] | None = None, workers: int = 1, *, as_users_start_it: bool = False
+    env: dict[str, str] | None = None, workers: int = 1
 ) -> Iterator[tuple[str, subprocess.Popen[bytes]]]:
-    """uvicorn on a free loopback port, or with ``as_users_start_it`` ``hexapose serve``."""
+    """``hexapose serve`` (as users start it: its workers' forkserver starts first, beside the
+    service's own imports) on a free loopback port."""
     port = free_port()
-    cmd = (
-        [sys.executable, "-m", "app", "serve", "--log-level", "warning"]
-        if as_users_start_it
-        else [
-            sys.executable,
-            "-m",
-            "uvicorn",
-            "app.main:app",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--workers",
-            str(workers),
-            "--log-level",
-            "warning",
-            "--no-server-header",
-        ]
-    )
+    cmd = [sys.executable, "-m", "app", "serve", "--log-level", "warning"]
+    if workers != 1:  # uvicorn's own worker processes, each with its pool
+        cmd += ["--workers", str(workers)]
     proc = subprocess.Popen(cmd, env={**os.environ, "HEXAPOSE_PORT": str(port), **(env or {})})
     url = f"http://127.0.0.1:{port}"
     try:

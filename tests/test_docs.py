@@ -94,7 +94,7 @@ BLOCKS = blocks()
 @pytest.fixture(scope="module")
 def service():
     """A fresh ``hexapose serve``, as the docs start it, on a free loopback port."""
-    with live_server_proc(as_users_start_it=True) as (url, _):
+    with live_server_proc() as (url, _):
         yield url
 
 
