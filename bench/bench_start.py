@@ -7,7 +7,7 @@ accepts), and then the latency and status of the first request of each ``optimal
 (default budget). The first row ("after install") starts with an empty numba cache
 (``NUMBA_CACHE_DIR`` a new directory), as the first start after an install does: its
 forkserver compiles the kernels before the service is ready; the others reuse that cache. The
-smoke mode runs one start on numba's cache where it is.
+smoke mode runs one start on numba's cache where it is, and asks for min_jerk and min_energy only.
 Target (issue #22): first plan under 3 s; issue #20: every first ``optimal`` request ``ok``
 within the default budget.
 """
@@ -63,7 +63,7 @@ def one_start(numba_cache: str | None) -> dict[str, float | str]:
                 time.sleep(0.02)
         row["first plan s"] = time.monotonic() - t0
         row["first plan"] = r.json()["status"]
-        for name, options in OBJECTIVES:
+        for name, options in _common.sized(OBJECTIVES, OBJECTIVES[:2]):  # smoke: no min_time
             body = {"goal": GOAL, "backend": "optimal", "options": options, "output": "none"}
             t1 = time.monotonic()
             r = httpx.post(url + "/v1/plan", json=body, timeout=60)

@@ -98,12 +98,14 @@ def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
     options = models.PlanOptions(t_search="iterative", iterative_step=0.0005)
     slow = models.PlanRequest(goal=GOAL, options=options)
     with live_server(env) as u:
-        with Client(u, timeout=60) as c0:
+        slow_s: list[float] = []
+
+        def hold_the_worker() -> None:
             t0 = time.perf_counter()
-            c0.plan(slow)
-            slow_s = time.perf_counter() - t0
-        assert slow_s > 0.3, "the slow request must outlast a retry wait to make this test real"
-        busy = threading.Thread(target=lambda: Client(u, timeout=60).plan(slow))
+            Client(u, timeout=60).plan(slow)
+            slow_s.append(time.perf_counter() - t0)
+
+        busy = threading.Thread(target=hold_the_worker)
         busy.start()
         time.sleep(0.1)
         with Client(u, max_retries=0) as c:
@@ -115,6 +117,8 @@ def test_sdk_retries_a_real_503_honouring_retry_after() -> None:
         with Client(u, max_retries=5) as c:
             assert c.plan(models.PlanRequest(goal=GOAL)).status == "ok"
         busy.join()
+        # the slow request outlasted a retry wait: the refusal and the retries were real
+        assert slow_s and slow_s[0] > 0.3, slow_s
 
 
 def test_no_worker_process_outlives_the_server() -> None:

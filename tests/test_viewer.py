@@ -38,8 +38,9 @@ def keyed() -> Iterator[str]:
         yield u
 
 
-@pytest.fixture
-def browser() -> Iterator[Any]:
+@pytest.fixture(scope="module")
+def chromium() -> Iterator[Any]:
+    """One headless Chromium for the module's tests (its start is most of a short test)."""
     assert CHROMIUM is not None and CHROMEDRIVER is not None, "CI installs chromium-driver"
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
@@ -59,6 +60,15 @@ def browser() -> Iterator[Any]:
             yield driver
         finally:
             driver.quit()
+
+
+@pytest.fixture
+def browser(chromium: Any) -> Any:
+    """The module's Chromium on a blank page, its console read out: each test starts clean
+    (every page a test opens is new; the keyed server is another origin, its storage apart)."""
+    chromium.get("about:blank")
+    chromium.get_log("browser")  # drained: a test sees only its own console
+    return chromium
 
 
 def _wait(driver: Any, js: str, timeout: float = 60.0) -> Any:
