@@ -176,8 +176,9 @@ class ComputeGate:
         """Start every worker of every lane now rather than on the first requests, each
         warming its lane's back-ends (:func:`app.jobs.warm_up`). The light lanes are awaited
         (the service is ready when they are); the heavy lane's warm-up (the optimal back-end's
-        default NLPs, about 2 s) goes on behind it: a heavy request that arrives meanwhile
-        waits for it in its worker's queue, its budget counting the wait."""
+        default NLPs; bench_start's first min_jerk request waits for it) goes on behind it: a
+        heavy request that arrives meanwhile waits for it in its worker's queue, its budget
+        counting the wait."""
         from .jobs import warm_up
 
         loop = asyncio.get_running_loop()
