@@ -47,7 +47,7 @@ def live_server_proc(
             except httpx.TransportError:
                 pass
             if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"uvicorn did not start (exit code {proc.poll()})")
+                raise RuntimeError(f"the service did not start (exit code {proc.poll()})")
             time.sleep(0.1)
         yield url, proc
     finally:

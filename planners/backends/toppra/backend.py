@@ -23,6 +23,7 @@ from ...planning import (
     verification_grid,
 )
 from ...robot import JOINT_NAMES
+from ...statics import support_torques
 from ...trajectory import Trajectory
 from ..kit import (
     MIN_T,
@@ -289,8 +290,6 @@ def profile_ratios(problem: PlanningProblem, jp: JointPath, profile: Profile) ->
     torques, without its position, clearance, drift and consistency work. One joint pass at the
     profile's own rates: with ṡ = 1 it would need the s̈ and ṡ² torque terms apart, three wrenches
     a pose instead of one."""
-    from ...statics import support_torques
-
     t = verification_grid(profile.duration, len(profile.u) - 1)
     s, sd, sdd = profile.at(t)
     body = jp.path.motion(s, sd, sdd)
