@@ -143,7 +143,8 @@ OPERATORS = re.compile(
 )
 
 PYTEST = (
-    "{python} -m pytest -x -q -p no:cacheprovider -p _hypothesis_pytestplugin "
+    # -n 0: one pytest process per mutant (--jobs runs mutants side by side instead)
+    "{python} -m pytest -x -q -n 0 -p no:cacheprovider -p _hypothesis_pytestplugin "
     "-W ignore::pytest.PytestConfigWarning "
     "--hypothesis-seed=0 {tests}"
 )

@@ -23,6 +23,7 @@ HEAVY = {
 LIGHT = {"goal": GOAL, "output": "none"}
 
 
+@pytest.mark.alone
 def test_light_plans_are_answered_while_heavy_ones_run() -> None:
     with live_server() as url, httpx.Client(base_url=url, timeout=60) as c:
         assert c.get("/readyz").json()["lanes"]["heavy"]["workers"] == 1

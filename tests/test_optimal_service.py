@@ -32,6 +32,7 @@ def _metric(text: str, name: str) -> float:
     return sum(vals)
 
 
+@pytest.mark.alone
 def test_a_fresh_servers_first_request_of_each_objective_is_ok_within_the_default_budget() -> None:
     cases = [
         ({"objective": "min_jerk"}, None),
@@ -106,6 +107,7 @@ def _built(pr, own):
     )
 
 
+@pytest.mark.alone
 @pytest.mark.parametrize("objective", ["min_energy", "min_time"])
 def test_a_200_node_request_with_one_second_of_budget_ends_within_it(objective) -> None:
     """Budget + 0.5 s, the structure's build included (a fresh one: nothing cached)."""
@@ -117,6 +119,7 @@ def test_a_200_node_request_with_one_second_of_budget_ends_within_it(objective) 
     assert res.status in (Status.OK, Status.BUDGET_EXCEEDED), res.message
 
 
+@pytest.mark.alone
 def test_a_structure_that_cannot_be_built_in_the_budget_left_is_refused_at_once() -> None:
     CACHE.clear()
     pr = PlanningProblem.create(PHX, np.array(GOAL), objective="min_energy", nodes=150)

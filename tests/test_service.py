@@ -100,6 +100,7 @@ def test_slow_readers_hold_their_place_not_memory() -> None:
         )
 
 
+@pytest.mark.alone
 def test_abandoned_heavy_work_does_not_block_small_plans() -> None:
     with live_server_proc({"HEXAPOSE_MAX_QUEUE": "8"}) as (url, _):
         port = int(url.rsplit(":", 1)[1])
@@ -246,6 +247,7 @@ def test_a_second_signal_forces_the_exit_and_answers_503() -> None:
     assert out.get("r", (None,))[0] == 503 and "shutting down" in out["r"][1], out
 
 
+@pytest.mark.alone
 def test_budgets_cover_the_whole_request() -> None:
     c = TestClient(create_app(Settings(compute="thread")))
     # a large output whose serialisation alone outlasts a 0.1 s budget: no trajectory comes back

@@ -173,6 +173,7 @@ def test_an_unstable_or_undefined_replay_says_so(tmp_path, monkeypatch, caplog) 
         replay(ROBOT, STANCE, with_(res.trajectory, q=q))
 
 
+@pytest.mark.alone
 def test_the_api_replays_within_the_budget_and_compare_adds_the_columns() -> None:
     from fastapi.testclient import TestClient
 
