@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import asyncio
 import math
-import multiprocessing as mp
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
+
+from ._lifecycle import die_with_parent, forkserver_context
 
 T = TypeVar("T")
 LANES = ("light", "heavy")
@@ -93,8 +94,6 @@ class LanePool:
     def executor(self) -> Executor:
         if self.pool is None:  # created on first use, again after a shutdown or a crash
             if self.mode == "process":
-                from ._lifecycle import die_with_parent
-
                 self.pool = ProcessPoolExecutor(
                     self.workers, mp_context=forkserver_context(), initializer=die_with_parent
                 )
@@ -119,27 +118,6 @@ class LanePool:
         return LaneState(
             self.workers, self.capacity, self.admitted, self.waiting, self.running, full, self.job_s
         )
-
-
-FORKSERVER_PRELOAD = ["app._forkserver", "app.jobs"]
-
-
-def forkserver_context() -> Any:
-    """The workers' multiprocessing context: a forkserver that has imported the jobs (so every
-    worker starts with the core loaded)."""
-    ctx = mp.get_context("forkserver")
-    ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
-    return ctx
-
-
-def start_forkserver() -> None:
-    """Start the workers' forkserver now: ``hexapose serve`` calls it before it imports the
-    service, so that the forkserver's imports (the core, its back-ends) run beside the
-    server's own (FastAPI, the API models) on another core instead of after them."""
-    forkserver_context()
-    from multiprocessing import forkserver
-
-    forkserver.ensure_running()
 
 
 class ComputeGate:

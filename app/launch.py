@@ -1,10 +1,10 @@
 """The ``hexapose`` command's entry point (``python -m app`` too).
 
-For ``hexapose serve`` it starts the service's worker forkserver first, before the command line
-and the service are imported: the forkserver's own imports (the core and the light back-ends,
-:mod:`app._forkserver`) then run on the other core beside this process's, and the service's
-first answer comes about a second sooner (``bench/bench_start.py``). Everything else goes
-straight to :func:`app.cli.main`.
+For ``hexapose serve`` it starts the service's worker forkserver first, before the command
+line, the settings (pydantic) and the service are imported: the forkserver's own imports (the
+core and the light back-ends, :mod:`app._forkserver`) then run on the other core beside this
+process's, and the service's first answer comes about a second sooner
+(``bench/bench_start.py``). Everything else goes straight to :func:`app.cli.main`.
 """
 
 from __future__ import annotations
@@ -22,13 +22,7 @@ def main() -> None:
 
 
 def _start_forkserver() -> None:
-    from .settings import Settings
+    from ._lifecycle import compute_from_environment, start_forkserver
 
-    try:
-        settings = Settings()
-    except ValueError:
-        return  # ``serve`` reports the setting that is wrong
-    if settings.compute == "process":
-        from .compute import start_forkserver
-
+    if compute_from_environment() == "process":
         start_forkserver()

@@ -188,11 +188,24 @@ def test_api_key_is_checked_before_the_body_and_an_empty_one_is_refused() -> Non
     assert out.returncode == 2 and "HEXAPOSE_API_KEY" in out.stderr
 
 
-def test_serve_honours_host_and_port_from_the_environment() -> None:
+def test_serve_reads_the_compute_mode_as_the_settings_do(monkeypatch) -> None:
+    """``hexapose serve`` decides on its forkserver before pydantic loads (app._lifecycle)."""
+    from app._lifecycle import DEFAULT_COMPUTE, compute_from_environment
+
+    monkeypatch.delenv("HEXAPOSE_COMPUTE", raising=False)
+    assert compute_from_environment() == DEFAULT_COMPUTE == Settings().compute == "process"
+    for name in ("HEXAPOSE_COMPUTE", "hexapose_Compute"):  # pydantic-settings: any case
+        monkeypatch.setenv(name, "thread")
+        assert compute_from_environment() == Settings().compute == "thread"
+        monkeypatch.delenv(name)
+
+
+def test_serve_honours_host_port_and_compute_from_the_environment() -> None:
     port = free_port()
+    env = {"HEXAPOSE_PORT": str(port), "HEXAPOSE_HOST": "127.0.0.1", "HEXAPOSE_COMPUTE": "thread"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "app", "serve", "--log-level", "warning"],
-        env={**os.environ, "HEXAPOSE_PORT": str(port), "HEXAPOSE_HOST": "127.0.0.1"},
+        env={**os.environ, **env},
         cwd=ROOT,
     )
     try:
@@ -204,6 +217,10 @@ def test_serve_honours_host_and_port_from_the_environment() -> None:
             except httpx.TransportError:
                 time.sleep(0.2)
         assert ok
+        r = httpx.post(f"http://127.0.0.1:{port}/v1/plan", json={"goal": {"euler": [0, 0.1, 0]}})
+        assert r.status_code == 200 and r.json()["status"] == "ok"
+        cmdlines = [Path(f"/proc/{p}/cmdline").read_bytes() for p in running(descendants(proc.pid))]
+        assert not any(b"forkserver" in c for c in cmdlines), cmdlines  # threads, no workers
     finally:
         proc.terminate()
         proc.wait(15)

@@ -25,7 +25,7 @@ def serve_cmd(
     except ValueError as e:
         fail(f"settings: {first_error(e)}")
     if s.compute == "process" and workers == 1:  # the pool's forkserver, started early
-        from ..compute import start_forkserver
+        from .._lifecycle import start_forkserver
 
         start_forkserver()
     uvicorn.run(
