@@ -21,6 +21,7 @@ functions of plain, picklable data (``app.jobs``).
 from __future__ import annotations
 
 import asyncio
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -153,23 +154,44 @@ class ComputeGate:
     async def warm_up(self, settings: Any = None) -> None:
         """Start every worker of every lane now rather than on the first requests, each
         warming its lane's back-ends (:func:`app.jobs.warm_up`). The light lanes are awaited
-        (the service is ready when they are); the heavy lane's warm-up (the optimal back-end's
-        default NLPs; bench_start's first min_jerk request waits for it) goes on behind it: a
-        heavy request that arrives meanwhile waits for it in its worker's queue, its budget
-        counting the wait."""
-        from .jobs import warm_up
+        (the service is ready when they are). Then each worker's longer warm-ups run in parts
+        (:func:`app.jobs.warm_up_parts`: the optimal back-end's default NLPs, one each), one job
+        at a time behind the service's start: a request that arrives meanwhile waits in its
+        worker's queue behind one part, not all of them (its budget counting the wait), and
+        builds its own NLP if its part has not run yet."""
+        from .jobs import warm_up, warm_up_parts
 
         loop = asyncio.get_running_loop()
         awaited = []
         for name, lane in self.lanes.items():
+            parts = warm_up_parts(name, settings)
             for _ in range(lane.workers):
                 fut = loop.run_in_executor(lane.executor(), warm_up, name, settings)
+                fut.add_done_callback(functools.partial(self._next_part, lane, parts))
                 if name == "heavy":
                     fut.add_done_callback(self._seen_future)
                 else:
                     awaited.append(fut)
         for r in await asyncio.gather(*awaited):
             self._seen(r)
+
+    def _next_part(
+        self, lane: LanePool, parts: list[tuple[str, int]], done: asyncio.Future[Any]
+    ) -> None:
+        """After a warm-up job ``done`` (in the loop's thread): submit the next part, if any,
+        unless the warm-up failed or the service stops."""
+        if not parts or self._stopping or done.cancelled() or done.exception() is not None:
+            return
+        from .jobs import warm_up_part
+
+        try:
+            fut = asyncio.get_running_loop().run_in_executor(
+                lane.executor(), warm_up_part, *parts[0]
+            )
+        except RuntimeError:  # the pool was shut down meanwhile
+            return
+        fut.add_done_callback(self._seen_future)
+        fut.add_done_callback(functools.partial(self._next_part, lane, parts[1:]))
 
     def _seen_future(self, fut: asyncio.Future[Any]) -> None:
         if not fut.cancelled() and fut.exception() is None:

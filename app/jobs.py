@@ -125,22 +125,45 @@ def ranges_job(req_json: str, settings: Settings, arrival: float | None = None) 
     return _guarded(_ranges, req_json, settings, arrival)
 
 
+def _lane_backends(lane: str | None, settings: Settings | None) -> list[str] | None:
+    """The back-ends of ``lane`` (None: all of them)."""
+    from planners.planning import backend_names
+
+    if lane is None:
+        return None
+    extra = settings.heavy_backends if settings is not None else []
+    return [n for n in backend_names() if is_heavy(n, extra) == (lane == "heavy")]
+
+
 def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobResult:
     """Run once in each new worker process: the back-ends of its lane (all without one) do
-    what their first request would otherwise pay for (their ``warm_up``: imports, the optimal
-    back-end's default NLPs), so the first plan of each is fast; the compiled kernels (the joint
-    pass, the verifier's per-leg pass, the workspace's grid) are loaded too."""
+    what their first request would otherwise pay for (their ``warm_up``: imports), so the first
+    plan of each is fast; the compiled kernels (the joint pass, the verifier's per-leg pass, the
+    workspace's grid) are loaded too. Longer warm-ups follow in parts (:func:`warm_up_part`)."""
     from planners import trajectory, verify_legs, workspace
-    from planners.planning import backend_names, warm_up_backends
+    from planners.planning import warm_up_backends
 
     if settings is not None:
         NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
-    names = None
-    if lane is not None:
-        extra = settings.heavy_backends if settings is not None else []
-        names = [n for n in backend_names() if is_heavy(n, extra) == (lane == "heavy")]
-    warm_up_backends(names)
+    warm_up_backends(_lane_backends(lane, settings))
     trajectory.warm_up()  # the compiled joint pass, which every back-end's motion goes through
     verify_legs.warm_up()  # and the verifier's, which every plan ends in
     workspace.warm_up()  # both lanes map workspaces (large grids in the heavy one)
+    return JobResult(cache=cache_stats())
+
+
+def warm_up_parts(lane: str | None, settings: Settings | None) -> list[tuple[str, int]]:
+    """The warm-up parts of ``lane``'s back-ends (the optimal back-end's default NLPs, one
+    each), for the service to run one job at a time after :func:`warm_up`. Runs in the server:
+    counts them without importing anything heavy."""
+    from planners.planning import warm_up_parts as parts
+
+    return parts(_lane_backends(lane, settings))
+
+
+def warm_up_part(name: str, part: int) -> JobResult:
+    """One part of back-end ``name``'s warm-up, in a worker."""
+    from planners.planning import warm_up_part as run
+
+    run(name, part)
     return JobResult(cache=cache_stats())

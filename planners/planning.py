@@ -39,6 +39,8 @@ from .registry import (
     register,
     unregister,
     warm_up_backends,
+    warm_up_part,
+    warm_up_parts,
 )
 from .registry import get_backend as registry_get
 from .report import Check
@@ -70,6 +72,8 @@ __all__ = [
     "unregister",
     "verification_grid",
     "warm_up_backends",
+    "warm_up_part",
+    "warm_up_parts",
 ]
 
 
@@ -84,7 +88,8 @@ class Status(StrEnum):
 class Backend(Registered, Protocol):
     """A planning back-end: an ``info`` (what it supports), its ``options`` class and ``solve``.
     It may also define ``warm_up(self) -> None`` (its lazy imports, run once per worker process
-    at start)."""
+    at start) and a longer warm-up in parts, ``warm_up_parts(self) -> int`` and
+    ``warm_up_part(self, i)`` (run after it, one job a part: :func:`warm_up_parts`)."""
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         """Plan; ``deadline`` is a ``time.perf_counter()`` value past which to give up."""

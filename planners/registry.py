@@ -128,6 +128,23 @@ def warm_up_backends(names: Iterable[str] | None = None) -> None:
             warm()
 
 
+def warm_up_parts(names: Iterable[str] | None = None) -> list[tuple[str, int]]:
+    """The parts ``(back-end, i)`` of the warm-ups too long for one job: a back-end may define
+    ``warm_up_parts(self) -> int`` and ``warm_up_part(self, i)``, run after its ``warm_up()``
+    one job each (:func:`warm_up_part`), so that a request arriving meanwhile waits behind one
+    part, not all of them. Cheap: nothing heavy is imported to count them."""
+    out = []
+    for name in backend_names() if names is None else names:
+        count = getattr(get_backend(name), "warm_up_parts", None)
+        if callable(count):
+            out += [(name, i) for i in range(count())]
+    return out
+
+
+def warm_up_part(name: str, part: int) -> None:
+    get_backend(name).warm_up_part(part)  # type: ignore[attr-defined]
+
+
 def list_backends() -> list[BackendInfo]:
     """What each registered back-end supports."""
     return [get_backend(n).info for n in backend_names()]

@@ -98,3 +98,45 @@ def test_a_request_that_cannot_start_in_its_budget_is_refused_at_once(lane: str)
     assert refused_at_once
     assert err.reason == "budget" and err.lane == lane and err.retry_after >= 2
     assert "was not started" in str(err)
+
+
+def test_a_request_during_the_warm_up_waits_behind_one_part_not_all(monkeypatch) -> None:
+    """A worker's longer warm-up (the optimal back-end's default NLPs) runs one part a job, each
+    submitted when the one before ends: a request that arrives meanwhile is queued behind the
+    part that runs, not behind every part (the heavy lane has one worker: its queue is FIFO)."""
+    import asyncio
+
+    import app.jobs as jobs
+    from app.compute import ComputeGate
+
+    log: list[tuple[str, float, float]] = []
+
+    def part(name: str, i: int) -> jobs.JobResult:
+        t0 = time.monotonic()
+        time.sleep(0.3)
+        log.append((f"part {i}", t0, time.monotonic()))
+        return jobs.JobResult()
+
+    def request() -> None:
+        t0 = time.monotonic()
+        log.append(("request", t0, time.monotonic()))
+
+    monkeypatch.setattr(jobs, "warm_up", lambda lane, settings: jobs.JobResult())
+    monkeypatch.setattr(
+        jobs, "warm_up_parts", lambda lane, s: [("x", i) for i in range(5)] * (lane == "heavy")
+    )
+    monkeypatch.setattr(jobs, "warm_up_part", part)
+
+    async def scenario() -> None:
+        gate = ComputeGate(1, 4, 1, "thread", 1, 4)
+        await gate.warm_up(None)
+        await gate.run(request, lane="heavy")
+        while len(log) < 6:
+            await asyncio.sleep(0.05)
+        gate.shutdown()
+
+    asyncio.run(scenario())
+    order = [what for what, _, _ in sorted(log, key=lambda e: e[1])]
+    assert sorted(order) == ["part 0", "part 1", "part 2", "part 3", "part 4", "request"]
+    assert order.index("request") <= 2, order  # behind one part (two if the loop stalled)
+    assert order[-1] == "part 4"  # the parts in order, all of them, the request among them

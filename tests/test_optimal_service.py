@@ -1,6 +1,7 @@
-"""The ``optimal`` back-end in service: a fresh server has its default NLPs built before its first
-request (over HTTP, in a fresh process), its cache is bounded in bytes with evictions in
-``/metrics``, and a build counts against the request's budget."""
+"""The ``optimal`` back-end in service: a fresh server builds its default NLPs behind its start,
+one job each, and answers the first request of each objective within the default budget (over
+HTTP, in a fresh process); its cache is bounded in bytes with evictions in ``/metrics``, and a
+build counts against the request's budget."""
 
 from __future__ import annotations
 
@@ -55,15 +56,42 @@ def test_a_fresh_servers_first_request_of_each_objective_is_ok_within_the_defaul
             out = r.json()
             assert out["status"] == "ok", (options, out["status"], out.get("message"))
             assert out["report"]["feasible"] is True
-            assert out["details"]["cache"] == "hit", options  # built at start, not now
+            # built by its warm-up part, or by the request if it came first (then that part
+            # finds it built)
+            assert out["details"]["cache"] in ("hit", "built"), options
+        deadline = time.monotonic() + 60
+        while _metric(httpx.get(url + "/metrics").text, "hexapose_nlp_cache_entries") < 8:
+            assert time.monotonic() < deadline, "the warm-up did not build its 8 structures"
+            time.sleep(0.1)  # the rest of the warm-up
         m1 = httpx.get(url + "/metrics").text
-        # four objectives × (pose with, without translation), all built at the start
+        # four objectives × (pose with, without translation), each built once
         assert _metric(m1, "hexapose_nlp_cache_misses") == 8
         assert _metric(m1, "hexapose_nlp_cache_bytes") <= _metric(
             m1, "hexapose_nlp_cache_max_bytes"
         )
         assert _metric(m1, "hexapose_nlp_cache_hits") >= len(cases)
         assert _metric(m1, "hexapose_nlp_cache_evictions") == 0
+
+
+def test_the_warm_up_parts_are_the_structures_prepare_builds_one_each(monkeypatch) -> None:
+    from planners.backends.optimal import structures
+    from planners.planning import get_backend, warm_up_parts
+
+    keys = []
+
+    def record(pr, d, dy, own):
+        keys.append(structure_key(pr, d, dy, own))
+        return None, True  # a cache hit: nothing built
+
+    monkeypatch.setattr(structures, "nlp_for", record)
+    assert structures.prepare(PHX) == 0
+    whole = list(keys)
+    keys.clear()
+    parts = warm_up_parts()
+    assert parts == [("optimal", i) for i in range(8)]  # only optimal warms up in parts
+    for name, i in parts:
+        get_backend(name).warm_up_part(i)  # type: ignore[attr-defined]
+    assert keys == whole and len(set(whole)) == 8
 
 
 def _key_and_build(nodes: int):

@@ -29,7 +29,14 @@ from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
 from .options import OptimalOptions, check_solver
 from .sampler import Motion
-from .structures import Setup, build_too_late, nlp_for, prepare, structure_key
+from .structures import (
+    WARM_STRUCTURES,
+    Setup,
+    build_too_late,
+    nlp_for,
+    prepare,
+    structure_key,
+)
 from .transcription import casadi
 
 MAX_ROUNDS = 4
@@ -56,12 +63,19 @@ class OptimalBackend:
     options: ClassVar[type[BackendOptions]] = OptimalOptions
 
     def warm_up(self) -> None:
-        """CasADi's import and the default robot's default structures (:func:`prepare`), so that
-        a fresh worker's first request of each objective finds its NLP built."""
+        """CasADi's import: a fresh worker's first request does not pay for it."""
+        casadi()
+
+    def warm_up_parts(self) -> int:
+        """The default robot's default structures, one part each (:data:`WARM_STRUCTURES`): a
+        few seconds in all, so that a fresh worker's first request of each objective finds its
+        NLP built, or waits behind one build only."""
+        return len(WARM_STRUCTURES)
+
+    def warm_up_part(self, part: int) -> None:
         from ...presets import DEFAULT_ROBOT, get_preset
 
-        casadi()
-        prepare(get_preset(DEFAULT_ROBOT))
+        prepare(get_preset(DEFAULT_ROBOT), part)
 
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         own = problem.options.of(OptimalOptions)

@@ -62,25 +62,34 @@ WARM_OBJECTIVES = (
     ("min_time", False),
     ("min_time", True),
 )
+# one per structure a worker builds at its start, in this order: each objective's pose
+# without translation first (d = 3, the usual request), then with it (d = 6)
+WARM_STRUCTURES = tuple(
+    (objective, follow_path, euler, shift)
+    for euler, shift in WARM_GOALS
+    for objective, follow_path in WARM_OBJECTIVES
+)
 
 
-def prepare(robot: Robot) -> int:
+def prepare(robot: Robot, part: int | None = None) -> int:
     """Build the NLPs of ``robot``'s default request (its standing stance, its own limits, the
     default options) for every objective, the free pose and the straight path, with and without
-    translation: returns how many were built."""
+    translation (:data:`WARM_STRUCTURES`; only its ``part``-th if given): returns how many were
+    built (not found in the cache)."""
     built = 0
-    for objective, follow_path in WARM_OBJECTIVES:
-        for euler, shift in WARM_GOALS:
-            pr = PlanningProblem.create(
-                robot,
-                euler,
-                goal_position=robot.default_body_position + shift,
-                objective=objective,
-                follow_path=follow_path,
-            )
-            own = pr.options.of(OptimalOptions)
-            setup = Setup.of(pr, own)
-            built += not nlp_for(pr, setup.d, setup.dy, own)[1]
+    for objective, follow_path, euler, shift in (
+        WARM_STRUCTURES if part is None else WARM_STRUCTURES[part : part + 1]
+    ):
+        pr = PlanningProblem.create(
+            robot,
+            euler,
+            goal_position=robot.default_body_position + shift,
+            objective=objective,
+            follow_path=follow_path,
+        )
+        own = pr.options.of(OptimalOptions)
+        setup = Setup.of(pr, own)
+        built += not nlp_for(pr, setup.d, setup.dy, own)[1]
     return built
 
 
