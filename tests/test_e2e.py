@@ -306,6 +306,22 @@ def test_sdk_imports_without_numpy_fastapi_or_planners() -> None:
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
 
 
+def test_the_models_and_errors_load_without_httpx_the_clients_with_it() -> None:
+    """The service and its workers use the SDK's models: the clients' httpx loads on first use."""
+    code = (
+        "import sys\n"
+        "import hexapose_client\n"
+        "from hexapose_client import models, HexaposeError, RateLimitError\n"
+        "before = 'httpx' in sys.modules\n"
+        "from hexapose_client import AsyncClient, Client\n"
+        "print(before, 'httpx' in sys.modules, Client.__name__, AsyncClient.__name__)\n"
+        "hexapose_client.Nope\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.split() == ["False", "True", "Client", "AsyncClient"], out.stderr
+    assert "has no attribute 'Nope'" in out.stderr
+
+
 def test_cli_through_a_live_service(url, tmp_path) -> None:
     from typer.testing import CliRunner
 

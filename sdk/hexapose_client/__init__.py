@@ -6,8 +6,9 @@ with Client("http://127.0.0.1:8000") as c:
     print(r.status, r.details["T"])
 """
 
+from typing import TYPE_CHECKING
+
 from . import models
-from ._client import AsyncClient, Client
 from ._errors import (
     APIConnectionError,
     APIStatusError,
@@ -43,3 +44,16 @@ __all__ = [
     "models",
 ]
 __version__ = "0.1.0"
+
+if TYPE_CHECKING:
+    from ._client import AsyncClient, Client
+
+
+def __getattr__(name: str) -> object:
+    # The clients need httpx: loaded on first use, so that code that needs only the models and
+    # errors (the service and its workers, the command line in-process) does not import it.
+    if name in ("AsyncClient", "Client"):
+        from . import _client
+
+        return getattr(_client, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

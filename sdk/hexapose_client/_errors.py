@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import httpx
+if TYPE_CHECKING:  # annotations only: the errors load without httpx (hexapose_client.__init__)
+    import httpx
 
 
 class HexaposeError(Exception):
