@@ -80,25 +80,43 @@ def euler_rate_matrix(E: np.ndarray) -> np.ndarray:
     return W
 
 
+def _trig(E: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """cos ψ, sin ψ, cos θ, sin θ of ``E (..., 3)``: all W(ψ, θ) and Ẇ need."""
+    return np.cos(E[..., 0]), np.sin(E[..., 0]), np.cos(E[..., 1]), np.sin(E[..., 1])
+
+
+def _w_times(trig: tuple[np.ndarray, ...], v: np.ndarray) -> np.ndarray:
+    """W(ψ, θ) v for ``v (..., 3)``; W's columns (0, 0, 1), (−sψ, cψ, 0), (cψ cθ, sψ cθ, −sθ)."""
+    cps, sps, cth, sth = trig
+    out = np.empty(np.broadcast_shapes(cps.shape, v.shape[:-1]) + (3,))
+    out[..., 0] = -sps * v[..., 1] + cps * cth * v[..., 2]
+    out[..., 1] = cps * v[..., 1] + sps * cth * v[..., 2]
+    out[..., 2] = v[..., 0] - sth * v[..., 2]
+    return out
+
+
+def _wdot_times(trig: tuple[np.ndarray, ...], Ed: np.ndarray) -> np.ndarray:
+    """Ẇ Ė, the velocity-product part of ω̇."""
+    cps, sps, cth, sth = trig
+    dps, dth, dph = Ed[..., 0], Ed[..., 1], Ed[..., 2]
+    out = np.empty(np.broadcast_shapes(cps.shape, Ed.shape[:-1]) + (3,))
+    out[..., 0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph
+    out[..., 1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
+    out[..., 2] = -cth * dth * dph
+    return out
+
+
 def euler_rates_to_omega(E: np.ndarray, Ed: np.ndarray) -> np.ndarray:
     """World angular velocity ω = W(E) Ė. ``(..., 3), (..., 3)`` → ``(..., 3)`` rad/s."""
-    W = euler_rate_matrix(E)
-    return (
-        W[..., 0] * Ed[..., 0, None] + W[..., 1] * Ed[..., 1, None] + W[..., 2] * Ed[..., 2, None]
-    )
+    E, Ed = np.asarray(E, dtype=float), np.asarray(Ed, dtype=float)
+    return _w_times(_trig(E), Ed)
 
 
 def euler_accels_to_omega_dot(E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray) -> np.ndarray:
     """World angular acceleration ω̇ = W Ë + Ẇ Ė. All ``(..., 3)`` → ``(..., 3)`` rad/s²."""
     E, Ed, Edd = (np.asarray(a, dtype=float) for a in (E, Ed, Edd))
-    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
-    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
-    dps, dth, dph = Ed[..., 0], Ed[..., 1], Ed[..., 2]
-    Wd_Ed = np.empty(E.shape)
-    Wd_Ed[..., 0] = -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph
-    Wd_Ed[..., 1] = -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
-    Wd_Ed[..., 2] = -cth * dth * dph
-    return euler_rates_to_omega(E, Edd) + Wd_Ed
+    trig = _trig(E)
+    return _w_times(trig, Edd) + _wdot_times(trig, Ed)
 
 
 def euler_motion(
@@ -108,24 +126,10 @@ def euler_motion(
     :func:`euler_accels_to_omega_dot` of ``E, Ė, Ë (..., 3)`` at once, each angle's cosine and
     sine evaluated once; the same operations in the same order, so the same numbers to the bit."""
     E, Ed, Edd = (np.asarray(a, dtype=float) for a in (E, Ed, Edd))
-    cps, sps = np.cos(E[..., 0]), np.sin(E[..., 0])
-    cth, sth = np.cos(E[..., 1]), np.sin(E[..., 1])
+    trig = _trig(E)
+    cps, sps, cth, sth = trig
     R = _zyx_trig(cps, sps, cth, sth, np.cos(E[..., 2]), np.sin(E[..., 2]))
-    dps, dth, dph = Ed[..., 0], Ed[..., 1], Ed[..., 2]
-    cc, sc = cps * cth, sps * cth  # W's third column: (cψ cθ, sψ cθ, −sθ)
-    omega, omega_dot = np.empty(E.shape), np.empty(E.shape)
-    omega[..., 0] = -sps * dth + cc * dph
-    omega[..., 1] = cps * dth + sc * dph
-    omega[..., 2] = dps - sth * dph
-    a_th, a_ph = Edd[..., 1], Edd[..., 2]
-    omega_dot[..., 0] = (-sps * a_th + cc * a_ph) + (
-        -cps * dps * dth + (-sps * dps * cth - cps * sth * dth) * dph
-    )
-    omega_dot[..., 1] = (cps * a_th + sc * a_ph) + (
-        -sps * dps * dth + (cps * dps * cth - sps * sth * dth) * dph
-    )
-    omega_dot[..., 2] = (Edd[..., 0] - sth * a_ph) + (-cth * dth * dph)
-    return R, omega, omega_dot
+    return R, _w_times(trig, Ed), _w_times(trig, Edd) + _wdot_times(trig, Ed)
 
 
 def skew(v: np.ndarray) -> np.ndarray:

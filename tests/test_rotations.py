@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 from planners.rotations import (
     euler_accels_to_omega_dot,
     euler_motion,
+    euler_rate_matrix,
     euler_rates_to_omega,
     euler_to_matrix,
     geodesic_angle,
@@ -53,6 +54,8 @@ def test_omega_is_the_rate_of_R(E: np.ndarray, Ed: np.ndarray) -> None:
     np.testing.assert_allclose(
         Rd @ euler_to_matrix(E).T, skew(euler_rates_to_omega(E, Ed)), atol=1e-8
     )
+    # the matrix the kit uses is the same W
+    np.testing.assert_allclose(euler_rate_matrix(E) @ Ed, euler_rates_to_omega(E, Ed), atol=1e-14)
 
 
 def test_omega_dot_matches_finite_difference(rng) -> None:
