@@ -36,31 +36,44 @@ def best_of(fn: Callable[[], Any], repeats: int = 5) -> float:
     return best
 
 
+class Seconds(float):
+    """A timed call's own measure of its seconds: a call that returns one (e.g. one stage of a
+    plan's ``timings``) is timed by it, not by the wall time of the whole call."""
+
+
+def backend_seconds(res: Any) -> Seconds:
+    """A plan's back-end seconds (its refinements included, every verification excluded)."""
+    return Seconds(res.timings["backend"])
+
+
+def _call(fn: Callable[[], Any]) -> float:
+    t0 = time.perf_counter()
+    out = fn()
+    wall = time.perf_counter() - t0
+    return float(out) if isinstance(out, Seconds) else wall
+
+
 def timed(fn: Callable[[], Any], repeats: int) -> tuple[float, float, list[float]]:
-    """(best, median, all) wall times of ``repeats`` calls, seconds, after one warm-up call."""
+    """(best, median, all) times of ``repeats`` calls, seconds, after one warm-up call: wall
+    times, or what a call returns as :class:`Seconds`."""
     repeats = sized(repeats, 1)
     fn()
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
+    ts = [_call(fn) for _ in range(repeats)]
     return min(ts), sorted(ts)[len(ts) // 2], ts
 
 
 def interleaved(fns: dict[str, Callable[[], Any]], repeats: int) -> dict[str, tuple[float, float]]:
     """(best, median) wall times, seconds, of each of ``fns`` over ``repeats`` rounds that call
     each once in turn (after one warm-up call each): a ratio of two of them then compares calls
-    made moments apart, not runs made seconds apart on a machine whose speed drifts."""
+    made moments apart, not runs made seconds apart on a machine whose speed drifts. A call
+    that returns :class:`Seconds` is timed by them."""
     repeats = sized(repeats, 1)
     for fn in fns.values():
         fn()
     ts: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         for k, fn in fns.items():
-            t0 = time.perf_counter()
-            fn()
-            ts[k].append(time.perf_counter() - t0)
+            ts[k].append(_call(fn))
     return {k: (min(v), sorted(v)[len(v) // 2]) for k, v in ts.items()}
 
 

@@ -4,8 +4,9 @@ gives against the quintic and TOPP-RA.
 Run: ``python bench/bench_optimal.py [--repeats 5] [--nodes 40,200]``. Case: phantomx, E = (3°,
 6°, −7°) from rest, N = 40 (or ``--nodes``), one core. Per objective: the cold NLP build (first
 call in a fresh cache), the warm back-end time p50/p95 (a new request of the same structure: the
-quintic reference, the active set or Ipopt warm-started from it, the tightening rounds;
-``plan()``'s own verification excluded), the solver's iterations, and the plan's T, copper loss
+quintic reference, the active set or Ipopt warm-started from it, the tightening rounds; a
+plan's ``timings["backend"]``, so every verification excluded, the one whose report each
+round reads included), the solver's iterations, and the plan's T, copper loss
 ∫ Σ τ² dt, energy ∫ Σ |τ q̇| dt and peak joint jerk on the verifier's grid, with the quintic's
 and TOPP-RA's; ``RSS MB``: the resident memory the cold request added (the structure's build and
 its first solve; after the first row it can be low, as the cleared cache's freed memory is
@@ -18,7 +19,6 @@ MB per N = 200 structure.
 from __future__ import annotations
 
 import argparse
-import time
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
@@ -27,7 +27,7 @@ from planners import get_preset
 from planners.backends import optimal
 from planners.backends.optimal.cache import resident_bytes
 from planners.metrics import trajectory_metrics
-from planners.planning import PlanningProblem, get_backend, plan, verification_grid
+from planners.planning import PlanningProblem, plan, verification_grid
 
 
 def _figures(res, pr) -> dict:
@@ -60,12 +60,11 @@ def main() -> None:
     quintic_ms = 0.0
     for name in ("quintic", "toppra"):
         res = plan(base, name)
-        solve = lambda name=name: get_backend(name).solve(base, time.perf_counter() + 60.0)  # noqa: E731
+        solve = lambda name=name: _common.backend_seconds(plan(base, name))  # noqa: E731
         p50 = 1e3 * _common.timed(solve, args.repeats)[1]
         quintic_ms = quintic_ms or p50
         row = {"plan": name, "status": res.status.value, **_figures(res, base)}
         rows.append({**row, "warm p50 ms": p50, "× quintic": p50 / quintic_ms})
-    backend = get_backend("optimal")
     cases = {
         "min_jerk": ("min_jerk", {}),
         "min_energy": ("min_energy", {}),
@@ -80,13 +79,12 @@ def main() -> None:
         )
         optimal.CACHE.clear()
         rss0 = resident_bytes()
-        t0 = time.perf_counter()
-        out = backend.solve(pr, time.perf_counter() + 120.0)
-        cold = time.perf_counter() - t0
+        first = plan(pr, "optimal")
+        cold = first.timings["backend"]
         rss = (resident_bytes() - rss0) / 2**20
-        build = out.details.get("build_s", float("nan"))
+        build = first.details.get("build_s", float("nan"))
         _, p50, ts = _common.timed(
-            lambda pr=pr: backend.solve(pr, time.perf_counter() + 120.0), args.repeats
+            lambda pr=pr: _common.backend_seconds(plan(pr, "optimal")), args.repeats
         )
         p95 = sorted(ts)[int(0.95 * (len(ts) - 1))]
         res = plan(pr, "optimal")

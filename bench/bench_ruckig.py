@@ -4,22 +4,21 @@ Run: ``python bench/bench_ruckig.py``. Case: phantomx, E = (11°, 7°, −7°) f
 moving start (the quintic's state at t = 0.2 s towards a new goal). "Bare ruckig" is one
 ``Ruckig.calculate`` of the same start, target and posture-space limits (the back-end's final
 ones). The back-end adds the limit derivation (J_x at 11 poses), the scaling rounds (from rest
-each read from a table of the straight path and the chosen profile checked once by a joint pass
-on the verifier's grid; from a moving start a joint pass each) and the closed-form profile; the
-shared verifier that ``plan()`` runs afterwards is excluded. Target: back-end ≤ 1 ms p50
+each read from a table of the straight path and the chosen profile checked once by the
+verifier's report of it; from a moving start a joint pass each) and the closed-form profile:
+"backend" is a plan's ``timings["backend"]``, its solve and refinement, every verification
+excluded. Target: back-end ≤ 1 ms p50
 (phantomx, from rest).
 """
 
 from __future__ import annotations
-
-import time
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
 import ruckig
 
 from planners import get_preset
-from planners.planning import PlanningProblem, get_backend, plan
+from planners.planning import PlanningProblem, plan
 
 
 def bare(details: dict, x0, v0, a0, x1, phase: bool) -> float:
@@ -42,14 +41,12 @@ def main() -> None:
     _common.pin_one_core()
     robot = get_preset("phantomx")
     goal = np.radians([11.0, 7.0, -7.0])
-    backend = get_backend("ruckig")
     rows = []
     rest = PlanningProblem.create(robot, goal)
     first = plan(PlanningProblem.create(robot, goal), "quintic")
     moving = PlanningProblem.create(robot, np.radians([-4.0, 3.0, 5.0]), start=first.state_at(0.2))
     for name, pr in (("from rest", rest), ("moving start", moving)):
-        out = backend.solve(pr, time.perf_counter() + 10)
-        d = out.details
+        d = plan(pr, "ruckig").details
         st = pr.start
         from planners.backends.kit import start_euler_rates
 
@@ -58,7 +55,7 @@ def main() -> None:
         _, b_p50, _ = _common.timed(
             lambda d=d, x0=x0, v0=v0, a0=a0, x1=x1, st=st: bare(d, x0, v0, a0, x1, st.at_rest), 200
         )
-        _, s_p50, ts = _common.timed(lambda pr=pr: backend.solve(pr, time.perf_counter() + 10), 50)
+        _, s_p50, ts = _common.timed(lambda pr=pr: _common.backend_seconds(plan(pr, "ruckig")), 50)
         s_p95 = sorted(ts)[int(0.95 * (len(ts) - 1))]
         res = plan(pr, "ruckig")
         q = plan(pr, "quintic")

@@ -4,16 +4,16 @@ Run: ``python bench/bench_toppra.py``. Case: phantomx bench path, E = (11°, 7°
 "Bare toppra" is what a user of the library writes with the project's exact joint path: build the
 path object (its q, q', q'' from the analytic mapping), the velocity (with torque-speed) and
 acceleration constraints, the TOPPRA instance, and compute the parameterisation. The back-end
-adds the straight-path workspace check, the torque-at-rest check, the overshoot check on the
-verifier's grid and the profile; it builds toppra's acceleration constraint once per limits
-(its constructor formats a repr string of every joint's limits), the bare code each time.
+adds the straight-path workspace check, the torque-at-rest check and the profile; the overshoot
+check on the verifier's grid is the verifier's report, read by its rounds (docs/planning.md,
+"Refinement"), so "backend" is a plan's ``timings["backend"]``: its solve and refinements,
+every verification excluded. It builds toppra's acceleration constraint once per limits (its
+constructor formats a repr string of every joint's limits), the bare code each time.
 The three are timed in turn, one call each per round (30 rounds), so their ratios compare
 calls made moments apart. Target: back-end (verifier excluded) ≤ 1.3× bare toppra.
 """
 
 from __future__ import annotations
-
-import time
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
@@ -27,7 +27,7 @@ from planners.backends.toppra.path import (
     load_toppra,
     velocity_bounds,
 )
-from planners.planning import PlanningProblem, get_backend, plan
+from planners.planning import PlanningProblem, plan
 
 
 def bare(pr: PlanningProblem, n: int) -> float:
@@ -62,14 +62,13 @@ def main() -> None:
     robot = get_preset("phantomx")
     goal = np.radians([11.0, 7.0, -7.0])
     rows = []
-    backend = get_backend("toppra")
     T_quintic = plan(PlanningProblem.create(robot, goal)).details["T"]
     for n in _common.sized((100, 200, 400), (100,)):
         pr = PlanningProblem.create(robot, goal, gridpoints=n, dt=0.001)
         times = _common.interleaved(
             {
                 "bare": lambda pr=pr, n=n: bare(pr, n),
-                "backend": lambda pr=pr: backend.solve(pr, time.perf_counter() + 10),
+                "backend": lambda pr=pr: _common.backend_seconds(plan(pr, "toppra")),
                 "plan": lambda pr=pr: plan(pr, "toppra"),
             },
             30,

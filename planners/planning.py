@@ -43,7 +43,7 @@ from .registry import (
     warm_up_parts,
 )
 from .registry import get_backend as registry_get
-from .report import Check
+from .report import limit_scales
 from .trajectory import Trajectory
 from .verify import FeasibilityReport, verify
 
@@ -71,6 +71,7 @@ __all__ = [
     "register",
     "unregister",
     "verification_grid",
+    "verified",
     "warm_up_backends",
     "warm_up_part",
     "warm_up_parts",
@@ -103,6 +104,9 @@ def get_backend(name: str) -> Backend:
 
 
 Motion = Callable[[np.ndarray], Trajectory]  # times (n,) in [0, T] → exact samples there
+# (the verifier's samples of an output's motion, their report, the deadline) → the back-end's
+# next output, or None to let this one stand (:func:`verified`)
+Refine = Callable[[Trajectory, FeasibilityReport, float], "BackendOutput | None"]
 
 
 @dataclass(frozen=True)
@@ -112,7 +116,12 @@ class BackendOutput:
     A planned trajectory comes as ``motion`` (a function of time, sampled exactly wherever it is
     asked) with its ``duration``; :func:`plan` verifies it densely and samples the output.
     ``trajectory`` is for back-ends whose output only exists as samples (the baselines' jumps):
-    it is verified as given."""
+    it is verified as given.
+
+    ``refine``: a back-end that tunes its answer to the verifier's findings (its limits hold at
+    its own stages, and between them only as far as the dense check shows) hands :func:`plan`
+    its output with ``refine`` and takes the report in place of a dense check of its own; each
+    next output it returns is verified in turn (docs/planning.md, "Refinement")."""
 
     status: Status
     trajectory: Trajectory | None = None
@@ -121,6 +130,7 @@ class BackendOutput:
     motion: Motion | None = None
     duration: float | None = None
     n_breaks: int = 0  # acceleration steps of a piecewise-smooth motion (sets the grid)
+    refine: Refine | None = field(default=None, repr=False, compare=False)
 
 
 VERIFY_MIN_INTERVALS = 200
@@ -244,28 +254,12 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
     t0 = time.perf_counter()
     out = impl.solve(problem, t0 + opt.budget_s)
     timings = {"backend": time.perf_counter() - t0, "verification": 0.0, "output": 0.0}
-    report = None
-    status = out.status
-    message = out.message
-    details = dict(out.details)
-    traj = out.trajectory
-    if out.motion is not None:
-        if out.duration is None:
-            raise TypeError(f"backend {backend!r} gave a motion without its duration")
-        T = out.duration
-        if not (math.isfinite(T) and T <= MAX_T):  # no duration a servo follows helps
-            return _too_long(info.name, T, details, time.perf_counter() - t0)
-        if opt.sample_output:  # decided before anything of that size exists
-            n_out = output_sample_count(T, opt.dt, opt.n_points)
-            if n_out > opt.max_samples:
-                raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
-        t1 = time.perf_counter()
-        dense = out.motion(verification_grid(T, out.n_breaks))
-        report = verify(problem.robot, problem.stance, dense, problem.limits)
+    out, dense, report = verified(problem, out, t0 + opt.budget_s, timings)
+    status, message, details, traj = out.status, out.message, dict(out.details), out.trajectory
+    if dense is not None and out.motion is not None and out.duration is not None:
         t2 = time.perf_counter()
-        timings["verification"] = t2 - t1
         if opt.sample_output:
-            t_out = output_grid(T, opt.dt, opt.n_points)
+            t_out = output_grid(out.duration, opt.dt, opt.n_points)
             # the same grid (e.g. 1 kHz output of a motion over 0.2 s): the verified samples
             # are the output, so they are mapped once
             same = len(t_out) == dense.n and np.array_equal(t_out, dense.t)
@@ -286,7 +280,7 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
         timings["verification"] = time.perf_counter() - t1
         details["verified_on"] = {"grid": "output", "samples": traj.n}  # a baseline's samples
     if report is not None and opt.duration is not None and not report.feasible:
-        message = _limit_scales(report, opt.duration, details, message)
+        message = limit_scales(report, opt.duration, details, message)
     if report is not None and status == Status.OK and not report.feasible:
         status = Status.INFEASIBLE
         message = (message + "; " if message else "") + report.summary()
@@ -312,6 +306,44 @@ def _plan(problem: PlanningProblem, backend: str) -> PlanResult:
     )
 
 
+def verified(
+    problem: PlanningProblem,
+    out: BackendOutput,
+    deadline: float,
+    timings: dict[str, float] | None = None,
+) -> tuple[BackendOutput, Trajectory | None, FeasibilityReport | None]:
+    """A back-end's output, its motion sampled on the verifier's grid, and their report; while
+    the output has a ``refine``, the back-end answers the report with its next output (verified
+    in turn) or lets it stand. No motion: (the output, None, None). ``timings`` gets the seconds
+    of verification and refinement added to ``"verification"`` and ``"backend"``. Raises
+    :class:`SampleCapError` for an output past ``options.max_samples``, before sampling it."""
+    clock = {} if timings is None else timings
+    while out.motion is not None:
+        T = out.duration
+        if T is None:
+            raise TypeError("a back-end gave a motion without its duration")
+        if not (math.isfinite(T) and T <= MAX_T):  # no duration a servo follows helps
+            return _too_long(T, out.details), None, None
+        opt = problem.options
+        if opt.sample_output:  # decided before anything of that size exists
+            n_out = output_sample_count(T, opt.dt, opt.n_points)
+            if n_out > opt.max_samples:
+                raise SampleCapError(n_out, opt.max_samples, T, opt.dt)
+        t1 = time.perf_counter()
+        dense = out.motion(verification_grid(T, out.n_breaks))
+        report = verify(problem.robot, problem.stance, dense, problem.limits)
+        t2 = time.perf_counter()
+        clock["verification"] = clock.get("verification", 0.0) + t2 - t1
+        if out.refine is None:
+            return out, dense, report
+        again = out.refine(dense, report, deadline)
+        clock["backend"] = clock.get("backend", 0.0) + time.perf_counter() - t2
+        if again is None:
+            return out, dense, report
+        out = again
+    return out, None, None
+
+
 def why_unfit(problem: PlanningProblem, info: BackendInfo) -> tuple[tuple[str, ...], str] | None:
     """Why a back-end cannot take this request (its path kind, a moving start) as the field and
     the reason, or None: :func:`plan` refuses it, ``auto`` leaves the back-end out."""
@@ -330,49 +362,11 @@ def why_unfit(problem: PlanningProblem, info: BackendInfo) -> tuple[tuple[str, .
     return None
 
 
-LIMIT_OF_CHECK = {  # a rate check → the limit class whose scale relieves it
-    Check.JOINT_VELOCITY: "velocity",
-    Check.JOINT_ACCELERATION: "acceleration",
-    Check.JOINT_JERK: "jerk",
-    Check.JOINT_TORQUE: "torque",
-    Check.TORQUE_SPEED: "tau_stall",
-}
-
-
-def _limit_scales(
-    report: FeasibilityReport, T: float, details: dict[str, Any], message: str
-) -> str:
-    """A fixed T that fails rate checks: by how much each limit class would have to grow to admit
-    it (the worst ratio on the verifier's grid: exact there, as every such check is |value| ≤
-    scale × limit), in ``details["limit_scales"]`` and the message. A back-end that keeps to
-    limits of its own gives them in ``details["own_limit_scales"]`` (``floor``: a scale per
-    class it needs at least, ``margin``: a factor on every scale, ``basis``: what the scales
-    are of, ``bases``: a limit it defaulted, per class)."""
-    own = details.pop("own_limit_scales", {})
-    scales = {
-        LIMIT_OF_CHECK[c.name]: c.worst.ratio
-        for c in report.failed
-        if c.name in LIMIT_OF_CHECK and c.worst is not None
-    }
-    for name, k in own.get("floor", {}).items():
-        scales[name] = max(scales.get(name, 0.0), k)
-    scales = {name: k * own.get("margin", 1.0) for name, k in scales.items()}
-    others = [str(c.name) for c in report.failed if c.name not in LIMIT_OF_CHECK]
-    if not scales:
-        return message
-    info: dict[str, Any] = {"T": T, "scales": scales, "not_relieved_by_limits": others}
-    info.update({k: own[k] for k in ("basis", "bases") if k in own})
-    details["limit_scales"] = info
-    text = ", ".join(f"{k} ×{v:.4g}" for k, v in scales.items())
-    why = f"to admit T = {T:.4g} s the limits would need {text}"
-    return f"{message}; {why}" if message else why
-
-
-def _too_long(backend: str, T: float, details: dict[str, Any], elapsed: float) -> PlanResult:
+def _too_long(T: float, details: dict[str, Any]) -> BackendOutput:
     """A plan longer than :data:`MAX_T`: the limits are too tight for this motion."""
     msg = (
         f"the plan would take {T:.4g} s, past the longest transition planned ({MAX_T:g} s): "
         "the limits are too tight for this motion"
     )
     details = {**details, "T": T if math.isfinite(T) else None, "max_T": MAX_T}
-    return PlanResult(backend, Status.LIMITS_TOO_TIGHT, msg, None, None, details, elapsed)
+    return BackendOutput(Status.LIMITS_TOO_TIGHT, None, msg, details)

@@ -10,7 +10,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import Literal, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -209,3 +209,39 @@ class StageClock:
     def __call__(self, name: str, value: _T) -> _T:
         self.lap(name)
         return value
+
+
+LIMIT_OF_CHECK = {  # a rate check → the limit class whose scale relieves it
+    Check.JOINT_VELOCITY: "velocity",
+    Check.JOINT_ACCELERATION: "acceleration",
+    Check.JOINT_JERK: "jerk",
+    Check.JOINT_TORQUE: "torque",
+    Check.TORQUE_SPEED: "tau_stall",
+}
+
+
+def limit_scales(report: FeasibilityReport, T: float, details: dict[str, Any], message: str) -> str:
+    """A fixed T that fails rate checks: by how much each limit class would have to grow to admit
+    it (the worst ratio on the verifier's grid: exact there, as every such check is |value| ≤
+    scale × limit), in ``details["limit_scales"]`` and the message. A back-end that keeps to
+    limits of its own gives them in ``details["own_limit_scales"]`` (``floor``: a scale per
+    class it needs at least, ``margin``: a factor on every scale, ``basis``: what the scales
+    are of, ``bases``: a limit it defaulted, per class)."""
+    own = details.pop("own_limit_scales", {})
+    scales = {
+        LIMIT_OF_CHECK[c.name]: c.worst.ratio
+        for c in report.failed
+        if c.name in LIMIT_OF_CHECK and c.worst is not None
+    }
+    for name, k in own.get("floor", {}).items():
+        scales[name] = max(scales.get(name, 0.0), k)
+    scales = {name: k * own.get("margin", 1.0) for name, k in scales.items()}
+    others = [str(c.name) for c in report.failed if c.name not in LIMIT_OF_CHECK]
+    if not scales:
+        return message
+    info: dict[str, Any] = {"T": T, "scales": scales, "not_relieved_by_limits": others}
+    info.update({k: own[k] for k in ("basis", "bases") if k in own})
+    details["limit_scales"] = info
+    text = ", ".join(f"{k} ×{v:.4g}" for k, v in scales.items())
+    why = f"to admit T = {T:.4g} s the limits would need {text}"
+    return f"{message}; {why}" if message else why

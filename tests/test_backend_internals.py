@@ -11,7 +11,14 @@ from planners import get_preset
 from planners.backends import toppra as tb
 from planners.backends.kit import path_derivatives, straight_path
 from planners.limits import Limits
-from planners.planning import PlanningProblem, Status, get_backend, plan, verification_grid
+from planners.planning import (
+    PlanningProblem,
+    Status,
+    get_backend,
+    plan,
+    verification_grid,
+    verified,
+)
 from planners.verify import verify
 
 PHX = get_preset("phantomx")
@@ -64,7 +71,8 @@ def test_torque_rows_are_the_torque_on_both_sides(speed_line: bool) -> None:
 
 
 def _toppra(pr: PlanningProblem):
-    return get_backend("toppra").solve(pr, float("inf"))
+    """The back-end's answer refined by the verifier's reports, as plan() refines it."""
+    return verified(pr, get_backend("toppra").solve(pr, float("inf")), float("inf"))[0]
 
 
 @pytest.mark.parametrize("shift", [None, (0.01, -0.015, 0.008)], ids=["rotate", "translate"])

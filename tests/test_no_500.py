@@ -87,7 +87,7 @@ def test_ruckig_failures_are_in_words(api: TestClient) -> None:
 def test_ruckig_result_codes_become_statuses() -> None:
     from types import SimpleNamespace
 
-    from planners.backends.ruckig.backend import _failed
+    from planners.backends.ruckig.results import failed as _failed
 
     calm = SimpleNamespace(
         current_velocity=[0.0],

@@ -175,14 +175,18 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
     from planners.backends.ruckig.backend import _rate_ratios, _table_ratios
     from planners.backends.ruckig.profile import Motion
     from planners.backends.ruckig.table import PathTable
-    from planners.planning import get_backend, verification_grid
+    from planners.planning import get_backend, verification_grid, verified
 
     robot = get_preset(name)
     pr = PlanningProblem.create(
         robot, np.radians(E), goal_position=robot.default_body_position + dp
     )
     out = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
+    assert "dense_check" not in out.details and out.refine is not None  # the verifier checks it
+    out, _, report = verified(pr, out, time.perf_counter() + 10)
     assert out.status == Status.OK and max(out.details["dense_check"].values()) <= 1.0
+    assert out.details["dense_check"]["velocity"] == report["joint_velocity"].worst.ratio
+    assert 0.0 < out.details["dense_check"]["jerk"] <= 1.0  # against its own default limit
     ends = PostureEnds.of(pr)
     table = PathTable.of(pr, ends)
     profile = out.motion.profile
@@ -227,3 +231,18 @@ def test_a_table_that_underestimates_is_caught_by_the_dense_check(monkeypatch) -
     redo = res.details["table_rounds"]
     assert max(redo["dense_check"].values()) > 1.0 and "dense_check" not in res.details
     assert max(max(r["ratios"].values()) for r in res.details["round_log"][-1:]) <= 1.0
+
+
+def test_a_duration_below_the_minimum_is_checked_densely_before_it_is_squeezed() -> None:
+    """The squeezed answer is not the profile the rounds chose, so the back-end checks that
+    profile on the verifier's grid itself (its minimum T is what ``min_feasible_T`` says)."""
+    import time
+
+    from planners.planning import get_backend
+
+    T = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig").duration
+    pr = PlanningProblem.create(PHX, E_BENCH, duration=0.8 * T)
+    out = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
+    assert out.status == Status.INFEASIBLE and out.refine is None
+    assert out.details["min_feasible_T"] == pytest.approx(T, rel=1e-9)
+    assert max(out.details["dense_check"].values()) <= 1.0

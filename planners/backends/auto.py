@@ -33,10 +33,9 @@ from ..planning import (
     PlanningProblem,
     Status,
     get_backend,
-    verification_grid,
+    verified,
     why_unfit,
 )
-from ..verify import verify
 
 AT_REST = ("toppra", "quintic", "ruckig")
 MOVING = ("ruckig", "quintic", "toppra")
@@ -82,13 +81,14 @@ class AutoBackend:
             except FieldError as e:  # the candidate refuses this request: the next one may not
                 attempts.append(_attempt(name, "refused", time.perf_counter() - t0, str(e)))
                 continue
-            status, reason = _verdict(problem, out)
+            out, status, reason = _verdict(problem, out, deadline)
             attempts.append(_attempt(name, status, time.perf_counter() - t0, reason))
             if status == Status.OK.value:
                 details = {**out.details, "chosen": name, "attempts": attempts}
-                return replace(out, details=details)
+                return replace(out, details=details, refine=None)  # refined: it stands
             if first is None:
-                first = replace(out, status=Status(status), details={**out.details, "of": name})
+                info = {**out.details, "of": name}
+                first = replace(out, status=Status(status), details=info, refine=None)
         why = "; ".join(f"{a['backend']}: {a['status']} ({a['reason']})" for a in attempts)
         info = {"attempts": attempts}
         if first is None:  # nothing answered: refused all, or no time
@@ -105,14 +105,18 @@ def _attempt(name: str, status: str, seconds: float, reason: str) -> dict[str, A
     return {"backend": name, "status": status, "seconds": seconds, "reason": reason}
 
 
-def _verdict(problem: PlanningProblem, out: BackendOutput) -> tuple[str, str]:
-    """(status, reason) of one candidate's answer, its motion verified on the dense grid."""
+def _verdict(
+    problem: PlanningProblem, out: BackendOutput, deadline: float
+) -> tuple[BackendOutput, str, str]:
+    """One candidate's answer (refined, if it refines), its status and the reason, its motion
+    verified on the dense grid as :func:`planners.planning.plan` does."""
     if out.status != Status.OK:
-        return out.status.value, out.message
-    if out.motion is None or out.duration is None:
-        return Status.SOLVER_FAILED.value, "no motion"
-    dense = out.motion(verification_grid(out.duration, out.n_breaks))
-    report = verify(problem.robot, problem.stance, dense, problem.limits)
+        return out, out.status.value, out.message
+    if out.motion is None:
+        return out, Status.SOLVER_FAILED.value, "no motion"
+    out, _, report = verified(problem, out, deadline)
+    if report is None or out.status != Status.OK:
+        return out, out.status.value, out.message
     if not report.feasible:
-        return Status.INFEASIBLE.value, report.summary()
-    return Status.OK.value, out.message or "verified"
+        return out, Status.INFEASIBLE.value, report.summary()
+    return out, Status.OK.value, out.message or "verified"

@@ -6,14 +6,18 @@
 - :data:`MIN_T`: the shortest transition any back-end plans;
 - :data:`INF`: the finite stand-in for an infinite limit or ratio where a solver needs a number;
 - :func:`rescale`: the one tighten-and-retry rule for limits measured over after a round;
+  :func:`refining`: rounds written as a generator of outputs, each verified by plan() and its
+  report sent back (``BackendOutput.refine``);
 - :func:`rate_ratios`: the share of each rate limit a motion uses, computed by the verifier's own
-  check functions, so a back-end reads its rates exactly as the verifier will.
+  check functions, so a back-end reads its rates exactly as the verifier will;
+  :func:`report_ratios`: the same shares read off a verifier's report (a back-end that refines).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Generator
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -22,6 +26,7 @@ from ..errors import FieldError
 from ..limits import Limits
 from ..paths import BodyMotion, PosturePath
 from ..planning import BackendOutput, PlanningProblem, Status
+from ..report import Check, FeasibilityReport
 from ..robot import JOINT_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
@@ -43,6 +48,13 @@ from .violation import violation_message as violation_message
 MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
 INF = 1e9  # stands for an infinite limit or ratio where a solver or a scale needs a number
 TIGHTEN_MARGIN = 1e-3  # relative, added to each measured overshoot by :func:`rescale`
+SCALE_OF_CHECK = {  # a rate check → the limit class a back-end scales to relieve it
+    Check.JOINT_VELOCITY: "velocity",
+    Check.JOINT_ACCELERATION: "acceleration",
+    Check.JOINT_JERK: "jerk",
+    Check.JOINT_TORQUE: "torque",
+    Check.TORQUE_SPEED: "torque_speed",
+}
 
 
 def map_path(
@@ -266,6 +278,30 @@ def rescale(
     return over
 
 
+# a back-end's rounds: each output is yielded for plan() to verify, the generator is sent its
+# report, and it returns None (the last output verified stands) or a last output to give
+Refinements = Generator[BackendOutput, FeasibilityReport, "BackendOutput | None"]
+
+
+def refining(rounds: Refinements) -> BackendOutput:
+    """The first output of ``rounds``, which refines: plan() verifies it and sends the report
+    on (:func:`planners.planning.verified`), each next output refines in turn, and the output
+    ``rounds`` returns, if any, is given as it is (a failure, or an output to verify again)."""
+
+    def step(report: FeasibilityReport | None) -> BackendOutput | None:
+        try:
+            out = next(rounds) if report is None else rounds.send(report)
+        except StopIteration as stop:
+            last: BackendOutput | None = stop.value
+            return last
+        return replace(out, refine=lambda dense, rep, deadline: step(rep))
+
+    first = step(None)
+    if first is None:
+        raise TypeError("a back-end's rounds ended before their first output")
+    return first
+
+
 def rate_ratios(
     t: np.ndarray,
     qd: np.ndarray,
@@ -296,6 +332,18 @@ def rate_ratios(
     for k, r in ratios.items():
         worst = float(np.max(r))  # NaN propagates: counted as over
         out[k] = INF if not np.isfinite(worst) else min(worst, INF)
+    return out
+
+
+def report_ratios(report: FeasibilityReport) -> dict[str, float]:
+    """Worst share used of each rate limit class, by name (as :func:`rate_ratios`), from the
+    verifier's report: a check skipped for want of a limit is left out, and a NaN or infinite
+    ratio counts as :data:`INF`."""
+    out = {}
+    for c in report:
+        if c.name in SCALE_OF_CHECK and c.status != "skipped" and c.worst is not None:
+            r = c.worst.ratio
+            out[SCALE_OF_CHECK[c.name]] = INF if not np.isfinite(r) else min(r, INF)
     return out
 
 

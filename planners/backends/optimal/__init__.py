@@ -47,7 +47,9 @@ infeasible → ``infeasible`` naming the constraint with the largest multiplier;
 **Between nodes** the output is the exact piecewise-cubic pose, sampled wherever asked; the
 verifier checks it densely. Where a limit is exceeded between nodes, that limit is tightened by
 the overshoot (plus 0.1 %) and the NLP solved again from its last solution, at most 4 rounds
-(``details.round_log``); a plan that still breaks a limit is never ok.
+(``details.round_log``); a plan that still breaks a limit is never ok. The overshoots are read
+off the verifier's report of each round's answer (``BackendOutput.refine``): plan()'s one
+verification of a motion serves both.
 
 The package, one module per concern: :mod:`.options` (what a request may set),
 :mod:`.model` (the core's kinematics and statics in CasADi), :mod:`.transcription` (the NLP),

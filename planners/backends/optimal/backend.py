@@ -11,15 +11,17 @@ import numpy as np
 
 from ...errors import FieldError
 from ...options import BackendOptions
-from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status, verification_grid
+from ...planning import BackendInfo, BackendOutput, PlanningProblem, Status
 from ...report import Check, FeasibilityReport
 from ...trajectory import map_euler_motion
-from ...verify import verify
 from ...workspace import check_pose
 from ..kit import (
+    SCALE_OF_CHECK,
     TIGHTEN_MARGIN,
+    Refinements,
     hold,
     is_null_move,
+    refining,
     rest_to_rest_bound,
 )
 from ..violation import check_straight_path, failure_values
@@ -42,13 +44,6 @@ from .transcription import casadi
 MAX_ROUNDS = 4
 REFERENCE_FLOOR_S = 0.2  # s: the shortest T chosen without a quintic to take it from
 SCALES = ("velocity", "acceleration", "jerk", "torque", "torque_speed")
-_CHECK_SCALE = {
-    Check.JOINT_VELOCITY: "velocity",
-    Check.JOINT_ACCELERATION: "acceleration",
-    Check.JOINT_JERK: "jerk",
-    Check.JOINT_TORQUE: "torque",
-    Check.TORQUE_SPEED: "torque_speed",
-}
 
 
 class OptimalBackend:
@@ -106,7 +101,7 @@ class OptimalBackend:
             if late is not None:
                 return late
         nlp, hit = nlp_for(problem, setup.d, setup.dy, own)
-        return _rounds(problem, own, setup, nlp, hit, ref, deadline)
+        return refining(_rounds(problem, own, setup, nlp, hit, ref, deadline))
 
 
 def _rounds(
@@ -117,8 +112,10 @@ def _rounds(
     hit: bool,
     T_ref: float,
     deadline: float,
-) -> BackendOutput:
-    """Solve, verify densely, tighten what is over between nodes, solve again (≤ MAX_ROUNDS)."""
+) -> Refinements:
+    """Solve; plan() verifies the answer densely and sends its report back (the kit's
+    :func:`refining`): what is over between nodes is tightened and the NLP solved again
+    (≤ MAX_ROUNDS)."""
     scale = dict.fromkeys(SCALES, 1.0)
     extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
     y_start, y_goal = setup.y_start, setup.y_goal
@@ -153,33 +150,30 @@ def _rounds(
         if bad is not None:
             return bad
         motion = Motion(problem, nlp, w, setup.x0, setup.B, T_ref)
-        dense = motion(verification_grid(motion.T, motion.n_breaks))
-        rep = verify(problem.robot, problem.stance, dense, problem.limits)
+        rounds[-1]["T"] = motion.T
+        details.update(
+            T=motion.T,
+            rounds=len(rounds),
+            round_log=rounds,
+            ipopt_status=status,
+            iterations=sum(r["iterations"] for r in rounds),
+            objective_value=f_opt,
+            copper_loss_nodes=float(nlp.energy_fn(w, p)),
+        )
+        answer = BackendOutput(
+            Status.OK, details=details, motion=motion, duration=motion.T, n_breaks=motion.n_breaks
+        )
+        rep = yield answer
         over = tighten(rep, scale, extra)
-        rounds[-1].update(T=motion.T, overshoot=over)
+        rounds[-1]["overshoot"] = over
         if not over or len(rounds) >= MAX_ROUNDS:
             break
         w0 = w
-    details.update(
-        T=motion.T,
-        rounds=len(rounds),
-        round_log=rounds,
-        ipopt_status=status,
-        iterations=sum(r["iterations"] for r in rounds),
-        objective_value=f_opt,
-        copper_loss_nodes=float(nlp.energy_fn(w, p)),
-    )
-    message = ""
-    if not rep.feasible:  # plan() reports it infeasible, with the verifier's reasons
-        message = f"a limit was still exceeded after {len(rounds)} tightening rounds"
-    return BackendOutput(
-        Status.OK,
-        message=message,
-        details=details,
-        motion=motion,
-        duration=motion.T,
-        n_breaks=motion.n_breaks,
-    )
+    if rep.feasible:
+        return None  # the output verified stands
+    # plan() reports it infeasible with the verifier's reasons; given again, to say how far
+    why = f"a limit was still exceeded after {len(rounds)} tightening rounds"
+    return replace(answer, message=why)
 
 
 @dataclass
@@ -376,8 +370,8 @@ def tighten(rep: FeasibilityReport, scale: dict[str, float], extra: dict[str, fl
         w = c.worst
         if w is None:
             continue
-        if c.name in _CHECK_SCALE:
-            scale[_CHECK_SCALE[c.name]] /= w.ratio * grow
+        if c.name in SCALE_OF_CHECK:
+            scale[SCALE_OF_CHECK[c.name]] /= w.ratio * grow
         elif c.name == Check.JOINT_POSITION:
             extra["q_margin"] += -w.margin * grow + 1e-6
         elif c.name == Check.STABILITY:

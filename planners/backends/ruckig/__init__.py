@@ -26,11 +26,13 @@ binding joint limit is used to 98–100 % (at most 8 rounds; the fastest plan wi
 kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates and
 torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the body
 on it), whose torques at rest also give the posture limits' quasi-static torques (the 11 poses
-are table points), and the chosen profile is checked once by a full joint pass
-(``details.dense_check``); should that find a limit broken, the rounds run again with a joint
-pass each. From a moving start every round is a joint pass. A joint jerk limit applies where
-the request or robot gives one; without one the default is a_max / 0.05 s per joint (the
-acceleration limit reached in 50 ms), stated in ``details.jerk_limit``.
+are table points), and the chosen profile is checked once densely, by the verifier's report
+of it (``BackendOutput.refine``; with the jerk against the default limit where none is given;
+``details.dense_check``); should that find a limit broken, the rounds run again with a joint
+pass each. Below a fixed duration (the minimum squeezed into it) that check is a joint pass
+of its own, on the same grid. From a moving start every round is a joint pass. A joint jerk
+limit applies where the request or robot gives one; without one the default is a_max / 0.05 s
+per joint (the acceleration limit reached in 50 ms), stated in ``details.jerk_limit``.
 
 Ruckig's intermediate-waypoint feature is never used: in the community build it sends the
 waypoints to a remote service. Only ``Ruckig.calculate`` for one target state runs, offline.

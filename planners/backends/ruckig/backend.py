@@ -3,9 +3,9 @@ docstring has the method)."""
 
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from functools import partial
 from typing import Any, ClassVar
 
@@ -20,7 +20,9 @@ from ...planning import (
     Status,
     verification_grid,
 )
+from ...report import Check, FeasibilityReport
 from ...robot import JOINT_NAMES
+from ...trajectory import Trajectory
 from ..kit import (
     INF,
     MIN_T,
@@ -28,11 +30,13 @@ from ..kit import (
     hold,
     is_null_move,
     rate_ratios,
+    report_ratios,
     rescale,
 )
 from ..violation import check_straight_path, violation_message
 from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
+from .results import calculate
 from .table import PathTable
 
 MAX_ROUNDS = 8
@@ -100,37 +104,93 @@ class RuckigBackend:
                 f"({MAX_T:g} s)"
             )
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
-        found = _scaling_rounds(problem, ends, base, details, deadline, table)
+        if table is None:  # a moving start: every round is a joint pass
+            found = _rounds(problem, ends, base, details, deadline, _rate_ratios)
+            return _answer(problem, ends, found, details, source)
+        found = _rounds(problem, ends, base, details, deadline, partial(_table_ratios, table))
         if isinstance(found, BackendOutput):
             return found
-        profile, scale, rounds = found
-        opt = problem.options
-        details.update(T=profile.duration, rounds=len(rounds), round_log=rounds, scale=scale)
-        if opt.duration is not None and profile.duration > opt.duration * (1 + 1e-9):
-            details["min_feasible_T"] = profile.duration
-            why = (
-                f"T = {opt.duration:.4f} s is shorter than the jerk-limited minimum "
-                f"{profile.duration:.4f} s"
-            )
-            if not problem.start.at_rest:  # squeezing would change the start's rates
-                return BackendOutput(Status.INFEASIBLE, None, why, details)
-            # from rest, the minimum profile squeezed into T, for plan() to verify: what it
-            # breaks, and by how much each limit would have to grow (details.limit_scales)
-            squeezed = Motion(problem, profile.lasting(opt.duration), ends.d)
-            k = profile.duration / opt.duration  # jerks grow by k³, against its own limit too
-            used = next(r["ratios"] for r in rounds if r["T"] == profile.duration) or {}
-            details["own_limit_scales"] = {
-                "floor": {"jerk": used.get("jerk", 0.0) * k**3},
-                "margin": 1.0 / USE_TARGET,  # its search stops at this share of a limit
-                "basis": "ruckig's minimum profile squeezed into T, under ruckig's own jerk "
-                "limit and the share of the binding limit its search stops at",
-                **({} if jerk_given else {"bases": {"jerk": source}}),
-            }
-            return BackendOutput(
-                Status.INFEASIBLE, None, why, details, motion=squeezed, duration=opt.duration
-            )
-        motion = Motion(problem, profile, ends.d)
-        return BackendOutput(Status.OK, details=details, motion=motion, duration=profile.duration)
+        chosen = found
+        dense_rounds = partial(_rounds, problem, ends, base, details, deadline, _rate_ratios)
+        if _squeezed(problem, found[0]):  # the answer is not the profile: check it here
+            dense = _rate_ratios(problem, found[0], ends.d)
+            if dense is None or max(dense.values()) <= 1.0:
+                details["dense_check"] = dense
+            else:  # a limit broken: the rounds again, each checked densely
+                details["table_rounds"] = {"rounds": found[2], "dense_check": dense}
+                found = dense_rounds()
+            return _answer(problem, ends, found, details, source)
+
+        def refine(
+            traj: Trajectory, report: FeasibilityReport, deadline: float
+        ) -> BackendOutput | None:
+            """The table's choice checked by the verifier's report (its jerk against the
+            back-end's own limit where none is given); a limit broken: the dense rounds."""
+            dense = {**report_ratios(report), **_own_jerk(problem, traj)}
+            if not report[Check.REACHABILITY].passed or max(dense.values()) <= 1.0:
+                details["dense_check"] = dense
+                return None
+            details["table_rounds"] = {"rounds": chosen[2], "dense_check": dense}
+            return _answer(problem, ends, dense_rounds(), details, source)
+
+        return replace(_answer(problem, ends, chosen, details, source), refine=refine)
+
+
+def _squeezed(problem: PlanningProblem, profile: Profile) -> bool:
+    """A fixed duration shorter than the jerk-limited minimum ``profile``."""
+    T = problem.options.duration
+    return T is not None and profile.duration > T * (1 + 1e-9)
+
+
+def _own_jerk(problem: PlanningProblem, traj: Trajectory) -> dict[str, float]:
+    """The numerical jerk's worst share of the default jerk limit, where the request and robot
+    give none (where they do, the verifier's report has it)."""
+    lim = problem.limits
+    if np.isfinite(lim.jerk).all():
+        return {}
+    jerk = lim.acceleration / DEFAULT_JERK_RAMP_S
+    return {"jerk": rate_ratios(traj.t, traj.qd, traj.qdd, None, lim, jerk_limit=jerk)["jerk"]}
+
+
+def _answer(
+    problem: PlanningProblem,
+    ends: PostureEnds,
+    found: tuple[Profile, dict[str, float], list[dict[str, Any]]] | BackendOutput,
+    details: dict[str, Any],
+    source: str,
+) -> BackendOutput:
+    """The chosen profile as the answer: the motion, or below a fixed duration the minimum
+    squeezed into it (for plan() to say what fails), or why there is none."""
+    if isinstance(found, BackendOutput):
+        return found
+    profile, scale, rounds = found
+    opt = problem.options
+    details.update(T=profile.duration, rounds=len(rounds), round_log=rounds, scale=scale)
+    if _squeezed(problem, profile) and opt.duration is not None:
+        details["min_feasible_T"] = profile.duration
+        why = (
+            f"T = {opt.duration:.4f} s is shorter than the jerk-limited minimum "
+            f"{profile.duration:.4f} s"
+        )
+        if not problem.start.at_rest:  # squeezing would change the start's rates
+            return BackendOutput(Status.INFEASIBLE, None, why, details)
+        # from rest, the minimum profile squeezed into T, for plan() to verify: what it
+        # breaks, and by how much each limit would have to grow (details.limit_scales)
+        squeezed = Motion(problem, profile.lasting(opt.duration), ends.d)
+        k = profile.duration / opt.duration  # jerks grow by k³, against its own limit too
+        used = next(r["ratios"] for r in rounds if r["T"] == profile.duration) or {}
+        details["own_limit_scales"] = {
+            "floor": {"jerk": used.get("jerk", 0.0) * k**3},
+            "margin": 1.0 / USE_TARGET,  # its search stops at this share of a limit
+            "basis": "ruckig's minimum profile squeezed into T, under ruckig's own jerk "
+            "limit and the share of the binding limit its search stops at",
+            **({"bases": {"jerk": source}} if source != "limits" else {}),
+        }
+        return BackendOutput(
+            Status.INFEASIBLE, None, why, details, motion=squeezed, duration=opt.duration
+        )
+    motion = Motion(problem, profile, ends.d)
+    return BackendOutput(Status.OK, details=details, motion=motion, duration=profile.duration)
 
 
 def _input(ruckig: Any, problem: PlanningProblem, ends: PostureEnds) -> Any:
@@ -148,35 +208,6 @@ def _input(ruckig: Any, problem: PlanningProblem, ends: PostureEnds) -> Any:
     else:  # a tiny move still takes the shortest duration planned (as the quintic's)
         inp.minimum_duration = max(opt.min_duration, MIN_T)
     return inp
-
-
-def _scaling_rounds(
-    problem: PlanningProblem,
-    ends: PostureEnds,
-    base: dict[str, np.ndarray],
-    details: dict[str, Any],
-    deadline: float,
-    table: PathTable | None,
-) -> tuple[Profile, dict[str, float], list[dict[str, Any]]] | BackendOutput:
-    """Ruckig under the posture limits, scaled in rounds (the kit's :func:`rescale`) until the
-    binding joint limit is used to ``USE_TARGET`` and none is exceeded: (best profile, its
-    scales, the rounds), or why not.
-
-    From rest the rounds read the joint rates from the straight path's table
-    (:class:`~planners.backends.ruckig.table.PathTable`), and the profile they choose is checked
-    once densely, by the same joint pass as every round from a moving start; should that check
-    find a limit broken, the rounds run again, each checked densely."""
-    if table is not None:
-        found = _rounds(problem, ends, base, details, deadline, partial(_table_ratios, table))
-        if isinstance(found, BackendOutput):
-            return found
-        profile, _, rounds = found
-        dense = _rate_ratios(problem, profile, ends.d)
-        if dense is None or max(dense.values()) <= 1.0:
-            details["dense_check"] = dense
-            return found
-        details["table_rounds"] = {"rounds": rounds, "dense_check": dense}  # a limit broken
-    return _rounds(problem, ends, base, details, deadline, _rate_ratios)
 
 
 Measure = Callable[[PlanningProblem, Profile, int], "dict[str, float] | None"]
@@ -208,7 +239,7 @@ def _rounds(
         inp.max_acceleration = (base["acceleration"] * scale["acceleration"]).tolist()
         inp.max_jerk = (base["jerk"] * scale["jerk"]).tolist()
         traj = ruckig.Trajectory(d)
-        failed = _calculate(ruckig, otg, inp, traj, {**details, "rounds": rounds})
+        failed = calculate(ruckig, otg, inp, traj, {**details, "rounds": rounds})
         if failed is not None:
             return failed
         profile = Profile.of(traj, d)
@@ -233,59 +264,6 @@ def _rounds(
         )
         return BackendOutput(Status.SOLVER_FAILED, None, why, {**details, "rounds": rounds})
     return best[0], best[1], rounds
-
-
-# Ruckig's result codes (its C++ enum; the Python binding lacks some of them)
-RESULT_WORDS = {
-    -1: "an error Ruckig does not name",
-    -100: "the input is invalid",
-    -101: "the trajectory would be longer than Ruckig's numerical range",
-    -102: "a position limit is violated",
-    -104: "a limit is zero",
-    -110: "no time-optimal profile was found for a coordinate (step 1)",
-    -111: "the coordinates could not be synchronised (step 2)",
-}
-
-
-def _calculate(
-    ruckig: Any, otg: Any, inp: Any, traj: Any, info: dict[str, Any]
-) -> BackendOutput | None:
-    """Ruckig's calculation into ``traj``; None when it worked, else a status in words (Ruckig's
-    own text, which dumps its whole input, goes to ``details.ruckig_error``)."""
-    try:
-        result = otg.calculate(inp, traj)
-    except ruckig.RuckigError as e:  # Ruckig raises on a failed step, with its input dumped
-        text = str(e)
-        code = -111 if "step 2" in text else -110 if "step 1" in text else -100
-        return _failed(code, inp, {**info, "ruckig_error": text})
-    except ValueError as e:  # a result code missing from the Python enum, e.g. -101
-        found = re.search(r"-\d+", str(e))
-        return _failed(int(found.group()) if found else -1, inp, info)
-    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-        return _failed(int(result.value), inp, info)
-    return None
-
-
-def _failed(code: int, inp: Any, info: dict[str, Any]) -> BackendOutput:
-    """A Ruckig failure as a status: the start beyond the posture limits is ``infeasible``
-    (say so: no profile starts from there), a duration past Ruckig's range or a zero limit is
-    ``limits_too_tight``, the rest ``solver_failed``; the code is in ``details``."""
-    info = {**info, "ruckig_result": code}
-    words = RESULT_WORDS.get(code, f"Ruckig's result {code}")
-    v0, a0 = np.abs(inp.current_velocity), np.abs(inp.current_acceleration)
-    vmax, amax = np.asarray(inp.max_velocity), np.asarray(inp.max_acceleration)
-    over = [i for i in range(len(v0)) if v0[i] > vmax[i] or a0[i] > amax[i]]
-    if over:
-        i = over[0]
-        why = (
-            f"ruckig: {words}: the start moves faster than the joint limits allow in posture "
-            f"coordinate {i} (|ẋ| = {v0[i]:.4g}, limit {vmax[i]:.4g}; |ẍ| = {a0[i]:.4g}, "
-            f"limit {amax[i]:.4g}); slow the body down first, or plan with the quintic"
-        )
-        return BackendOutput(Status.INFEASIBLE, None, why, info)
-    if code in (-101, -104):
-        return BackendOutput(Status.LIMITS_TOO_TIGHT, None, f"ruckig: {words}", info)
-    return BackendOutput(Status.SOLVER_FAILED, None, f"ruckig: {words}", info)
 
 
 def _torque_at_rest(problem: PlanningProblem, tau: np.ndarray) -> tuple[str, dict] | None:

@@ -22,10 +22,13 @@ evaluated in closed form per segment and vectorised over samples (s(t), ṡ, s̈
 come from the exact path: q = Q(s), q̇ = Q' ṡ, q̈ = Q'' ṡ² + Q' s̈. The path acceleration steps
 at the gridpoints, so the motion declares those instants as ``breaks`` for the verifier.
 
-Never over a limit: between gridpoints toppra's constraints are not enforced, so the back-end
-checks the rate limits on the verifier's own grid and, where one is exceeded, tightens that
-limit by the measured overshoot (plus 0.1 %, the kit's one rule) and solves again, a bounded
-number of rounds within the budget; ``details`` gives the rounds and the final scales. Every
+Never over a limit: between gridpoints toppra's constraints are not enforced, so the rate
+limits are checked on the verifier's own grid and, where one is exceeded, that limit is
+tightened by the measured overshoot (plus 0.1 %, the kit's one rule) and the path solved again,
+a bounded number of rounds within the budget; ``details`` gives the rounds and the final
+scales. The check is the verifier's report of each round's answer (``BackendOutput.refine``);
+with a fixed duration, whose answer is the optimum scaled, the back-end checks each round's
+optimal profile itself (:func:`profile_ratios`, the verifier's ratio functions on its grid). Every
 limit starts 2e-5 tighter than given, the usual overshoot between gridpoints, so that one round
 mostly does.
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Generator
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
@@ -22,15 +23,17 @@ from ...planning import (
     list_backends,
     verification_grid,
 )
-from ...robot import JOINT_NAMES
 from ...statics import support_torques
 from ...trajectory import Trajectory
 from ..kit import (
     MIN_T,
+    Refinements,
     hold,
     map_motion,
     map_path,
     rate_ratios,
+    refining,
+    report_ratios,
     rescale,
     rest_to_rest_bound,
     start_path_speed,
@@ -46,6 +49,7 @@ from .path import (
     joint_path,
     load_toppra,
     path_scale,
+    torque_at_rest,
     velocity_bounds,
 )
 
@@ -128,21 +132,56 @@ class ToppraBackend:
                 f"limit of {joint}, past the longest transition planned ({MAX_T:g} s)"
             )
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
-        too_tight = _torque_at_rest(problem, grid, tau)
+        too_tight = torque_at_rest(problem, grid, tau)
         if too_tight is not None:
             info = {**details, "torque_at_rest": too_tight[1]}
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, too_tight[0], info)
         search = _Search(problem, jp, grid, d1, tau, sd0)
-        best = _rounds(search, details, deadline)
+        rounds = _rounds(search, details, deadline)
+        if problem.options.duration is None:  # the verifier's report measures each round
+            return refining(_outputs(search, path, rounds, details))
+        try:  # a fixed duration: the optimum first, each round measured here
+            used = profile_ratios(problem, jp, next(rounds))
+            while True:
+                used = profile_ratios(problem, jp, rounds.send(used))
+        except StopIteration as stop:
+            best: Profile | BackendOutput = stop.value
         if isinstance(best, BackendOutput):
             return best
         return _finish(search, path, best, details)
 
 
-def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Profile | BackendOutput:
+# yields each round's profile, is sent its worst share of each rate limit on the verifier's
+# grid, and returns the best profile within every limit, or why there is none
+Rounds = Generator[Profile, dict[str, float], "Profile | BackendOutput"]
+
+
+def _outputs(
+    search: _Search, path: PosturePath, rounds: Rounds, details: dict[str, Any]
+) -> Refinements:
+    """The time-optimal answer of each round, measured by the verifier's report of it (the kit's
+    :func:`refining`); an earlier round's best is given once more, to be verified again."""
+    try:
+        last = next(rounds)
+        while True:
+            report = yield _finish(search, path, last, details)
+            last = rounds.send(report_ratios(report))
+    except StopIteration as stop:
+        best: Profile | BackendOutput = stop.value
+    if isinstance(best, BackendOutput):
+        return best
+    if best is not last:
+        return _finish(search, path, best, details)
+    details["rounds"] = len(search.rounds)  # the verified output stands, its log complete
+    return None
+
+
+def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Rounds:
     """TOPP-RA, then the rate limits on the verifier's grid: a limit over between gridpoints is
     tightened by its overshoot (the kit's :func:`rescale`) and the path solved again; with the
-    torque-speed line binding, it is re-linearised at the profile found until T stops falling."""
+    torque-speed line binding, it is re-linearised at the profile found until T stops falling.
+    A generator (:data:`Rounds`): the caller measures each profile, by the verifier's report or
+    :func:`profile_ratios`."""
     lim, jp = search.problem.limits, search.jp
     search.scale = dict.fromkeys(
         ("velocity", "acceleration", "torque", "torque_speed"), 1.0 - PRE_TIGHTEN
@@ -166,7 +205,7 @@ def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Profil
         profile = _one_round(toppra, search, x_ref, details)
         if isinstance(profile, BackendOutput):
             return profile
-        used = profile_ratios(search.problem, jp, profile)
+        used = yield profile
         scale_before = dict(search.scale)
         over = rescale(search.scale, used)
         rounds.append({"T": profile.duration, "scale": scale_before, "overshoot": over})
@@ -309,31 +348,6 @@ def profile_ratios(problem: PlanningProblem, jp: JointPath, profile: Profile) ->
         )
     no_jerk = np.full(3, np.inf)  # TOPP-RA plans no jerk (and refuses a jerk limit)
     return rate_ratios(t, traj.qd, traj.qdd, torque, lim, jerk_limit=no_jerk)
-
-
-def _torque_at_rest(
-    problem: PlanningProblem, grid: np.ndarray, tau: np.ndarray
-) -> tuple[str, dict[str, Any]] | None:
-    lim = problem.limits
-    m = problem.stance.n
-    cap = np.tile(np.minimum(lim.torque, lim.tau_stall), m)
-    use = np.abs(tau) / cap
-    if not np.any(use >= 1.0):
-        return None
-    k, c = (int(i) for i in np.unravel_index(int(np.argmax(use)), use.shape))
-    joint = f"{problem.stance.support[c // 3]}.{JOINT_NAMES[c % 3]}"
-    info = {
-        "joint": joint,
-        "sigma": float(grid[k]),
-        "value_nm": float(tau[k, c]),
-        "limit_nm": float(cap[c]),
-    }
-    msg = (
-        f"no timing meets the limits: the quasi-static torque of {joint} at path fraction "
-        f"σ = {grid[k]:.3f} is {abs(tau[k, c]):.3f} N·m, over its {cap[c]:.3f} N·m limit "
-        "even at rest"
-    )
-    return msg, info
 
 
 def _phase_plane(search: _Search, profile: Profile, v_grid: np.ndarray) -> dict[str, Any]:

@@ -14,6 +14,7 @@ import numpy as np
 from ...limits import Limits
 from ...paths import PosturePath
 from ...planning import PlanningProblem
+from ...robot import JOINT_NAMES
 from ..kit import INF, path_derivatives
 
 X_REF_FLOOR = 1e-8  # (1/s²) the smallest ṡ² the torque-speed line is linearised at, in s
@@ -275,3 +276,28 @@ def constraints(
             kappa = np.abs(d1) * np.tile(lim.tau_stall / lim.omega_no_load, m)
         out.append(torque_constraint_class()(jp, cap, stall, kappa, x_ref))
     return out
+
+
+def torque_at_rest(
+    problem: PlanningProblem, grid: np.ndarray, tau: np.ndarray
+) -> tuple[str, dict[str, Any]] | None:
+    lim = problem.limits
+    m = problem.stance.n
+    cap = np.tile(np.minimum(lim.torque, lim.tau_stall), m)
+    use = np.abs(tau) / cap
+    if not np.any(use >= 1.0):
+        return None
+    k, c = (int(i) for i in np.unravel_index(int(np.argmax(use)), use.shape))
+    joint = f"{problem.stance.support[c // 3]}.{JOINT_NAMES[c % 3]}"
+    info = {
+        "joint": joint,
+        "sigma": float(grid[k]),
+        "value_nm": float(tau[k, c]),
+        "limit_nm": float(cap[c]),
+    }
+    msg = (
+        f"no timing meets the limits: the quasi-static torque of {joint} at path fraction "
+        f"σ = {grid[k]:.3f} is {abs(tau[k, c]):.3f} N·m, over its {cap[c]:.3f} N·m limit "
+        "even at rest"
+    )
+    return msg, info
