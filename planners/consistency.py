@@ -106,10 +106,15 @@ def consistency(
     )
 
 
+AT_SAMPLE = 1e-9  # a break this close to a sample, relative to the interval, is at it
+
+
 def _break_intervals(t: np.ndarray, breaks: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Per interval [t_k, t_k+1] (``(n − 1,)`` each): True where it holds exactly one break,
     and the break's fraction α of the interval (a break at a sample is the end of the interval
-    before it, α = 1, and the start of the one after, α = 0)."""
+    before it, α = 1, and the start of the one after, α = 0). A break within
+    :data:`AT_SAMPLE` of an interval from a sample is at that sample: T k / N and a grid's
+    own sample there differ by rounding, and the sample's q̈ may come from either side."""
     m = max(len(t) - 1, 0)
     step, alpha = np.zeros(m, dtype=bool), np.zeros(m)
     if breaks is None or len(breaks) == 0 or m == 0:
@@ -117,6 +122,11 @@ def _break_intervals(t: np.ndarray, breaks: np.ndarray | None) -> tuple[np.ndarr
     b = np.asarray(breaks, dtype=float)
     b = b[(b > t[0]) & (b < t[-1])]
     k = np.searchsorted(t, b, side="right") - 1  # t[k] ≤ b < t[k + 1]
+    h = t[k + 1] - t[k]
+    up = (t[k + 1] - b <= AT_SAMPLE * h) & (k + 1 < m)  # at the next sample (not the last)
+    down = (b - t[k] <= AT_SAMPLE * h) & (k > 0)  # at its own (not the first)
+    b = np.where(up, t[k + 1], np.where(down, t[k], b))
+    k = np.where(up, k + 1, k)
     count = np.bincount(k, minlength=m)
     at = t[k] == b
     count[k[at] - 1] += 1  # a break at sample k also ends interval k − 1

@@ -214,6 +214,29 @@ def test_a_declared_step_at_a_sample_is_exact(uniform: bool) -> None:
     assert _consistency(_traj(t, q, qd, qdd, breaks=np.array([t[k - 1]]))).status == "failed"
 
 
+@pytest.mark.parametrize("declared", [-2, -1, 1, 2])
+@pytest.mark.parametrize("uniform", [True, False])
+def test_a_step_declared_within_rounding_of_a_sample_is_at_it(declared: int, uniform: bool):
+    """A plan declares its step at T k / N, the grid samples it at its own rounding of that
+    time: a few ulps either side of the sample, where the sample's q̈ is already the one after
+    the step. Both intervals take the step's rules, as for a break at the sample; a wrong q̈
+    planted beside it still fails (the sample's own q̈, either side's at a step, is read by the
+    rate checks only)."""
+    t = np.linspace(0.0, 1.0, 11) if uniform else _nonuniform(11, 4)
+    k = 4
+    q, qd, qdd = _stepped(t, float(t[k]), 4.0, -6.0)
+    tb = t[k]
+    for _ in range(abs(declared)):
+        tb = np.nextafter(tb, np.inf if declared > 0 else -np.inf)
+    c = _consistency(_traj(t, q, qd, qdd, breaks=np.array([tb])))
+    assert c.status == "passed" and c.worst.ratio < 1e-9, c
+    assert "2 intervals hold" in c.detail
+    for j in (k - 1, k + 1):
+        wrong = qdd.copy()
+        wrong[j] += 3.0 * TOL_A
+        assert _consistency(_traj(t, q, qd, wrong, breaks=np.array([tb]))).status == "failed"
+
+
 @pytest.mark.parametrize("uniform", [True, False])
 def test_a_declared_step_in_the_first_interval(uniform: bool) -> None:
     t = np.linspace(0.0, 1.0, 11) if uniform else _nonuniform(11, 2)
