@@ -63,6 +63,10 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
         # jerk controls: about a third fewer iterations to the same optimum (bench_optimal);
         # acceleration controls keep the monotone update (cleaner bang-bang steps)
         ipopt["ipopt.mu_strategy"] = "adaptive"
+    if nlp.free_time:
+        # min_time's T enters every row: MUMPS's own choice of ordering (METIS) made its KKT
+        # systems several times slower, and Ipopt took more iterations, than AMD (bench_optimal)
+        ipopt["ipopt.mumps_pivot_order"] = 0
     if solver in ("auto", "ipopt") and objective == "min_jerk":
         ipopt["ipopt.hessian_approximation"] = "limited-memory"
         del ipopt["hess_lag"]
