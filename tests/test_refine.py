@@ -7,9 +7,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 from typing import ClassVar
+from unittest import mock
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners import get_preset
 from planners.backends import toppra as tb
@@ -147,6 +150,32 @@ def test_toppra_rounds_on_the_reports_are_its_own_measurements_rounds(overshooti
     assert measured.details["T_optimal"] == pytest.approx(T_opt, rel=1e-9)
     assert refined.duration == pytest.approx(T_opt, rel=1e-12)
     assert refined.report is not None and refined.report.feasible
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(
+    E=st.tuples(*[st.floats(-9.0, 9.0)] * 3),
+    gridpoints=st.integers(16, 64),
+)
+def test_toppras_two_ways_of_measuring_agree_on_any_goal(E, gridpoints) -> None:
+    """Over random goals and coarse grids (no pre-tightening, so rounds tighten): the rounds
+    read from the verifier's reports and the rounds the back-end measures itself (the fixed
+    duration of twice the optimum) give the same statuses, rounds and optimum."""
+    with mock.patch.object(tb, "PRE_TIGHTEN", 0.0):
+        pr = PlanningProblem.create(PHX, np.radians(E), gridpoints=gridpoints)
+        refined = plan(pr, "toppra")
+        T_opt = refined.details.get("T_optimal")
+        if T_opt is None:  # no profile: a null move, or a goal out of reach on the way
+            assert refined.status != Status.OK or refined.details.get("null_move")
+            return
+        fixed = replace(pr, options=pr.options.replace(duration=2.0 * T_opt))
+        measured = plan(fixed, "toppra")
+    assert refined.status == measured.status == Status.OK, (refined.message, measured.message)
+    assert refined.report is not None and refined.report.feasible
+    a, b = refined.details["round_log"], measured.details["round_log"]
+    assert [bool(r["overshoot"]) for r in a] == [bool(r["overshoot"]) for r in b]
+    assert [r["T"] for r in a] == pytest.approx([r["T"] for r in b], rel=1e-9)
+    assert measured.details["T_optimal"] == pytest.approx(T_opt, rel=1e-9)
 
 
 def test_auto_answers_with_toppras_refined_output(overshooting) -> None:

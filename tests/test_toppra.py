@@ -136,6 +136,23 @@ def test_zero_and_tiny_motion() -> None:
     res = plan(PlanningProblem.create(PHX, [1e-9, 0, 0]), "toppra")
     assert res.status == Status.OK and res.report.feasible, res.message
     assert res.details["T"] == pytest.approx(MIN_T)  # a tiny move takes the 1 ms floor
+    assert "tiny_motion" not in res.details  # TOPP-RA's own answer at 1e-9 rad
+
+
+@pytest.mark.parametrize("rad", [1e-14, 1e-30, 1e-100, 1e-300])
+def test_a_motion_below_toppras_numbers_takes_the_floor_without_it(rad: float) -> None:
+    """Motions the limits allow in far less than MIN_T (TOPP-RA failed on them: "float
+    division", "FailUncontrollable", an infinite T) are planned in MIN_T at constant path
+    acceleration and deceleration, and verified; the same for a fixed duration."""
+    for extra in ({}, {"duration": 0.5}):
+        pr = PlanningProblem.create(PHX, [rad, -rad, 0.5 * rad], **extra)
+        res = plan(pr, "toppra")
+        assert res.ok and res.report is not None and res.report.feasible, res.message
+        assert res.duration == pytest.approx(extra.get("duration", MIN_T), rel=1e-12)
+        assert "without TOPP-RA" in res.details["tiny_motion"] and not res.details["round_log"]
+        s = res.motion(np.linspace(0.0, res.duration, 101)).euler[:, 0]
+        assert s[0] == 0.0 and s[-1] == pytest.approx(rad, rel=1e-9)
+        assert np.all(np.diff(s) >= 0.0)  # straight to the goal, at rest at both ends
 
 
 def test_torque_infeasible_robot() -> None:

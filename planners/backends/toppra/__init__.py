@@ -32,6 +32,10 @@ optimal profile itself (:func:`profile_ratios`, the verifier's ratio functions o
 limit starts 2e-5 tighter than given, the usual overshoot between gridpoints, so that one round
 mostly does.
 
+A motion from rest that its limits allow in under 1 µs (joints moving by ~1e-12 rad or less,
+where TOPP-RA's numbers fail) is planned in MIN_T at constant path acceleration and
+deceleration without TOPP-RA (``details.tiny_motion``).
+
 Gridpoints: ``options.gridpoints`` stages (default 200), uniform in σ (toppra's own proposal
 calls the path once per candidate point in Python, which costs more than the whole solve).
 """

@@ -56,6 +56,8 @@ from .path import (
 DEFAULT_GRIDPOINTS = 200
 MAX_ROUNDS = 10
 PRE_TIGHTEN = 2e-5  # relative: the usual overshoot between gridpoints, so one round mostly does
+TINY_T = 1e-3 * MIN_T  # s: a motion this short at its limits is below TOPP-RA's numbers
+SCALES = ("velocity", "acceleration", "torque", "torque_speed")
 
 
 @dataclass(frozen=True)
@@ -137,6 +139,8 @@ class ToppraBackend:
             info = {**details, "torque_at_rest": too_tight[1]}
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, too_tight[0], info)
         search = _Search(problem, jp, grid, d1, tau, sd0)
+        if sd0 == 0.0 and T_low < TINY_T:
+            return _finish(search, path, _tiny(search, details), details)
         rounds = _rounds(search, details, deadline)
         if problem.options.duration is None:  # the verifier's report measures each round
             return refining(_outputs(search, path, rounds, details))
@@ -183,9 +187,7 @@ def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Rounds
     A generator (:data:`Rounds`): the caller measures each profile, by the verifier's report or
     :func:`profile_ratios`."""
     lim, jp = search.problem.limits, search.jp
-    search.scale = dict.fromkeys(
-        ("velocity", "acceleration", "torque", "torque_speed"), 1.0 - PRE_TIGHTEN
-    )
+    search.scale = dict.fromkeys(SCALES, 1.0 - PRE_TIGHTEN)
     toppra = load_toppra()
     # where the torque-speed line is linearised first: the profile its value at rest allows
     with np.errstate(divide="ignore"):
@@ -221,6 +223,19 @@ def _rounds(search: _Search, details: dict[str, Any], deadline: float) -> Rounds
         why = f"a limit was still exceeded after {MAX_ROUNDS} tightening rounds"
         return BackendOutput(Status.SOLVER_FAILED, None, why, {**details, "rounds": rounds})
     return best
+
+
+def _tiny(search: _Search, details: dict[str, Any]) -> Profile:
+    """A motion from rest that its limits allow in far less than MIN_T (joints moving by
+    ~1e-12 rad or less, where TOPP-RA's numbers fail): constant path acceleration, then the
+    same deceleration, lasting MIN_T, far inside every rate limit (plan() verifies it)."""
+    search.scale = dict.fromkeys(SCALES, 1.0)
+    details["tiny_motion"] = (
+        f"the limits allow this motion in under {TINY_T:g} s: planned in {MIN_T:g} s at "
+        "constant path acceleration and deceleration, without TOPP-RA"
+    )
+    grid = search.grid
+    return Profile.of(grid, np.sqrt(2.0 * np.minimum(grid, 1.0 - grid))).lasting(MIN_T)
 
 
 def _one_round(
