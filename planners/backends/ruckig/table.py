@@ -6,8 +6,8 @@ x(t) = x0 + s(t) Δ, along the straight path the other back-ends use. A round th
 s, ṡ, s̈ on the verifier's grid: q̇ = Q' ṡ, q̈ = Q' s̈ + Q'' ṡ² and τ = τ0 + τ_s̈ s̈ + τ_ṡ² ṡ²
 (the kit's :class:`~planners.backends.kit.PathDerivatives`, linearly interpolated from
 :data:`N_TABLE` path points) instead of a joint pass per round. The profile the rounds choose is
-then checked once on the verifier's grid by the joint pass itself (``backend._scaling_rounds``),
-so the table only steers the search; it never decides a plan.
+then checked once on the verifier's grid, by the verifier's report of it (or, squeezed into a
+fixed duration, by a joint pass), so the table only steers the search; it never decides a plan.
 """
 
 from __future__ import annotations
