@@ -4,6 +4,9 @@ Run: ``python bench/bench_api.py [--workers 1 2] [--seconds 10]``. Needs ``wrk``
 package) for the saturation run. Targets: issue 5's ≥ 300 requests/s and p99 ≤ 50 ms at
 100 requests/s; issue 22's, with two workers, ≥ 400 plans/s and p99 ≤ 30 ms.
 
+Each server is measured once its start has settled (its processes under 5 % of a core: the
+heavy workers' NLP builds done), as a service runs, and the wait is reported (``warm-up s``).
+
 - saturation: ``wrk -t1 -c16`` for a fixed time, goals varied per request (nothing cached);
 - paced: a minimal asyncio HTTP/1.1 client on keep-alive connections sends 100 requests/s for a
   fixed time and measures each latency (httpx's own overhead would dominate the figures).
@@ -29,7 +32,7 @@ import _common
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
-from live import live_server  # noqa: E402  (tests/ must be on the path first)
+from live import live_server, live_server_proc, settled  # noqa: E402, F401  (tests/ first)
 
 
 def _ms(text: str) -> float:
@@ -146,7 +149,8 @@ def main() -> None:
     rows = [calibration()]
     for w in args.workers:
         env = {"HEXAPOSE_MAX_QUEUE": str(4 * args.connections)}  # saturation, not rejection
-        with live_server(env, workers=w) as url:
+        with live_server_proc(env, workers=w) as (url, proc):
+            waited = settled(proc.pid)  # the workers' warm-up (the NLP builds) done first
             subprocess.run(
                 [
                     "curl",
@@ -165,6 +169,7 @@ def main() -> None:
                     "workers": w,
                     "run": f"wrk -c{args.connections}",
                     **saturate(url, args.seconds, args.connections),
+                    "warm-up s": waited,
                 }
             )
             rows.append(

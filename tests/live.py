@@ -75,6 +75,31 @@ def descendants(pid: int) -> set[int]:
     return out
 
 
+def cpu_seconds(pids: set[int]) -> float:
+    """User plus system CPU seconds used so far by those of ``pids`` still there."""
+    tick, total = os.sysconf("SC_CLK_TCK"), 0
+    for p in pids:
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += int(fields[11]) + int(fields[12])
+    return total / tick
+
+
+def settled(pid: int, idle: float = 0.05, window: float = 0.5, timeout: float = 60.0) -> float:
+    """Wait until ``pid`` and its descendants use under ``idle`` of a core over ``window``
+    seconds (a fresh server's warm-up done); returns the seconds waited."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        pids = {pid} | descendants(pid)
+        c0 = cpu_seconds(pids)
+        time.sleep(window)
+        if cpu_seconds(pids) - c0 < idle * window:
+            break
+    return time.monotonic() - t0
+
+
 def running(pids: set[int]) -> set[int]:
     """Those of ``pids`` that still run (not gone, not zombies)."""
     alive = set()
