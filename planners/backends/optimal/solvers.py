@@ -59,10 +59,9 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
         "error_on_fail": False,
         "iteration_callback": nlp.stop,
     }
-    if nlp.order == 3:
-        # jerk controls: about a third fewer iterations to the same optimum (bench_optimal);
-        # acceleration controls keep the monotone update (cleaner bang-bang steps)
-        ipopt["ipopt.mu_strategy"] = "adaptive"
+    # about a third fewer iterations to the same optimum (bench_optimal); acceleration controls
+    # too, since the verifier takes a step declared within rounding of a sample to be at it
+    ipopt["ipopt.mu_strategy"] = "adaptive"
     if nlp.free_time:
         # min_time's T enters every row: MUMPS's own choice of ordering (METIS) made its KKT
         # systems several times slower, and Ipopt took more iterations, than AMD (bench_optimal)
