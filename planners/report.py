@@ -211,13 +211,15 @@ class StageClock:
         return value
 
 
-LIMIT_OF_CHECK = {  # a rate check → the limit class whose scale relieves it
+SCALE_OF_CHECK = {  # a rate check → the limit class a back-end scales to relieve it
     Check.JOINT_VELOCITY: "velocity",
     Check.JOINT_ACCELERATION: "acceleration",
     Check.JOINT_JERK: "jerk",
     Check.JOINT_TORQUE: "torque",
-    Check.TORQUE_SPEED: "tau_stall",
+    Check.TORQUE_SPEED: "torque_speed",
 }
+# the same, named as the limit a user raises: the torque-speed line's is the stall torque
+LIMIT_OF_CHECK = {**SCALE_OF_CHECK, Check.TORQUE_SPEED: "tau_stall"}
 
 
 def limit_scales(report: FeasibilityReport, T: float, details: dict[str, Any], message: str) -> str:

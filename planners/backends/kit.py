@@ -26,7 +26,8 @@ from ..errors import FieldError
 from ..limits import Limits
 from ..paths import BodyMotion, PosturePath
 from ..planning import BackendOutput, PlanningProblem, Status
-from ..report import Check, FeasibilityReport
+from ..report import SCALE_OF_CHECK as SCALE_OF_CHECK
+from ..report import FeasibilityReport
 from ..robot import JOINT_NAMES
 from ..rotations import (
     euler_accels_to_omega_dot,
@@ -48,13 +49,6 @@ from .violation import violation_message as violation_message
 MIN_T = 1e-3  # s: the shortest transition planned (as the API's duration floor)
 INF = 1e9  # stands for an infinite limit or ratio where a solver or a scale needs a number
 TIGHTEN_MARGIN = 1e-3  # relative, added to each measured overshoot by :func:`rescale`
-SCALE_OF_CHECK = {  # a rate check → the limit class a back-end scales to relieve it
-    Check.JOINT_VELOCITY: "velocity",
-    Check.JOINT_ACCELERATION: "acceleration",
-    Check.JOINT_JERK: "jerk",
-    Check.JOINT_TORQUE: "torque",
-    Check.TORQUE_SPEED: "torque_speed",
-}
 
 
 def map_path(
@@ -328,23 +322,23 @@ def rate_ratios(
         ratios["torque"] = rate_ratio(tau, lim.torque)
     if tau is not None and np.isfinite(lim.omega_no_load).any():
         ratios["torque_speed"] = torque_speed_ratio(tau, qd, lim)
-    out = {}
-    for k, r in ratios.items():
-        worst = float(np.max(r))  # NaN propagates: counted as over
-        out[k] = INF if not np.isfinite(worst) else min(worst, INF)
-    return out
+    return {k: _capped(float(np.max(r))) for k, r in ratios.items()}  # NaN propagates: over
+
+
+def _capped(ratio: float) -> float:
+    """A worst ratio as a scale reads it: NaN or infinite as :data:`INF`, at most INF."""
+    return INF if not np.isfinite(ratio) else min(ratio, INF)
 
 
 def report_ratios(report: FeasibilityReport) -> dict[str, float]:
     """Worst share used of each rate limit class, by name (as :func:`rate_ratios`), from the
     verifier's report: a check skipped for want of a limit is left out, and a NaN or infinite
     ratio counts as :data:`INF`."""
-    out = {}
-    for c in report:
-        if c.name in SCALE_OF_CHECK and c.status != "skipped" and c.worst is not None:
-            r = c.worst.ratio
-            out[SCALE_OF_CHECK[c.name]] = INF if not np.isfinite(r) else min(r, INF)
-    return out
+    return {
+        SCALE_OF_CHECK[c.name]: _capped(c.worst.ratio)
+        for c in report
+        if c.name in SCALE_OF_CHECK and c.status != "skipped" and c.worst is not None
+    }
 
 
 def rest_to_rest_bound(problem: PlanningProblem, dq: np.ndarray) -> tuple[float, str, str]:
