@@ -13,9 +13,12 @@ RUN python -m venv /opt/venv \
 FROM python:3.11-slim AS runtime
 ENV PATH=/opt/venv/bin:$PATH PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 \
     MPLCONFIGDIR=/tmp/matplotlib HEXAPOSE_HOST=0.0.0.0 OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 \
-    NUMBA_CACHE_DIR=/var/cache/hexapose/numba
+    NUMBA_CACHE_DIR=/var/cache/hexapose/numba HEXAPOSE_CODEGEN_DIR=/var/cache/hexapose/codegen
+# the slim image has no C compiler, so the optimal back-end's node code runs on CasADi's VM; an
+# image derived from this one with gcc and libc6-dev installed compiles it into this cache
 RUN useradd --system --uid 10001 --no-create-home hexapose \
- && mkdir -p /var/cache/hexapose/numba && chown -R 10001 /var/cache/hexapose
+ && mkdir -p /var/cache/hexapose/numba /var/cache/hexapose/codegen \
+ && chown -R 10001 /var/cache/hexapose
 COPY --from=build /opt/venv /opt/venv
 USER 10001
 # compile the numba kernels (joint pass, verifier, workspace grid, quintic bounds) into the image's cache, the user's own

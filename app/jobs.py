@@ -17,6 +17,7 @@ from hexapose_client import models as m
 from pydantic import ValidationError
 
 from planners.backends.optimal import CACHE as NLP_CACHE
+from planners.backends.optimal import codegen
 
 from . import service
 from .convert import RequestError, clean_errors, jsonable
@@ -39,7 +40,7 @@ def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) 
     """``arrival``: the request's ``time.monotonic()`` on arrival (the machine's clock, shared by
     the worker processes), so that its wait in the queue counts against its budget."""
     spent = 0.0 if arrival is None else max(0.0, time.monotonic() - arrival)
-    NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
+    _configure(settings)
     try:
         out = fn(req_json, settings, spent)
     except RequestError as e:
@@ -47,6 +48,12 @@ def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) 
     except ValidationError as e:  # the worker's re-parse can hit limits the route's did not
         out = JobResult(errors=jsonable(clean_errors(e.errors())))
     return replace(out, cache=cache_stats())
+
+
+def _configure(settings: Settings) -> None:
+    """The worker's share of the settings: its NLP cache's bound and its compiled code."""
+    NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
+    codegen.configure(settings.codegen, settings.codegen_dir)
 
 
 def is_heavy(name: str, heavy_backends: list[str]) -> bool:
@@ -57,8 +64,10 @@ def is_heavy(name: str, heavy_backends: list[str]) -> bool:
 
 
 def cache_stats() -> dict[str, int]:
-    """This worker's NLP cache (the optimal back-end's), with the worker's pid."""
-    return {"worker": os.getpid(), **NLP_CACHE.stats()}
+    """This worker's NLP cache (the optimal back-end's) and its compiled node code
+    (``codegen_*``), with the worker's pid."""
+    code = {f"codegen_{k}": v for k, v in codegen.stats().items() if isinstance(v, int)}
+    return {"worker": os.getpid(), **NLP_CACHE.stats(), **code}
 
 
 def _plan(req_json: str, settings: Settings, spent: float) -> JobResult:
@@ -144,7 +153,7 @@ def warm_up(lane: str | None = None, settings: Settings | None = None) -> JobRes
     from planners.planning import warm_up_backends
 
     if settings is not None:
-        NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
+        _configure(settings)
     warm_up_backends(_lane_backends(lane, settings))
     trajectory.warm_up()  # the compiled joint pass, which every back-end's motion goes through
     verify_legs.warm_up()  # and the verifier's, which every plan ends in

@@ -13,6 +13,10 @@ CACHE_GAUGES = {
     "hits": "requests that found their NLP built",
     "misses": "NLPs built",
     "evictions": "NLPs evicted to stay within the bound",
+    "codegen_loaded": "compiled node functions loaded from the on-disk cache",
+    "codegen_compiled": "node functions compiled to C by this worker",
+    "codegen_failed": "node functions whose compile failed (they run on CasADi's VM)",
+    "codegen_pending": "compiles still running",
 }
 
 
@@ -22,7 +26,10 @@ class Metrics:
         # per worker process, as its last job left it (counts are that worker's totals)
         self.nlp_cache = {
             k: Gauge(
-                f"hexapose_nlp_cache_{k}", f"per worker: {doc}", ["worker"], registry=self.registry
+                f"hexapose_{k}" if k.startswith("codegen_") else f"hexapose_nlp_cache_{k}",
+                f"per worker: {doc}",
+                ["worker"],
+                registry=self.registry,
             )
             for k, doc in CACHE_GAUGES.items()
         }
@@ -78,4 +85,5 @@ class Metrics:
             return
         worker = str(stats["worker"])
         for k, gauge in self.nlp_cache.items():
-            gauge.labels(worker).set(stats[k])
+            if k in stats:
+                gauge.labels(worker).set(stats[k])

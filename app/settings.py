@@ -50,6 +50,17 @@ class Settings(BaseSettings):
         description="per worker process: the optimal back-end's built NLPs (about 50 MB each at "
         "40 nodes, 100-150 MB at 200), least recently used evicted beyond this",
     )
+    codegen: Literal["auto", "off"] = Field(
+        "auto",
+        description="the optimal back-end's active-set node functions compiled to C where a C "
+        "compiler is found (auto), in the background, kept in codegen_dir; off: CasADi's "
+        "virtual machine only",
+    )
+    codegen_dir: str | None = Field(
+        None,
+        description="the compiled node functions' on-disk cache, shared by every worker and "
+        "restart (default $XDG_CACHE_HOME/hexapose/codegen, else ~/.cache/hexapose/codegen)",
+    )
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"
     )

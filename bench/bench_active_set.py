@@ -36,6 +36,8 @@ def _run(pr: PlanningProblem, repeats: int, active_set: bool) -> tuple[Any, floa
     backend = get_backend("optimal")
     pr = replace(pr, options=pr.options.replace(solver="auto" if active_set else "ipopt"))
     solve = lambda: backend.solve(pr, time.perf_counter() + 120.0)  # noqa: E731
+    solve()
+    optimal.codegen.wait()  # the node code's first compile (its next solve runs it)
     _, p50, _ = _common.timed(solve, repeats)
     return solve(), p50
 

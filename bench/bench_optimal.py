@@ -10,7 +10,11 @@ round reads included), the solver's iterations, and the plan's T, copper loss
 ∫ Σ τ² dt, energy ∫ Σ |τ q̇| dt and peak joint jerk on the verifier's grid, with the quintic's
 and TOPP-RA's; ``RSS MB``: the resident memory the cold request added (the structure's build and
 its first solve; after the first row it can be low, as the cleared cache's freed memory is
-reused); ``× quintic``: warm p50 over the quintic back-end's on the same goal, timed in the same
+reused); ``node code``: what ran the active set's node functions (``compiled``: C from the
+on-disk cache, the service's default, compiled on the first run on a machine, whose compile the
+bench waits for before the warm rows; ``vm``: CasADi's virtual machine, ``--codegen off``);
+``compile s``: that wait after the cold request (0 where the cache had the code);
+``× quintic``: warm p50 over the quintic back-end's on the same goal, timed in the same
 run (the machine's speed cancels). Targets (issue #20): warm p50 at N = 40 ``min_jerk`` ≤ 15 ms,
 ``min_energy`` ≤ 100 ms, ``min_time`` ≤ 150 ms; build ≤ 1 s at N = 40, ≤ 5 s at N = 200; ≤ 300
 MB per N = 200 structure.
@@ -19,12 +23,15 @@ MB per N = 200 structure.
 from __future__ import annotations
 
 import argparse
+import os
+import time
 
 import _common  # first: sets one-thread env before numpy loads
 import numpy as np
 
 from planners import get_preset
 from planners.backends import optimal
+from planners.backends.optimal import codegen
 from planners.backends.optimal.cache import resident_bytes
 from planners.metrics import trajectory_metrics
 from planners.planning import PlanningProblem, plan, verification_grid
@@ -42,6 +49,12 @@ def _figures(res, pr) -> dict:
     }
 
 
+def _node_code(res) -> str:
+    """Which code the active set's node functions ran: compiled, vm, or – (Ipopt alone)."""
+    codes = {c for r in res.details.get("round_log", []) for c in r.get("node_code", {}).values()}
+    return "+".join(sorted(codes)) or "–"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
@@ -51,7 +64,14 @@ def main() -> None:
         help="comma-separated; min_time_path is min_time with follow_path",
     )
     ap.add_argument("--nodes", default="40", help="comma-separated node counts")
+    ap.add_argument(
+        "--codegen",
+        choices=("auto", "off"),
+        default=os.environ.get("HEXAPOSE_CODEGEN", "auto"),
+        help="compiled node code (auto: the service's default) or CasADi's VM only",
+    )
     args = ap.parse_args()
+    codegen.configure(args.codegen)
     _common.pin_one_core()
     robot = get_preset("phantomx")
     goal = np.radians([3.0, 6.0, -7.0])
@@ -83,6 +103,9 @@ def main() -> None:
         cold = first.timings["backend"]
         rss = (resident_bytes() - rss0) / 2**20
         build = first.details.get("build_s", float("nan"))
+        t0 = time.perf_counter()
+        codegen.wait()  # a first compile of the node code ends (on the next build: loaded)
+        compile_s = time.perf_counter() - t0
         _, p50, ts = _common.timed(
             lambda pr=pr: _common.backend_seconds(plan(pr, "optimal")), args.repeats
         )
@@ -103,6 +126,8 @@ def main() -> None:
                 "iterations": res.details.get("iterations"),
                 "rounds": res.details.get("rounds"),
                 "solver": "+".join(r["solver"] for r in res.details.get("round_log", [])),
+                "node code": _node_code(res),
+                "compile s": compile_s,
                 "RSS MB": rss,
             }
         )

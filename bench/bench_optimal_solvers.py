@@ -72,6 +72,7 @@ def main() -> None:
             t0 = time.perf_counter()
             out = backend.solve(pv, time.perf_counter() + 300.0)
             cold = time.perf_counter() - t0
+            optimal.codegen.wait()  # the active set's node code, compiled on a first run
             _, p50, _ = _common.timed(
                 lambda pv=pv: backend.solve(pv, time.perf_counter() + 300.0), args.repeats
             )

@@ -11,6 +11,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
+# The optimal back-end's node functions run on CasADi's VM in the suite (the numbers are the
+# compiled code's: test_codegen compares both): compiling every structure the tests build would
+# cost minutes of the two cores. test_codegen turns compiling on in its own cache directory.
+os.environ.setdefault("HEXAPOSE_CODEGEN", "off")
+
 from planners import PRESETS, get_preset
 
 settings.register_profile(

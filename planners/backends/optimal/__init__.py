@@ -60,7 +60,7 @@ rounds and the statuses). casadi is imported by the first NLP build, not by this
 """
 
 from ..kit import TIGHTEN_MARGIN
-from . import active, solvers
+from . import active, codegen, solvers
 from .active import ACTIVE_SET_BACKOFF, active_set, independent
 from .backend import (
     MAX_ROUNDS,
@@ -94,6 +94,7 @@ __all__ = [
     "active",
     "active_set",
     "casadi",
+    "codegen",
     "independent",
     "nlp_for",
     "params",

@@ -25,7 +25,7 @@ from ..kit import (
     rest_to_rest_bound,
 )
 from ..violation import check_straight_path, failure_values
-from . import solvers
+from . import codegen, solvers
 from .active import WarmStart, active_set
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
@@ -197,6 +197,7 @@ def _solve_once(
     if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()
         with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
+            codegen.adopt(nlp)  # node code compiled since the build
             fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, carry.warm)
         if fast is not None:  # a KKT point of the NLP: Ipopt not needed
             done = {
@@ -204,6 +205,7 @@ def _solve_once(
                 "ipopt": "not_run",
                 "iterations": fast.iterations,
                 "solve_s": time.perf_counter() - t0,
+                "node_code": dict(nlp.code),
             }
             return fast.w, fast.f, "not_run", done, replace(carry, warm=fast.warm)
         carry = replace(carry, active_failed=True, gave_up_s=time.perf_counter() - t0)

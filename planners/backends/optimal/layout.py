@@ -82,6 +82,8 @@ class Nlp:
     g_fn: Any = None
     node_values: Any = None
     node_vjp: Any = None
+    node_values_one: Any = None  # node_values at one node: (v (n_v,), p) → its columns
+    code: dict[str, str] = field(default_factory=dict)  # the node functions: vm or compiled
     n_rows: int = 0  # constraint rows per node
     solver: Any = None  # set by solvers.attach
     warm_solver: Any = None  # Ipopt started from a primal-dual point (a later round)

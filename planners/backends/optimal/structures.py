@@ -14,11 +14,11 @@ from ...errors import FieldError
 from ...planning import BackendOutput, PlanningProblem, Status
 from ...robot import Robot
 from ..kit import PostureEnds
-from . import solvers
+from . import codegen, solvers
 from .cache import CACHE
 from .layout import Nlp
 from .options import OptimalOptions
-from .transcription import build, finite_limits
+from .transcription import build, compilable, finite_limits
 
 BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
 BUILD_ENERGY = 2.0  # min_energy's factor: its internal forces and their torque Jacobians
@@ -163,6 +163,7 @@ def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> t
         t0 = time.perf_counter()
         nlp = build(problem, d, dy, own.objective, own.nodes)
         nlp = solvers.attach(nlp, own.solver, own.objective)
+        codegen.prepare(nlp, compilable(nlp))  # compiled node code from the disk cache, or begun
         nlp.build_s = time.perf_counter() - t0  # the transcription and the solver's set-up
         return nlp
 

@@ -239,9 +239,31 @@ def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, 
     vjp = ca.densify(ca.jtimes(rows, v, mu, True))
     nlp.node_vjp = ca.Function("node_vjp", [v, pv, mu], [vjp], cse)
     outs = [rows] + ([tau, ca.densify(ca.jacobian(tau, v))] if nlp.n_z else [])
-    V = ca.MX.sym("V", n_v, n_eval)
-    each = ca.Function("node_values", [v, pv], outs, cse).map(n_eval).call([V, p])
-    nlp.node_values = ca.Function("node_values", [V, p], [ca.densify(o) for o in each])
+    nlp.node_values_one = ca.Function("node_values", [v, pv], outs, cse)
+    nlp.node_values = _mapped(ca, nlp.node_values_one, n_eval)
+
+
+def _mapped(ca: Any, one: Any, n_eval: int) -> Any:
+    """``one`` node's values (an SX function, or its compiled code) at every node, dense."""
+    V, p = ca.MX.sym("V", one.size1_in(0), n_eval), ca.MX.sym("p", one.size1_in(1))
+    each = one.map(n_eval).call([V, p])
+    return ca.Function("node_values", [V, p], [ca.densify(o) for o in each])
+
+
+def compilable(nlp: Nlp) -> dict[str, tuple[Any, Any]]:
+    """The active set's SX functions of one node that :mod:`.codegen` compiles, each with how
+    to put its compiled code in ``nlp``: name → (function, swap)."""
+    if nlp.node_values_one is None:
+        return {}
+    ca, n_eval = casadi(), nlp.N + 1
+
+    def values(ext: Any) -> None:
+        nlp.node_values = _mapped(ca, ext, n_eval)
+
+    def vjp(ext: Any) -> None:
+        nlp.node_vjp = ext
+
+    return {"node_values": (nlp.node_values_one, values), "node_vjp": (nlp.node_vjp, vjp)}
 
 
 def _node_function(

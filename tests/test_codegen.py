@@ -1,0 +1,240 @@
+"""The active set's node functions compiled to C (:mod:`planners.backends.optimal.codegen`):
+the same numbers as CasADi's VM, function by function and plan by plan (binding friction,
+torque and jerk rows, a moving start, six pose coordinates); an on-disk cache that other
+processes load without compiling, compiled once when two want it at once; a broken artifact
+replaced; no compiler, the VM; and a fresh server that loads its code from the cache."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import httpx
+import numpy as np
+import pytest
+from live import live_server
+from test_optimal_active import _case
+
+from planners import get_preset
+from planners.backends.optimal import CACHE, OptimalOptions, casadi, codegen
+from planners.backends.optimal.structures import Setup, nlp_for
+from planners.planning import PlanningProblem, plan
+
+PHX = get_preset("phantomx")
+G = np.radians([3.0, 6.0, -7.0])
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def code_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("codegen")
+
+
+@pytest.fixture
+def compiling(code_dir: Path):
+    """Compiling on, into this module's cache directory, with a cleared NLP cache."""
+    codegen.configure("auto", code_dir, shutil.which("cc") or shutil.which("gcc"))
+    CACHE.clear()
+    yield code_dir
+    codegen.configure("off")
+    CACHE.clear()
+
+
+def _built(pr: PlanningProblem):
+    own = pr.options.of(OptimalOptions)
+    setup = Setup.of(pr, own)
+    return nlp_for(pr, setup.d, setup.dy, own)[0]
+
+
+def _compiled_nlp(pr: PlanningProblem):
+    """``pr``'s NLP built with its node code compiled (a first build starts the compile, a
+    second, after it, loads it from the disk cache)."""
+    CACHE.clear()
+    _built(pr)
+    assert codegen.wait(600)
+    CACHE.clear()
+    nlp = _built(pr)
+    assert nlp.code == {"node_values": "compiled", "node_vjp": "compiled"}, codegen.stats()
+    return nlp
+
+
+def test_codegen_is_available_here() -> None:
+    """This machine has the C compiler the service compiles with (so no test below skips)."""
+    assert shutil.which("cc") or shutil.which("gcc")
+
+
+@pytest.mark.parametrize("objective", ["min_jerk", "min_energy"])
+def test_compiled_node_functions_are_the_vms(compiling, objective) -> None:
+    """Every output of both functions, at random node states and seeds about the standing pose,
+    equals the VM's to rounding."""
+    pr = PlanningProblem.create(PHX, G, objective=objective)
+    nlp = _compiled_nlp(pr)
+    vm = nlp.node_values_one
+    rng = np.random.default_rng(7)
+    n_v, n_p = vm.size1_in(0), vm.size1_in(1)
+    from planners.backends.optimal.layout import params
+
+    own = pr.options.of(OptimalOptions)
+    setup = Setup.of(pr, own)
+    scale = dict.fromkeys(("velocity", "acceleration", "jerk", "torque", "torque_speed"), 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    p = params(pr, nlp, setup.x0, setup.B, setup.y_goal, 0.45, scale, extra)
+    assert p.size == n_p
+    V = rng.uniform(-1.0, 1.0, (n_v, nlp.N + 1))
+    V[: setup.dy] *= 0.05  # poses within 3° of the start's
+    ca = casadi()
+    want = [np.asarray(o) for o in vm.map(nlp.N + 1).call([V, p])]
+    got = [np.asarray(o) for o in nlp.node_values.call([V, p])]
+    assert len(got) == len(want) >= 1
+    for g, w in zip(got, want, strict=True):
+        assert np.all(np.isfinite(w))
+        np.testing.assert_allclose(g, w, rtol=1e-12, atol=1e-12 * np.abs(w).max())
+    # the VM's row gradient, built again from the node function, against the compiled one
+    v, pv = ca.SX.sym("v", n_v), ca.SX.sym("p", n_p)
+    rows = vm.call([v, pv])[0]
+    mu = ca.SX.sym("mu", rows.numel())
+    ref = ca.Function("ref", [v, pv, mu], [ca.densify(ca.jtimes(rows, v, mu, True))])
+    for k in range(5):
+        seed = rng.normal(size=rows.numel())
+        np.testing.assert_allclose(
+            np.asarray(nlp.node_vjp(V[:, k], p, seed)),
+            np.asarray(ref(V[:, k], p, seed)),
+            rtol=1e-12,
+            atol=1e-12 * np.abs(np.asarray(ref(V[:, k], p, seed))).max(),
+        )
+
+
+@pytest.mark.parametrize("case", ["default", "torque", "jerk", "moving", "translate"])
+def test_a_plan_on_compiled_code_is_the_vms(compiling, case) -> None:
+    """The same plan, to 1e-9 rad, in the same iterations, with the case's row binding (the
+    friction cone, a torque, a jerk; a moving start; six pose coordinates)."""
+    pr, binds = _case(case)
+    codegen.configure("off")
+    CACHE.clear()
+    vm = plan(pr, "optimal")
+    assert vm.ok, vm.message
+    assert {r["node_code"]["node_values"] for r in vm.details["round_log"]} == {"vm"}
+    codegen.configure("auto")
+    _compiled_nlp(pr)
+    fast = plan(pr, "optimal")
+    assert fast.ok, fast.message
+    assert {r["node_code"]["node_values"] for r in fast.details["round_log"]} == {"compiled"}
+    if binds is not None:
+        assert fast.report[binds].worst.ratio >= 0.99, fast.report[binds].worst
+    assert [r["iterations"] for r in fast.details["round_log"]] == [
+        r["iterations"] for r in vm.details["round_log"]
+    ]
+    t = np.linspace(0.0, vm.duration, 301)
+    assert fast.duration == pytest.approx(vm.duration, rel=1e-12)
+    np.testing.assert_allclose(fast.motion(t).q, vm.motion(t).q, rtol=0, atol=1e-9)
+
+
+_TINY = textwrap.dedent(
+    """
+    import json, sys, time
+    import casadi as ca
+    from planners.backends.optimal import codegen
+    codegen.configure("auto", sys.argv[1])
+    x = ca.SX.sym("x", 40)
+    y = x
+    for k in range(60):  # a function large enough to take its compiler a moment
+        y = ca.sin(y) * ca.cos(y[::-1]) + k
+    fn = ca.Function("tiny_node", [x], [y])
+    box = {}
+    nlp = type("N", (), {})()
+    nlp.code, nlp.extra = {}, {}
+    codegen.prepare(nlp, {"f": (fn, lambda ext: box.setdefault("f", ext))})
+    codegen.wait(120)
+    codegen.adopt(nlp)
+    out = float(box["f"](ca.DM.ones(40))[0]) if "f" in box else None
+    print(json.dumps({**codegen.stats(), "value": out, "want": float(fn(ca.DM.ones(40))[0])}))
+    """
+)
+
+
+def _tiny(directory: Path) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-c", _TINY, str(directory)],
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT), "HOME": str(directory)},
+    )
+
+
+def test_the_disk_cache_is_shared_by_processes_that_compile_once(tmp_path: Path) -> None:
+    """Two processes wanting the same function at once: one compiles it, the other waits for
+    its artifact; a third loads it; each gets the function's own numbers."""
+    import json
+
+    procs = [_tiny(tmp_path) for _ in range(2)]
+    outs = [json.loads(p.communicate(timeout=240)[0]) for p in procs]
+    third = json.loads(_tiny(tmp_path).communicate(timeout=240)[0])
+    assert sorted(o["compiled"] for o in outs) == [0, 1], outs
+    assert third["compiled"] == 0 and third["loaded"] == 1, third
+    for o in [*outs, third]:
+        assert o["failed"] == 0 and o["value"] == pytest.approx(o["want"], rel=1e-14), o
+    assert len(list(tmp_path.glob("tiny_node_*.so"))) == 1
+    assert not list(tmp_path.glob("*.lock")) and not list(tmp_path.glob(".src-*"))
+
+
+def test_a_broken_artifact_is_compiled_again_and_no_compiler_leaves_the_vm(
+    tmp_path: Path,
+) -> None:
+    ca = casadi()
+    x = ca.SX.sym("x", 3)
+    fn = ca.Function("small_node", [x], [ca.sin(x) * x[0]])
+    box: dict = {}
+
+    def nlp() -> SimpleNamespace:
+        return SimpleNamespace(code={}, extra={})
+
+    try:
+        codegen.configure("auto", tmp_path, "/nonexistent/cc")
+        n = nlp()
+        codegen.prepare(n, {"f": (fn, lambda ext: box.setdefault("f", ext))})  # type: ignore[arg-type]
+        assert n.code == {"f": "vm"} and not box
+        assert "unusable" in codegen.stats()["reason"]
+        codegen.configure(compiler=shutil.which("cc") or shutil.which("gcc"))
+        stem = codegen.key(fn)
+        (tmp_path / f"{stem}.so").write_bytes(b"not a shared object")
+        n = nlp()
+        codegen.prepare(n, {"f": (fn, lambda ext: box.setdefault("f", ext))})  # type: ignore[arg-type]
+        assert n.code == {"f": "vm"}  # the broken file removed, a compile begun
+        assert codegen.wait(120)
+        codegen.adopt(n)  # type: ignore[arg-type]
+        assert n.code == {"f": "compiled"}
+        np.testing.assert_allclose(np.asarray(box["f"]([1, 2, 3])), np.asarray(fn([1, 2, 3])))
+    finally:
+        codegen.configure("off")
+
+
+def _metric(text: str, name: str) -> float:
+    return sum(float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{"))
+
+
+def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(compiling) -> None:
+    """The default structures' code compiled by one process is loaded by a new server's warm-up:
+    its first min_jerk and min_energy requests run compiled, and /metrics counts the loads."""
+    for objective in ("min_jerk", "min_energy"):
+        _compiled_nlp(PlanningProblem.create(PHX, [0.05, 0.1, -0.12], objective=objective))
+    env = {"HEXAPOSE_CODEGEN": "auto", "HEXAPOSE_CODEGEN_DIR": str(compiling)}
+    with live_server(env) as url:
+        for objective in ("min_jerk", "min_energy"):
+            body = {"goal": {"euler": [0.05, 0.1, -0.12]}, "backend": "optimal"}
+            body["options"] = {"objective": objective}
+            r = httpx.post(url + "/v1/plan", json=body, timeout=30)
+            assert r.status_code == 200, r.text
+            out = r.json()
+            assert out["status"] == "ok", out.get("message")
+            codes = {c for r_ in out["details"]["round_log"] for c in r_["node_code"].values()}
+            assert codes == {"compiled"}, out["details"]["round_log"]
+        deadline = time.monotonic() + 30
+        while _metric(httpx.get(url + "/metrics").text, "hexapose_codegen_loaded") < 4:
+            assert time.monotonic() < deadline, httpx.get(url + "/metrics").text
+            time.sleep(0.2)
