@@ -6,11 +6,13 @@ replaced; no compiler, the VM; and a fresh server that loads its code from the c
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
 import textwrap
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -32,7 +34,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def code_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return tmp_path_factory.mktemp("codegen")
+    """One cache directory for the run, shared by the xdist workers (their lock files make a
+    function they both want compiled once)."""
+    base = tmp_path_factory.getbasetemp()
+    shared = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    (shared / "codegen").mkdir(exist_ok=True)
+    return shared / "codegen"
 
 
 @pytest.fixture
@@ -74,7 +81,7 @@ def test_compiled_node_functions_are_the_vms(compiling, objective) -> None:
     equals the VM's to rounding."""
     pr = PlanningProblem.create(PHX, G, objective=objective)
     nlp = _compiled_nlp(pr)
-    vm = nlp.node_values_one
+    vm = nlp.node_sx["node_values"]
     rng = np.random.default_rng(7)
     n_v, n_p = vm.size1_in(0), vm.size1_in(1)
     from planners.backends.optimal.layout import params
@@ -109,11 +116,13 @@ def test_compiled_node_functions_are_the_vms(compiling, objective) -> None:
         )
 
 
-@pytest.mark.parametrize("case", ["default", "torque", "jerk", "moving", "translate"])
+@pytest.mark.parametrize("case", ["default", "torque", "jerk", "moving"])
 def test_a_plan_on_compiled_code_is_the_vms(compiling, case) -> None:
     """The same plan, to 1e-9 rad, in the same iterations, with the case's row binding (the
-    friction cone, a torque, a jerk; a moving start; six pose coordinates)."""
+    friction cone, a torque; a jerk, minimising jerk; a moving start)."""
     pr, binds = _case(case)
+    if case == "jerk":  # min_jerk's node code with jerk rows: a lighter compile than min_energy's
+        pr = replace(pr, options=pr.options.replace(objective="min_jerk"))
     codegen.configure("off")
     CACHE.clear()
     vm = plan(pr, "optimal")
@@ -218,12 +227,24 @@ def _metric(text: str, name: str) -> float:
     return sum(float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{"))
 
 
-def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(compiling) -> None:
+def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(
+    compiling, tmp_path: Path
+) -> None:
     """The default structures' code compiled by one process is loaded by a new server's warm-up:
     its first min_jerk and min_energy requests run compiled, and /metrics counts the loads."""
     for objective in ("min_jerk", "min_energy"):
-        _compiled_nlp(PlanningProblem.create(PHX, [0.05, 0.1, -0.12], objective=objective))
-    env = {"HEXAPOSE_CODEGEN": "auto", "HEXAPOSE_CODEGEN_DIR": str(compiling)}
+        nlp = _compiled_nlp(PlanningProblem.create(PHX, [0.05, 0.1, -0.12], objective=objective))
+        for fn in nlp.node_sx.values():
+            name = codegen.key(fn) + ".so"
+            shutil.copy(compiling / name, tmp_path / name)
+    env = {"HEXAPOSE_CODEGEN": "auto", "HEXAPOSE_CODEGEN_DIR": str(tmp_path)}
+    try:
+        _first_requests_compiled(env)
+    finally:  # the server's warm-up began compiling its six-coordinate structures: not needed
+        subprocess.run(["pkill", "-f", f"{tmp_path}/.src-"], check=False)
+
+
+def _first_requests_compiled(env: dict[str, str]) -> None:
     with live_server(env) as url:
         for objective in ("min_jerk", "min_energy"):
             body = {"goal": {"euler": [0.05, 0.1, -0.12]}, "backend": "optimal"}

@@ -82,7 +82,8 @@ class Nlp:
     g_fn: Any = None
     node_values: Any = None
     node_vjp: Any = None
-    node_values_one: Any = None  # node_values at one node: (v (n_v,), p) → its columns
+    # the SX functions of one node behind node_values and node_vjp (:mod:`.codegen` compiles them)
+    node_sx: dict[str, Any] = field(default_factory=dict)
     code: dict[str, str] = field(default_factory=dict)  # the node functions: vm or compiled
     n_rows: int = 0  # constraint rows per node
     solver: Any = None  # set by solvers.attach

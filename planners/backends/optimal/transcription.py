@@ -239,8 +239,9 @@ def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, 
     vjp = ca.densify(ca.jtimes(rows, v, mu, True))
     nlp.node_vjp = ca.Function("node_vjp", [v, pv, mu], [vjp], cse)
     outs = [rows] + ([tau, ca.densify(ca.jacobian(tau, v))] if nlp.n_z else [])
-    nlp.node_values_one = ca.Function("node_values", [v, pv], outs, cse)
-    nlp.node_values = _mapped(ca, nlp.node_values_one, n_eval)
+    one = ca.Function("node_values", [v, pv], outs, cse)
+    nlp.node_values = _mapped(ca, one, n_eval)
+    nlp.node_sx = {"node_values": one, "node_vjp": nlp.node_vjp}
 
 
 def _mapped(ca: Any, one: Any, n_eval: int) -> Any:
@@ -253,7 +254,7 @@ def _mapped(ca: Any, one: Any, n_eval: int) -> Any:
 def compilable(nlp: Nlp) -> dict[str, tuple[Any, Any]]:
     """The active set's SX functions of one node that :mod:`.codegen` compiles, each with how
     to put its compiled code in ``nlp``: name → (function, swap)."""
-    if nlp.node_values_one is None:
+    if not nlp.node_sx:
         return {}
     ca, n_eval = casadi(), nlp.N + 1
 
@@ -263,7 +264,8 @@ def compilable(nlp: Nlp) -> dict[str, tuple[Any, Any]]:
     def vjp(ext: Any) -> None:
         nlp.node_vjp = ext
 
-    return {"node_values": (nlp.node_values_one, values), "node_vjp": (nlp.node_vjp, vjp)}
+    sx = nlp.node_sx
+    return {"node_values": (sx["node_values"], values), "node_vjp": (sx["node_vjp"], vjp)}
 
 
 def _node_function(
