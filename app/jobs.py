@@ -53,7 +53,9 @@ def _guarded(fn: Job, req_json: str, settings: Settings, arrival: float | None) 
 def _configure(settings: Settings) -> None:
     """The worker's share of the settings: its NLP cache's bound and its compiled code."""
     NLP_CACHE.configure(settings.nlp_cache_mb * 2**20)
-    codegen.configure(settings.codegen, settings.codegen_dir)
+    codegen.configure(
+        settings.codegen, settings.codegen_dir, max_bytes=settings.codegen_max_mb * 2**20
+    )
 
 
 def is_heavy(name: str, heavy_backends: list[str]) -> bool:

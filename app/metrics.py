@@ -17,6 +17,7 @@ CACHE_GAUGES = {
     "codegen_compiled": "node functions compiled to C by this worker",
     "codegen_failed": "node functions whose compile failed (they run on CasADi's VM)",
     "codegen_pending": "compiles still running",
+    "codegen_pruned": "compiled functions removed to keep codegen_dir within codegen_max_mb",
 }
 
 

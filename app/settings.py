@@ -61,6 +61,12 @@ class Settings(BaseSettings):
         description="the compiled node functions' on-disk cache, shared by every worker and "
         "restart (default $XDG_CACHE_HOME/hexapose/codegen, else ~/.cache/hexapose/codegen)",
     )
+    codegen_max_mb: int = Field(
+        256,
+        ge=1,
+        description="codegen_dir's bound: the least recently used compiled functions (about "
+        "0.2 MB each) are removed beyond it",
+    )
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"
     )

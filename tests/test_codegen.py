@@ -259,3 +259,42 @@ def _first_requests_compiled(env: dict[str, str]) -> None:
         while _metric(httpx.get(url + "/metrics").text, "hexapose_codegen_loaded") < 4:
             assert time.monotonic() < deadline, httpx.get(url + "/metrics").text
             time.sleep(0.2)
+
+
+def test_the_cache_directory_stays_within_its_bound_least_recently_used_first(
+    tmp_path: Path,
+) -> None:
+    """Beyond the bound the artifacts used longest ago go first, never the one just compiled;
+    loading one marks it used."""
+    sizes = {"a": 3000, "b": 2000, "c": 1000, "new": 500}
+    for age, (name, size) in enumerate(sizes.items()):
+        path = tmp_path / f"{name}.so"
+        path.write_bytes(b"x" * size)
+        os.utime(path, (1000.0 + age, 1000.0 + age))  # a the oldest, new the newest
+    try:
+        codegen.configure(max_bytes=sum(sizes.values()) - sizes["a"])  # a must go, only a
+        before = codegen.stats()["pruned"]
+        codegen._prune(tmp_path / "new.so")
+        assert sorted(p.stem for p in tmp_path.glob("*.so")) == ["b", "c", "new"]
+        codegen.configure(max_bytes=1)  # nothing fits: all but the one just compiled go
+        codegen._prune(tmp_path / "new.so")
+        assert [p.stem for p in tmp_path.glob("*.so")] == ["new"]
+        assert codegen.stats()["pruned"] == before + 3
+    finally:
+        codegen.configure(max_bytes=codegen.MAX_DISK_BYTES)
+    ca = casadi()
+    x = ca.SX.sym("x", 2)
+    fn = ca.Function("used_node", [x], [x * x])
+    try:
+        codegen.configure("auto", tmp_path, shutil.which("cc") or shutil.which("gcc"))
+        n = SimpleNamespace(code={}, extra={})
+        codegen.prepare(n, {"f": (fn, lambda ext: None)})  # type: ignore[arg-type]
+        assert codegen.wait(120)
+        artifact = tmp_path / f"{codegen.key(fn)}.so"
+        os.utime(artifact, (1000.0, 1000.0))
+        n = SimpleNamespace(code={}, extra={})
+        codegen.prepare(n, {"f": (fn, lambda ext: None)})  # type: ignore[arg-type]
+        assert n.code == {"f": "compiled"}  # loaded from the cache …
+        assert artifact.stat().st_mtime > time.time() - 60  # … and marked used
+    finally:
+        codegen.configure("off")

@@ -46,6 +46,7 @@ COMPILE_TIMEOUT_S = 600.0  # one function; a lock file older than this is taken 
 NICENESS = 10  # the compiler yields to the requests on the same cores
 POLL_S = 0.2  # how often a process waiting for another's compile looks for its artifact
 CODE_OPTIONS = {"with_header": False}
+MAX_DISK_BYTES = 256 * 2**20  # the cache directory's artifacts; the setting codegen_max_mb sets it
 
 
 def _default_dir() -> Path:
@@ -72,6 +73,8 @@ class _State:
     failed: int = 0
     jobs: dict[str, Future[tuple[Path, bool] | None]] = field(default_factory=dict)
     reason: str = ""  # why code is not compiled, where it is not
+    max_bytes: int = MAX_DISK_BYTES
+    pruned: int = 0  # artifacts this process removed to keep the directory within max_bytes
 
 
 _STATE = _State()
@@ -83,11 +86,15 @@ def configure(
     mode: str | None = None,
     directory: str | os.PathLike[str] | None = None,
     compiler: str | None = None,
+    max_bytes: int | None = None,
 ) -> None:
     """Set the mode (``auto``: compile where a C compiler is found; ``off``), the cache
-    directory (default ``$HEXAPOSE_CODEGEN_DIR``, else ``$XDG_CACHE_HOME/hexapose/codegen``)
-    and the C compiler (default ``$CC``, else ``cc`` or ``gcc`` on the PATH)."""
+    directory (default ``$HEXAPOSE_CODEGEN_DIR``, else ``$XDG_CACHE_HOME/hexapose/codegen``),
+    the C compiler (default ``$CC``, else ``cc`` or ``gcc`` on the PATH) and the directory's
+    bound in bytes (the least recently used artifacts are removed beyond it)."""
     with _LOCK:
+        if max_bytes is not None:
+            _STATE.max_bytes = max_bytes
         new = (
             _STATE.mode if mode is None else mode,
             _STATE.directory if directory is None else Path(directory),
@@ -149,6 +156,8 @@ def _load(fn: Any, path: Path) -> Any | None:
             ext.sparsity_in(i) == fn.sparsity_in(i) for i in range(fn.n_in())
         )
         if same and all(ext.sparsity_out(i) == fn.sparsity_out(i) for i in range(fn.n_out())):
+            with contextlib.suppress(OSError):
+                os.utime(path)  # used now: the last to be pruned
             return ext
     except RuntimeError:
         pass
@@ -197,10 +206,32 @@ def _compile(source: Path, target: Path, compiler: str) -> tuple[Path, bool] | N
             tmp.unlink(missing_ok=True)
             return None
         os.replace(tmp, target)
+        _prune(target)
         return target, True
     finally:
         lock.unlink(missing_ok=True)
         shutil.rmtree(source.parent, ignore_errors=True)
+
+
+def _prune(keep: Path) -> None:
+    """Remove the least recently used artifacts of ``keep``'s directory (other than ``keep``)
+    while they hold more than ``max_bytes`` (a process that loaded one keeps its mapping)."""
+    found = []
+    for path in keep.parent.glob("*.so"):
+        with contextlib.suppress(OSError):
+            st = path.stat()
+            found.append((st.st_mtime, st.st_size, path))
+    total = sum(size for _, size, _ in found)
+    with _LOCK:
+        limit = _STATE.max_bytes
+    for _, size, path in sorted(found):
+        if total <= limit:
+            break
+        if path != keep:
+            path.unlink(missing_ok=True)
+            total -= size
+            with _LOCK:
+                _STATE.pruned += 1
 
 
 def _generate(fn: Any, name: str, directory: Path) -> Path:
@@ -301,6 +332,7 @@ def stats() -> dict[str, Any]:
             "compiled": _STATE.compiled,
             "failed": _STATE.failed,
             "pending": sum(not j.done() for j in _STATE.jobs.values()),
+            "pruned": _STATE.pruned,
             "mode": _STATE.mode,
             "directory": str(_STATE.directory),
             "reason": _STATE.reason,
