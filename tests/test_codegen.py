@@ -298,3 +298,72 @@ def test_the_cache_directory_stays_within_its_bound_least_recently_used_first(
         assert artifact.stat().st_mtime > time.time() - 60  # … and marked used
     finally:
         codegen.configure("off")
+
+
+def test_min_time_runs_ipopt_on_compiled_node_derivatives_with_the_vms_numbers(compiling) -> None:
+    """min_time (on the straight path: the smaller Hessian) compiles Ipopt's node Jacobian and
+    Lagrangian Hessian and builds its solver again over them: the same iterations, T and motion
+    as on the VM, and the same Hessian at random points."""
+    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, budget_s=60.0)
+    codegen.configure("off")
+    CACHE.clear()
+    vm = plan(pr, "optimal")
+    assert vm.ok, vm.message
+    codegen.configure("auto")
+    CACHE.clear()
+    nlp = _built(pr)
+    nodes = nlp.extra["derivatives_sx"]
+    assert set(nodes) == {"node_jac", "node_hess"}
+    assert codegen.wait(600)
+    fast = plan(pr, "optimal")  # the first solve takes the compiled code
+    assert fast.ok, fast.message
+    for r in fast.details["round_log"]:
+        assert r["node_code"] == {"node_jac": "compiled", "node_hess": "compiled"}, r
+    assert [r["iterations"] for r in fast.details["round_log"]] == [
+        r["iterations"] for r in vm.details["round_log"]
+    ]
+    assert fast.duration == pytest.approx(vm.duration, rel=1e-12)
+    t = np.linspace(0.0, vm.duration, 301)
+    np.testing.assert_allclose(fast.motion(t).q, vm.motion(t).q, rtol=0, atol=1e-9)
+    ext = codegen._load(nodes["node_hess"], compiling / f"{codegen.key(nodes['node_hess'])}.so")
+    assert ext is not None
+    rng = np.random.default_rng(3)
+    f = nodes["node_hess"]
+    for _ in range(3):
+        args = [rng.uniform(-0.3, 0.3, f.size1_in(i)) for i in range(f.n_in())]
+        args[1] = np.abs(args[1]) + 0.05  # the parameters: lengths and limits positive
+        want = np.asarray(f(*args))
+        if np.all(np.isfinite(want)):
+            np.testing.assert_allclose(np.asarray(ext(*args)), want, rtol=1e-12, atol=1e-300)
+
+
+def test_a_large_function_is_generated_and_compiled_its_own_way(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Over ``LARGE`` instructions (here lowered) a function's work is one array and its flags
+    leave out the slow passes; its code gives the VM's numbers."""
+    ca = casadi()
+    x = ca.SX.sym("x", 4)
+    y = x
+    for k in range(30):
+        y = ca.sin(y) * ca.cos(y[::-1]) + k
+    fn = ca.Function("large_node", [x], [y])
+    small = ca.Function("small_node", [x], [x * 2])
+    monkeypatch.setattr(codegen, "LARGE", fn.n_instructions() - 1)
+    assert codegen._how(fn) == (codegen.LARGE_OPTIONS, codegen.LARGE_FLAGS)
+    assert codegen._how(small) == (codegen.CODE_OPTIONS, codegen.FLAGS)
+    assert codegen.key(fn) != codegen.key(ca.Function("large_node", [x], [y + 1]))
+    source = codegen._generate(fn, "large_node_src", tmp_path)
+    assert "casadi_real a0" not in source.read_text()  # no local variable per instruction
+    box: dict = {}
+    try:
+        codegen.configure("auto", tmp_path, shutil.which("cc") or shutil.which("gcc"))
+        n = SimpleNamespace(code={}, extra={})
+        codegen.prepare(n, {"f": (fn, lambda ext: box.setdefault("f", ext))})  # type: ignore[arg-type]
+        assert codegen.wait(120)
+        codegen.adopt(n)  # type: ignore[arg-type]
+        assert n.code == {"f": "compiled"}
+        v = np.linspace(0.1, 0.4, 4)
+        np.testing.assert_array_equal(np.asarray(box["f"](v)), np.asarray(fn(v)))
+    finally:
+        codegen.configure("off")

@@ -193,11 +193,12 @@ def _solve_once(
     """One solve of the NLP: the active set (``auto``: min_jerk, min_energy), else the chosen
     solver. Returns (w, objective, status, round log, what the next round starts from)."""
     y_start, y_goal, T_ref, w0, carry = state
+    with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
+        codegen.adopt(nlp)  # node code compiled since the build
     serves = nlp.node_values is not None  # built for min_jerk and min_energy (jerk controls)
     if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()
-        with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
-            codegen.adopt(nlp)  # node code compiled since the build
+        with solvers.LOCK:
             fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, carry.warm)
         if fast is not None:  # a KKT point of the NLP: Ipopt not needed
             done = {
@@ -219,6 +220,7 @@ def _solve_once(
     w, f_opt, status, its, solve_s, lam_x, lam_g = solvers.run_nlp_solver(nlp, args, deadline)
     name = "ipopt" if own.solver in ("auto", "ipopt", "ipopt_exact") else own.solver
     log: dict[str, Any] = {"solver": name, "ipopt": status, "iterations": its, "solve_s": solve_s}
+    log["node_code"] = dict(nlp.code)
     if carry.gave_up_s is not None:  # this round's active set gave up first
         log["active_set_gave_up_s"] = carry.gave_up_s
     return w, f_opt, status, log, replace(carry, lam=(lam_x, lam_g), gave_up_s=None)

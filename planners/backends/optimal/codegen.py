@@ -2,15 +2,18 @@
 compiler builds it, and an on-disk cache keeps it for every process and restart.
 
 The active-set SQP (:mod:`.active`) spends most of its time evaluating two SX functions of one
-node: its rows [with τ and ∂τ/∂v] (``node_values``) and one row's gradient (``node_vjp``).
-CasADi's virtual machine runs them several times slower than the same code compiled, but the
-compiler takes seconds per function, far too long for a request. So:
+node: its rows [with τ and ∂τ/∂v] (``node_values``) and one row's gradient (``node_vjp``);
+Ipopt, for ``min_time``, about half of its own in the node Jacobian and Hessian of its
+Lagrangian (``node_jac``, ``node_hess``). CasADi's virtual machine runs them several times
+slower than the same code compiled, but the compiler takes seconds per function (the Hessian
+tens of seconds), far too long for a request. So:
 
 - :func:`prepare` (when an NLP is built) looks each function up by its key — a hash of the
-  function's own serialisation, CasADi's version, the compiler's identity and its flags — in
-  the cache directory and loads it at once where it is there. Otherwise it writes the C source
-  and hands the compile to a background thread (the compiler runs as a child process at a
-  lower priority); the NLP runs on the virtual machine meanwhile.
+  function's own serialisation, CasADi's version, the compiler's identity, its flags and the
+  code generator's options — in the cache directory and loads it at once where it is there.
+  Otherwise a background thread writes its C source (under :data:`SYMBOLIC`) and compiles it
+  (the compiler a child process at a lower priority); the NLP runs on the virtual machine
+  meanwhile.
 - :func:`adopt` (before each active-set solve, under the solver lock) loads what has been
   compiled since, so a structure's later requests run compiled.
 - Processes that want the same function at once compile it once: the first takes a lock file,
@@ -41,11 +44,23 @@ from typing import Any
 
 from .layout import Nlp
 
-FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 compiled 35 % slower for no faster code (the tests' case)
+FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 took longer to compile for no faster code
+# A function over LARGE instructions (Ipopt's node Hessian) is generated with its work in one
+# array (CasADi's avoid_stack) and compiled without the passes whose alias analysis made gcc
+# take minutes on it; its code is still several times faster than the VM's.
+LARGE = 30_000
+LARGE_FLAGS = (
+    *FLAGS,
+    "-fno-tree-dse",
+    "-fno-dse",
+    "-fno-tree-fre",
+    "-fno-tree-dominator-opts",
+)
 COMPILE_TIMEOUT_S = 600.0  # one function; a lock file older than this is taken to be stale
 NICENESS = 10  # the compiler yields to the requests on the same cores
 POLL_S = 0.2  # how often a process waiting for another's compile looks for its artifact
-CODE_OPTIONS = {"with_header": False}
+CODE_OPTIONS: dict[str, Any] = {"with_header": False}
+LARGE_OPTIONS = {**CODE_OPTIONS, "avoid_stack": True}
 MAX_DISK_BYTES = 256 * 2**20  # the cache directory's artifacts; the setting codegen_max_mb sets it
 
 
@@ -79,6 +94,10 @@ class _State:
 
 _STATE = _State()
 _LOCK = threading.Lock()
+# Held by whatever builds CasADi expressions in this process (an NLP's build, the code
+# generator, a solver built again over compiled code): CasADi releases the GIL in its calls and
+# its expression graphs are not thread-safe. Solves evaluate functions only; they do not take it.
+SYMBOLIC = threading.RLock()
 _POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hexapose-codegen")
 
 
@@ -132,17 +151,25 @@ def key(fn: Any) -> str:
     """The artifact's name: the function's name and a hash of what its code depends on."""
     import casadi
 
+    options, flags = _how(fn)
     h = hashlib.sha256()
     for part in (
         fn.serialize(),
         casadi.CasadiMeta.version(),
         _STATE.identity or "",
-        " ".join(FLAGS),
+        " ".join(flags),
+        repr(sorted(options.items())),
     ):
         h.update(part.encode())
         h.update(b"\0")
     h.update(platform.machine().encode())
     return f"{fn.name()}_{h.hexdigest()[:32]}"  # a C identifier, as CasADi wants
+
+
+def _how(fn: Any) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """The code generator's options and the compiler's flags for ``fn``: by its size."""
+    large = fn.is_a("SXFunction") and fn.n_instructions() > LARGE
+    return (LARGE_OPTIONS, LARGE_FLAGS) if large else (CODE_OPTIONS, FLAGS)
 
 
 def _load(fn: Any, path: Path) -> Any | None:
@@ -165,14 +192,13 @@ def _load(fn: Any, path: Path) -> Any | None:
     return None
 
 
-def _compile(source: Path, target: Path, compiler: str) -> tuple[Path, bool] | None:
-    """Build ``target`` from ``source`` (in the background thread), or wait for the process that
-    holds its lock file to: (the artifact's path, whether this process compiled it), or None if
-    it failed."""
+def _compile(fn: Any, target: Path, compiler: str) -> tuple[Path, bool] | None:
+    """Build ``target`` from ``fn`` (in the background thread: its C source, then the compiler),
+    or wait for the process that holds its lock file to: (the artifact's path, whether this
+    process compiled it), or None if it failed."""
     lock = target.with_suffix(".lock")
     while True:
         if target.exists():
-            shutil.rmtree(source.parent, ignore_errors=True)
             return target, False
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -184,11 +210,19 @@ def _compile(source: Path, target: Path, compiler: str) -> tuple[Path, bool] | N
             except FileNotFoundError:
                 pass
             time.sleep(POLL_S)
+    source = None
     try:
         os.close(fd)
+        try:
+            with SYMBOLIC:
+                source = _generate(fn, target.stem, target.parent)
+        except (OSError, RuntimeError) as e:  # a full or read-only disk: the VM's code
+            with _LOCK:
+                _STATE.reason = f"the C source could not be written: {e}"
+            return None
         tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         proc = subprocess.Popen(
-            [compiler, *FLAGS, str(source), "-o", str(tmp)],
+            [compiler, *_how(fn)[1], str(source), "-o", str(tmp)],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
         )
@@ -210,7 +244,8 @@ def _compile(source: Path, target: Path, compiler: str) -> tuple[Path, bool] | N
         return target, True
     finally:
         lock.unlink(missing_ok=True)
-        shutil.rmtree(source.parent, ignore_errors=True)
+        if source is not None:
+            shutil.rmtree(source.parent, ignore_errors=True)
 
 
 def _prune(keep: Path) -> None:
@@ -239,7 +274,7 @@ def _generate(fn: Any, name: str, directory: Path) -> Path:
     import casadi
 
     work = Path(tempfile.mkdtemp(prefix=".src-", dir=directory))
-    cg = casadi.CodeGenerator(f"{name}.c", CODE_OPTIONS)
+    cg = casadi.CodeGenerator(f"{name}.c", _how(fn)[0])
     cg.add(fn)
     return Path(cg.generate(str(work) + os.sep))
 
@@ -259,7 +294,8 @@ def prepare(nlp: Nlp, functions: dict[str, tuple[Any, Swap]]) -> None:
         stem = key(fn)
         target = directory / f"{stem}.so"
         if target.exists() and (ext := _load(fn, target)) is not None:
-            swap(ext)
+            with SYMBOLIC:
+                swap(ext)
             nlp.code[name] = "compiled"
             with _LOCK:
                 _STATE.loaded += 1
@@ -267,14 +303,7 @@ def prepare(nlp: Nlp, functions: dict[str, tuple[Any, Swap]]) -> None:
         with _LOCK:
             job = _STATE.jobs.get(stem)
         if job is None:
-            try:
-                source = _generate(fn, stem, directory)
-            except (OSError, RuntimeError) as e:  # a full or read-only disk: the VM's code
-                with _LOCK:
-                    _STATE.failed += 1
-                    _STATE.reason = f"the C source could not be written: {e}"
-                continue
-            job = _POOL.submit(_compile, source, target, str(compiler))
+            job = _POOL.submit(_compile, fn, target, str(compiler))
             job.add_done_callback(_counted)
             with _LOCK:
                 _STATE.jobs[stem] = job
@@ -302,7 +331,8 @@ def adopt(nlp: Nlp) -> None:
         del pending[name]
         done = job.result() if job.exception() is None else None
         if done is not None and (ext := _load(fn, done[0])) is not None:
-            swap(ext)
+            with SYMBOLIC:
+                swap(ext)
             nlp.code[name] = "compiled"
             if not done[1]:  # another process compiled it
                 with _LOCK:

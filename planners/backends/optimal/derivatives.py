@@ -49,24 +49,36 @@ def quadrature(order: int, N: int) -> np.ndarray:
     return np.full(2 * N, 0.5)
 
 
-def assemble(
-    ca: Any, node: Any, rest: Any, sel: Any, sym: tuple[Any, ...], n_dyn: int
-) -> dict[str, Any]:
-    """The solver's ``grad_f``, ``jac_g`` and ``hess_lag`` functions, assembled from one node's
-    SX derivatives mapped over the evaluations and the (small) rest's own: the block-diagonal
-    node parts are carried to w by the selection matrix (Sᵀ D S)."""
-    w, p, V, f, g, c_f = sym
-    SX, MX = ca.SX, ca.MX
-    n_v, n_eval = V.shape
-    n_rows = node.size1_out(0)
-    v, pv = SX.sym("v", n_v), SX.sym("p", p.numel())
+def node_derivatives(ca: Any, node: Any, n_p: int, energy: bool) -> dict[str, Any]:
+    """One node's SX derivatives for the solver: its rows with their Jacobian (``node_jac``),
+    [Σ τ² with its gradient (``node_grad``), min_energy], and the Hessian of its Lagrangian
+    (``node_hess``), by the node's variables v."""
+    SX = ca.SX
+    n_v, n_rows = node.size1_in(0), node.size1_out(0)
+    v, pv = SX.sym("v", n_v), SX.sym("p", n_p)
     rows_v, tau2_v, _ = node(v, pv)
     mu, c = SX.sym("mu", n_rows), SX.sym("c")
     # values and derivatives from one pass over each node (no second evaluation of its IK)
-    node_jac = ca.Function("node_jac", [v, pv], [rows_v, ca.jacobian(rows_v, v)])
-    node_grad = ca.Function("node_grad", [v, pv], [tau2_v, ca.gradient(tau2_v, v)])
-    lagrangian = ca.dot(mu, rows_v) + (c * tau2_v if c_f is not None else 0)
-    node_hess = ca.Function("node_hess", [v, pv, mu, c], [ca.hessian(lagrangian, v)[0]])
+    out = {"node_jac": ca.Function("node_jac", [v, pv], [rows_v, ca.jacobian(rows_v, v)])}
+    if energy:
+        out["node_grad"] = ca.Function("node_grad", [v, pv], [tau2_v, ca.gradient(tau2_v, v)])
+    lagrangian = ca.dot(mu, rows_v) + (c * tau2_v if energy else 0)
+    out["node_hess"] = ca.Function("node_hess", [v, pv, mu, c], [ca.hessian(lagrangian, v)[0]])
+    return out
+
+
+def assemble(
+    ca: Any, nodes: dict[str, Any], rest: Any, sel: Any, sym: tuple[Any, ...], n_dyn: int
+) -> dict[str, Any]:
+    """The solver's ``grad_f``, ``jac_g`` and ``hess_lag`` functions, assembled from one node's
+    derivatives (:func:`node_derivatives`, as SX functions or their compiled code) mapped over
+    the evaluations and the (small) rest's own: the block-diagonal node parts are carried to w
+    by the selection matrix (Sᵀ D S)."""
+    w, p, V, f, g, c_f = sym
+    SX, MX = ca.SX, ca.MX
+    n_v, n_eval = V.shape
+    node_jac, node_hess = nodes["node_jac"], nodes["node_hess"]
+    n_rows = node_jac.size1_out(0)
     ws, ps = SX.sym("w", w.numel()), SX.sym("p", p.numel())
     dyn_s, f_s = rest(ws, ps)
     sf, lam_d = SX.sym("sigma"), SX.sym("lam_dyn", n_dyn)
@@ -83,7 +95,7 @@ def assemble(
     dyn, f_rest = rest(w, p)
     grad = rest_grad(w, p)
     if c_f is not None:
-        tau2, G = node_grad.map(n_eval)(V, p)  # (1, n_eval), (n_v, n_eval)
+        tau2, G = nodes["node_grad"].map(n_eval)(V, p)  # (1, n_eval), (n_v, n_eval)
         f = f_rest + ca.mtimes(c_f, tau2.T)
         grad = grad + ca.mtimes(S.T, ca.vec(G * ca.repmat(c_f, n_v, 1)))
     R, J = node_jac.map(n_eval)(V, p)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -16,9 +17,10 @@ from ...robot import Robot
 from ..kit import PostureEnds
 from . import codegen, solvers
 from .cache import CACHE
+from .derivatives import assemble
 from .layout import Nlp
 from .options import OptimalOptions
-from .transcription import build, compilable, finite_limits
+from .transcription import build, casadi, finite_limits, mapped_values
 
 BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
 BUILD_ENERGY = 2.0  # min_energy's factor: its internal forces and their torque Jacobians
@@ -161,10 +163,50 @@ def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> t
 
     def make() -> Nlp:
         t0 = time.perf_counter()
-        nlp = build(problem, d, dy, own.objective, own.nodes)
-        nlp = solvers.attach(nlp, own.solver, own.objective)
-        codegen.prepare(nlp, compilable(nlp))  # compiled node code from the disk cache, or begun
+        with codegen.SYMBOLIC:  # not beside the code generator's own work
+            nlp = build(problem, d, dy, own.objective, own.nodes)
+            nlp = solvers.attach(nlp, own.solver, own.objective)
+            codegen.prepare(
+                nlp, compilable(nlp, own)
+            )  # compiled code from the disk cache, or begun
         nlp.build_s = time.perf_counter() - t0  # the transcription and the solver's set-up
         return nlp
 
     return CACHE.get(structure_key(problem, d, dy, own), make)
+
+
+IPOPT_FIRST = ("auto", "ipopt", "ipopt_exact")  # solvers that run Ipopt over nlp.derivatives
+
+
+def compilable(nlp: Nlp, own: OptimalOptions) -> dict[str, tuple[Any, codegen.Swap]]:
+    """The SX functions of one node that :mod:`.codegen` compiles for ``nlp``, each with how to
+    put its compiled code in: the active set's (``node_values``, ``node_vjp``) and, where Ipopt
+    is the first solver (``min_time``), Ipopt's node derivatives (``node_jac``, ``node_hess``;
+    the solver is built again over them, once per function compiled). ``min_jerk`` and
+    ``min_energy`` reach Ipopt only where the active set gives up: theirs stay on the VM."""
+    ca, n_eval = casadi(), nlp.N + 1
+    out: dict[str, tuple[Any, codegen.Swap]] = {}
+    if nlp.node_sx:
+
+        def values(ext: Any) -> None:
+            nlp.node_values = mapped_values(ca, ext, n_eval)
+
+        def vjp(ext: Any) -> None:
+            nlp.node_vjp = ext
+
+        out["node_values"] = (nlp.node_sx["node_values"], values)
+        out["node_vjp"] = (nlp.node_sx["node_vjp"], vjp)
+    if own.objective == "min_time" and own.solver in IPOPT_FIRST:
+        nodes = nlp.extra["derivatives_sx"]
+        done: dict[str, Any] = {}
+
+        def derivative(name: str) -> codegen.Swap:
+            def swap(ext: Any) -> None:
+                done[name] = ext
+                nlp.derivatives = assemble(ca, {**nodes, **done}, *nlp.extra["assembly"])
+                solvers.attach(nlp, own.solver, own.objective)
+
+            return swap
+
+        out.update({name: (fn, derivative(name)) for name, fn in nodes.items()})
+    return out

@@ -18,7 +18,7 @@ from ...limits import Limits
 from ...planning import PlanningProblem
 from ...robot import JOINT_NAMES
 from . import model
-from .derivatives import assemble, node_selection, quadrature
+from .derivatives import assemble, node_derivatives, node_selection, quadrature
 from .layout import Layout, Nlp
 
 REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
@@ -220,7 +220,10 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
         n_rows=len(rows.exprs),
     )
     c_f = h / P.get(p, "E_ref") * ca.DM(wq).T if energy else None  # (1, n_eval): ∂f/∂τ²_e
-    nlp.derivatives = assemble(ca, node, rest, sel, (w, p, V, f, g, c_f), dyn.numel())
+    nodes = node_derivatives(ca, node, P.size, energy)
+    assembly = (rest, sel, (w, p, V, f, g, c_f), dyn.numel())
+    nlp.derivatives = assemble(ca, nodes, *assembly)
+    nlp.extra.update(derivatives_sx=nodes, assembly=assembly)
     if objective in ("min_jerk", "min_energy") and order == 3:
         _active_set_functions(ca, nlp, node, w, p, g, f)
     return nlp
@@ -240,32 +243,15 @@ def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, 
     nlp.node_vjp = ca.Function("node_vjp", [v, pv, mu], [vjp], cse)
     outs = [rows] + ([tau, ca.densify(ca.jacobian(tau, v))] if nlp.n_z else [])
     one = ca.Function("node_values", [v, pv], outs, cse)
-    nlp.node_values = _mapped(ca, one, n_eval)
+    nlp.node_values = mapped_values(ca, one, n_eval)
     nlp.node_sx = {"node_values": one, "node_vjp": nlp.node_vjp}
 
 
-def _mapped(ca: Any, one: Any, n_eval: int) -> Any:
+def mapped_values(ca: Any, one: Any, n_eval: int) -> Any:
     """``one`` node's values (an SX function, or its compiled code) at every node, dense."""
     V, p = ca.MX.sym("V", one.size1_in(0), n_eval), ca.MX.sym("p", one.size1_in(1))
     each = one.map(n_eval).call([V, p])
     return ca.Function("node_values", [V, p], [ca.densify(o) for o in each])
-
-
-def compilable(nlp: Nlp) -> dict[str, tuple[Any, Any]]:
-    """The active set's SX functions of one node that :mod:`.codegen` compiles, each with how
-    to put its compiled code in ``nlp``: name → (function, swap)."""
-    if not nlp.node_sx:
-        return {}
-    ca, n_eval = casadi(), nlp.N + 1
-
-    def values(ext: Any) -> None:
-        nlp.node_values = _mapped(ca, ext, n_eval)
-
-    def vjp(ext: Any) -> None:
-        nlp.node_vjp = ext
-
-    sx = nlp.node_sx
-    return {"node_values": (sx["node_values"], values), "node_vjp": (sx["node_vjp"], vjp)}
 
 
 def _node_function(
