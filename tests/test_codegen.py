@@ -361,6 +361,9 @@ def test_a_large_function_is_generated_and_compiled_its_own_way(
         n = SimpleNamespace(code={}, extra={})
         codegen.prepare(n, {"f": (fn, lambda ext: box.setdefault("f", ext))})  # type: ignore[arg-type]
         assert codegen.wait(120)
+        near = time.perf_counter() + codegen.ADOPT_RESERVE_S / 2
+        codegen.adopt(n, near)  # type: ignore[arg-type]
+        assert n.code == {"f": "vm"} and not box  # too close to its deadline: later
         codegen.adopt(n)  # type: ignore[arg-type]
         assert n.code == {"f": "compiled"}
         v = np.linspace(0.1, 0.4, 4)

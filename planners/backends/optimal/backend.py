@@ -194,7 +194,7 @@ def _solve_once(
     solver. Returns (w, objective, status, round log, what the next round starts from)."""
     y_start, y_goal, T_ref, w0, carry = state
     with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
-        codegen.adopt(nlp)  # node code compiled since the build
+        codegen.adopt(nlp, deadline)  # node code compiled since the build
     serves = nlp.node_values is not None  # built for min_jerk and min_energy (jerk controls)
     if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()

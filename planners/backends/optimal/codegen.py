@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import math
 import os
 import platform
 import shutil
@@ -59,6 +60,7 @@ LARGE_FLAGS = (
 COMPILE_TIMEOUT_S = 600.0  # one function; a lock file older than this is taken to be stale
 NICENESS = 10  # the compiler yields to the requests on the same cores
 POLL_S = 0.2  # how often a process waiting for another's compile looks for its artifact
+ADOPT_RESERVE_S = 1.0  # a solve with less time left runs on the code it has
 CODE_OPTIONS: dict[str, Any] = {"with_header": False}
 LARGE_OPTIONS = {**CODE_OPTIONS, "avoid_stack": True}
 MAX_DISK_BYTES = 256 * 2**20  # the cache directory's artifacts; the setting codegen_max_mb sets it
@@ -152,6 +154,8 @@ def key(fn: Any) -> str:
     import casadi
 
     options, flags = _how(fn)
+    with _LOCK:
+        _enabled()  # the compiler's identity, looked up once per configuration
     h = hashlib.sha256()
     for part in (
         fn.serialize(),
@@ -319,11 +323,13 @@ def _counted(job: Future[tuple[Path, bool] | None]) -> None:
             _STATE.compiled += 1
 
 
-def adopt(nlp: Nlp) -> None:
+def adopt(nlp: Nlp, deadline: float = math.inf) -> None:
     """Put in ``nlp`` what has been compiled for it since it was built (the caller holds the
-    solver lock: nothing else runs CasADi in this process meanwhile)."""
+    solver lock). Not within ``ADOPT_RESERVE_S`` of ``deadline``: building Ipopt again over
+    compiled derivatives takes up to a few tenths of a second at 200 nodes, which a request
+    short of time leaves to the next."""
     pending = nlp.extra.get("codegen")
-    if not pending:
+    if not pending or time.perf_counter() + ADOPT_RESERVE_S > deadline:
         return
     for name, (fn, swap, job) in list(pending.items()):
         if not job.done():

@@ -166,9 +166,8 @@ def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> t
         with codegen.SYMBOLIC:  # not beside the code generator's own work
             nlp = build(problem, d, dy, own.objective, own.nodes)
             nlp = solvers.attach(nlp, own.solver, own.objective)
-            codegen.prepare(
-                nlp, compilable(nlp, own)
-            )  # compiled code from the disk cache, or begun
+            # the compiled node code loaded from the disk cache, or its compile begun
+            codegen.prepare(nlp, compilable(nlp, own))
         nlp.build_s = time.perf_counter() - t0  # the transcription and the solver's set-up
         return nlp
 
