@@ -47,8 +47,8 @@ from .layout import Nlp
 
 FLAGS = ("-O1", "-shared", "-fPIC")  # -O2 took longer to compile for no faster code
 # A function over LARGE instructions (Ipopt's node Hessian) is generated with its work in one
-# array (CasADi's avoid_stack) and compiled without the passes whose alias analysis made gcc
-# take minutes on it; its code is still several times faster than the VM's.
+# array (CasADi's avoid_stack) and compiled without the passes whose alias analysis took most of
+# gcc's time on it; its code is still several times faster than the VM's.
 LARGE = 30_000
 LARGE_FLAGS = (
     *FLAGS,
@@ -336,9 +336,11 @@ def adopt(nlp: Nlp, deadline: float = math.inf) -> None:
             continue
         del pending[name]
         done = job.result() if job.exception() is None else None
-        if done is not None and (ext := _load(fn, done[0])) is not None:
-            with SYMBOLIC:
+        with SYMBOLIC:
+            ext = None if done is None else _load(fn, done[0])
+            if ext is not None:
                 swap(ext)
+        if ext is not None and done is not None:
             nlp.code[name] = "compiled"
             if not done[1]:  # another process compiled it
                 with _LOCK:
