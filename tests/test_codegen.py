@@ -237,14 +237,13 @@ def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(
         for fn in nlp.node_sx.values():
             name = codegen.key(fn) + ".so"
             shutil.copy(compiling / name, tmp_path / name)
-    env = {"HEXAPOSE_CODEGEN": "auto", "HEXAPOSE_CODEGEN_DIR": str(tmp_path)}
-    try:
-        _first_requests_compiled(env)
-    finally:  # the server's warm-up began compiling its six-coordinate structures: not needed
-        subprocess.run(["pkill", "-f", f"{tmp_path}/.src-"], check=False)
-
-
-def _first_requests_compiled(env: dict[str, str]) -> None:
+    # the server's compiler is the same (the same --version, so the same keys) but compiles
+    # nothing: its warm-up's other structures would cost the suite minutes of CPU
+    cc = tmp_path / "cc"
+    real = shutil.which("cc") or shutil.which("gcc")
+    cc.write_text(f'#!/bin/sh\n[ "$1" = --version ] && exec {real} --version\nexit 1\n')
+    cc.chmod(0o755)
+    env = {"HEXAPOSE_CODEGEN": "auto", "HEXAPOSE_CODEGEN_DIR": str(tmp_path), "CC": str(cc)}
     with live_server(env) as url:
         for objective in ("min_jerk", "min_energy"):
             body = {"goal": {"euler": [0.05, 0.1, -0.12]}, "backend": "optimal"}
