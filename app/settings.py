@@ -52,9 +52,9 @@ class Settings(BaseSettings):
     )
     codegen: Literal["auto", "off"] = Field(
         "auto",
-        description="the optimal back-end's active-set node functions compiled to C where a C "
-        "compiler is found (auto), in the background, kept in codegen_dir; off: CasADi's "
-        "virtual machine only",
+        description="the optimal back-end's node functions (the active set's, min_time's Ipopt "
+        "derivatives) compiled to C where a C compiler is found (auto), in the background, kept "
+        "in codegen_dir; off: CasADi's virtual machine only",
     )
     codegen_dir: str | None = Field(
         None,
