@@ -86,5 +86,4 @@ class Metrics:
             return
         worker = str(stats["worker"])
         for k, gauge in self.nlp_cache.items():
-            if k in stats:
-                gauge.labels(worker).set(stats[k])
+            gauge.labels(worker).set(stats[k])

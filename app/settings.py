@@ -64,8 +64,8 @@ class Settings(BaseSettings):
     codegen_max_mb: int = Field(
         256,
         ge=1,
-        description="codegen_dir's bound: the least recently used compiled functions (about "
-        "0.2 MB each) are removed beyond it",
+        description="codegen_dir's bound: the least recently used compiled functions are "
+        "removed beyond it",
     )
     compute: Literal["process", "thread"] = Field(
         "process", description="worker processes (parallel on every core) or threads"

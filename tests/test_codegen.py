@@ -70,6 +70,16 @@ def _compiled_nlp(pr: PlanningProblem):
     return nlp
 
 
+def _params(pr: PlanningProblem, nlp) -> tuple[np.ndarray, int]:
+    """The NLP's parameters for ``pr`` (its own limits, T = 0.45 s) and the path's dimension."""
+    from planners.backends.optimal.layout import params
+
+    setup = Setup.of(pr, pr.options.of(OptimalOptions))
+    scale = dict.fromkeys(("velocity", "acceleration", "jerk", "torque", "torque_speed"), 1.0)
+    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
+    return params(pr, nlp, setup.x0, setup.B, setup.y_goal, 0.45, scale, extra), setup.dy
+
+
 def test_codegen_is_available_here() -> None:
     """This machine has the C compiler the service compiles with (so no test below skips)."""
     assert shutil.which("cc") or shutil.which("gcc")
@@ -84,16 +94,10 @@ def test_compiled_node_functions_are_the_vms(compiling, objective) -> None:
     vm = nlp.node_sx["node_values"]
     rng = np.random.default_rng(7)
     n_v, n_p = vm.size1_in(0), vm.size1_in(1)
-    from planners.backends.optimal.layout import params
-
-    own = pr.options.of(OptimalOptions)
-    setup = Setup.of(pr, own)
-    scale = dict.fromkeys(("velocity", "acceleration", "jerk", "torque", "torque_speed"), 1.0)
-    extra = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
-    p = params(pr, nlp, setup.x0, setup.B, setup.y_goal, 0.45, scale, extra)
+    p, dy = _params(pr, nlp)
     assert p.size == n_p
     V = rng.uniform(-1.0, 1.0, (n_v, nlp.N + 1))
-    V[: setup.dy] *= 0.05  # poses within 3° of the start's
+    V[:dy] *= 0.05  # poses within 3° of the start's
     ca = casadi()
     want = [np.asarray(o) for o in vm.map(nlp.N + 1).call([V, p])]
     got = [np.asarray(o) for o in nlp.node_values.call([V, p])]
@@ -328,12 +332,14 @@ def test_min_time_runs_ipopt_on_compiled_node_derivatives_with_the_vms_numbers(c
     assert ext is not None
     rng = np.random.default_rng(3)
     f = nodes["node_hess"]
-    for _ in range(3):
-        args = [rng.uniform(-0.3, 0.3, f.size1_in(i)) for i in range(f.n_in())]
-        args[1] = np.abs(args[1]) + 0.05  # the parameters: lengths and limits positive
+    p, dy = _params(pr, nlp)
+    for _ in range(3):  # node states about the start, the request's parameters, random weights
+        v = rng.uniform(-1.0, 1.0, f.size1_in(0))
+        v[:dy] *= 0.05
+        args = [v, p, rng.normal(size=f.size1_in(2)), rng.normal()]
         want = np.asarray(f(*args))
-        if np.all(np.isfinite(want)):
-            np.testing.assert_allclose(np.asarray(ext(*args)), want, rtol=1e-12, atol=1e-300)
+        assert np.all(np.isfinite(want)) and np.abs(want).max() > 0
+        np.testing.assert_allclose(np.asarray(ext(*args)), want, rtol=1e-12, atol=1e-12)
 
 
 def test_a_large_function_is_generated_and_compiled_its_own_way(

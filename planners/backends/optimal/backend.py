@@ -29,7 +29,7 @@ from . import codegen, solvers
 from .active import WarmStart, active_set
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
-from .options import OptimalOptions, check_solver
+from .options import IPOPT_SOLVERS, OptimalOptions, check_solver
 from .sampler import Motion
 from .structures import (
     WARM_STRUCTURES,
@@ -218,7 +218,7 @@ def _solve_once(
     if carry.lam is not None:
         args.update(lam_x0=carry.lam[0], lam_g0=carry.lam[1])
     w, f_opt, status, its, solve_s, lam_x, lam_g = solvers.run_nlp_solver(nlp, args, deadline)
-    name = "ipopt" if own.solver in ("auto", "ipopt", "ipopt_exact") else own.solver
+    name = "ipopt" if own.solver in IPOPT_SOLVERS else own.solver
     log: dict[str, Any] = {"solver": name, "ipopt": status, "iterations": its, "solve_s": solve_s}
     log["node_code"] = dict(nlp.code)
     if carry.gave_up_s is not None:  # this round's active set gave up first

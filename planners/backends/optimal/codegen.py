@@ -3,7 +3,7 @@ compiler builds it, and an on-disk cache keeps it for every process and restart.
 
 The active-set SQP (:mod:`.active`) spends most of its time evaluating two SX functions of one
 node: its rows [with τ and ∂τ/∂v] (``node_values``) and one row's gradient (``node_vjp``);
-Ipopt, for ``min_time``, about half of its own in the node Jacobian and Hessian of its
+Ipopt, for ``min_time``, much of its own in the node Jacobian and Hessian of its
 Lagrangian (``node_jac``, ``node_hess``). CasADi's virtual machine runs them several times
 slower than the same code compiled, but the compiler takes seconds per function (the Hessian
 tens of seconds), far too long for a request. So:

@@ -10,6 +10,7 @@ from ...options import BackendOptions, option
 
 OBJECTIVES = ("min_jerk", "min_energy", "min_time")
 SOLVERS = ("auto", "ipopt", "ipopt_exact", "sqpmethod", "fatrop")
+IPOPT_SOLVERS = SOLVERS[:3]  # those that run Ipopt over the NLP's own derivatives
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .layout import Nlp
+from .options import IPOPT_SOLVERS
 from .transcription import casadi
 
 IPOPT_TOL = 1e-8  # Ipopt's own (scaled) KKT tolerance
@@ -69,7 +70,7 @@ def attach(nlp: Nlp, solver: str, objective: str) -> Nlp:
     if solver in ("auto", "ipopt") and objective == "min_jerk":
         ipopt["ipopt.hessian_approximation"] = "limited-memory"
         del ipopt["hess_lag"]
-    if solver in ("auto", "ipopt", "ipopt_exact"):
+    if solver in IPOPT_SOLVERS:
         nlp.solver = ca.nlpsol("optimal", "ipopt", nlp.problem, ipopt)
         # a second round starts from the first's primal-dual point (its limits barely moved)
         nlp.warm_solver = ca.nlpsol("optimal_warm", "ipopt", nlp.problem, {**ipopt, **WARM})

@@ -19,7 +19,7 @@ from . import codegen, solvers
 from .cache import CACHE
 from .derivatives import assemble
 from .layout import Nlp
-from .options import OptimalOptions
+from .options import IPOPT_SOLVERS, OptimalOptions
 from .transcription import build, casadi, finite_limits, mapped_values
 
 BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
@@ -174,9 +174,6 @@ def nlp_for(problem: PlanningProblem, d: int, dy: int, own: OptimalOptions) -> t
     return CACHE.get(structure_key(problem, d, dy, own), make)
 
 
-IPOPT_FIRST = ("auto", "ipopt", "ipopt_exact")  # solvers that run Ipopt over nlp.derivatives
-
-
 def compilable(nlp: Nlp, own: OptimalOptions) -> dict[str, tuple[Any, codegen.Swap]]:
     """The SX functions of one node that :mod:`.codegen` compiles for ``nlp``, each with how to
     put its compiled code in: the active set's (``node_values``, ``node_vjp``) and, where Ipopt
@@ -195,7 +192,7 @@ def compilable(nlp: Nlp, own: OptimalOptions) -> dict[str, tuple[Any, codegen.Sw
 
         out["node_values"] = (nlp.node_sx["node_values"], values)
         out["node_vjp"] = (nlp.node_sx["node_vjp"], vjp)
-    if own.objective == "min_time" and own.solver in IPOPT_FIRST:
+    if own.objective == "min_time" and own.solver in IPOPT_SOLVERS:
         nodes = nlp.extra["derivatives_sx"]
         done: dict[str, Any] = {}
 
