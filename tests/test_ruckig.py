@@ -166,9 +166,10 @@ def test_state_at_past_the_end_and_bad_times() -> None:
     [("phantomx", [11, 7, -7], [0, 0, 0]), ("pxmark4", [5, -4, 3], [0.0, 0.01, -0.005])],
 )
 def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> None:
-    """From rest the rounds read q̇, q̈ and τ from the straight path's table: on the verifier's
-    grid they agree with the exact joint pass of the same profile (to 1e-4 of the largest), and
-    the chosen profile is checked densely once, within every limit."""
+    """From rest the rounds read q̇, q̈, q⃛ and τ from the straight path's table: on the verifier's
+    grid they agree with the exact joint pass of the same profile (to 3e-4 of the largest; the
+    jerk with the central difference in time of the exact q̈, away from the phase boundaries, to
+    5e-4), and the chosen profile is checked densely once, within every limit."""
     import time
 
     from planners.backends.kit import PostureEnds
@@ -191,8 +192,9 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
     table = PathTable.of(pr, ends)
     profile = out.motion.profile
     t = verification_grid(profile.duration)
-    qd, qdd, tau, _ = table.rates(profile, t)
-    exact = Motion(pr, profile, ends.d).mapped(t).trajectory
+    qd, qdd, qddd, tau, _ = table.rates(profile, t)
+    motion = Motion(pr, profile, ends.d)
+    exact = motion.mapped(t).trajectory
     from planners.metrics import trajectory_torques
 
     for got, want in (
@@ -200,17 +202,58 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
         (qdd, exact.qdd),
         (tau, trajectory_torques(robot, pr.stance, exact)),
     ):
-        assert np.abs(got - want).max() <= 1e-4 * np.abs(want).max()
+        assert np.abs(got - want).max() <= 3e-4 * np.abs(want).max()
+    h = 1e-6  # s: the jerk is constant within a phase in posture space, smooth in joint space
+    jerk = (motion.mapped(t + h).trajectory.qdd - motion.mapped(t - h).trajectory.qdd) / (2 * h)
+    inside = np.abs(t[:, None] - profile.t0[0][None, :]).min(axis=1) > 3 * h
+    assert inside.sum() > 0.9 * len(t)
+    want = jerk[inside]
+    assert np.abs(qddd[inside] - want).max() <= 5e-4 * np.abs(want).max()
+    # a round's shares, on its coarse grid with the exact jerk, against the dense joint pass's
+    # (the verifier's numerical jerk): within 1 %, well inside the band the rounds stop in
     a, b = _table_ratios(table, pr, profile, ends.d), _rate_ratios(pr, profile, ends.d)
-    assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-3 * b[k] for k in a)
+    assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-2 * b[k] for k in a)
 
 
-def test_a_moving_start_is_mapped_exactly_every_round() -> None:
+def test_a_moving_start_is_mapped_on_the_coarse_grid_then_checked_densely() -> None:
+    """From a moving start each round is a joint pass on the coarse grid (the jerk a central
+    difference of the exact q̈): its shares agree with the dense pass's to 1 %, and the chosen
+    profile is checked by the verifier's report, within every limit."""
+    import time
+
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.backend import _coarse_ratios, _rate_ratios
+    from planners.planning import get_backend
+
     first = plan(PlanningProblem.create(PHX, E_BENCH), "quintic")
     pr = PlanningProblem.create(PHX, np.radians([-4.0, 3.0, 5.0]), start=first.state_at(0.2))
     res = plan(pr, "ruckig")
     check(res)
-    assert res.details["synchronization"] == "time" and "dense_check" not in res.details
+    assert res.details["synchronization"] == "time" and "coarse_rounds" not in res.details
+    assert 0.97 <= max(res.details["dense_check"].values()) <= 1.0
+    out = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
+    d = PostureEnds.of(pr).d
+    a, b = _coarse_ratios(pr, out.motion.profile, d), _rate_ratios(pr, out.motion.profile, d)
+    assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-2 * b[k] for k in a)
+
+
+def test_a_coarse_round_that_underestimates_a_moving_start_is_caught(monkeypatch) -> None:
+    """Should the coarse rounds read a moving start's rates too low, the dense check finds the
+    limit broken and the rounds run again densely: the plan is within every limit."""
+    from planners.backends.ruckig import backend as rb
+
+    honest = rb._coarse_ratios
+
+    def low(problem, profile, d):
+        return {k: 0.5 * v for k, v in honest(problem, profile, d).items()}
+
+    monkeypatch.setattr(rb, "_coarse_ratios", low)
+    first = plan(PlanningProblem.create(PHX, E_BENCH), "quintic")
+    pr = PlanningProblem.create(PHX, np.radians([-4.0, 3.0, 5.0]), start=first.state_at(0.2))
+    res = plan(pr, "ruckig")
+    check(res)
+    redo = res.details["coarse_rounds"]
+    assert max(redo["dense_check"].values()) > 1.0 and "dense_check" not in res.details
 
 
 def test_a_table_that_underestimates_is_caught_by_the_dense_check(monkeypatch) -> None:
@@ -222,13 +265,13 @@ def test_a_table_that_underestimates_is_caught_by_the_dense_check(monkeypatch) -
     honest = PathTable.rates
 
     def low(self, profile, t):
-        qd, qdd, tau, tau0 = honest(self, profile, t)
-        return 0.5 * qd, 0.5 * qdd, tau0 + 0.5 * (tau - tau0), tau0
+        qd, qdd, qddd, tau, tau0 = honest(self, profile, t)
+        return 0.5 * qd, 0.5 * qdd, 0.5 * qddd, tau0 + 0.5 * (tau - tau0), tau0
 
     monkeypatch.setattr(PathTable, "rates", low)
     res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
     check(res)
-    redo = res.details["table_rounds"]
+    redo = res.details["coarse_rounds"]
     assert max(redo["dense_check"].values()) > 1.0 and "dense_check" not in res.details
     assert max(max(r["ratios"].values()) for r in res.details["round_log"][-1:]) <= 1.0
 
@@ -246,3 +289,27 @@ def test_a_duration_below_the_minimum_is_checked_densely_before_it_is_squeezed()
     assert out.status == Status.INFEASIBLE and out.refine is None
     assert out.details["min_feasible_T"] == pytest.approx(T, rel=1e-9)
     assert max(out.details["dense_check"].values()) <= 1.0
+
+
+def test_a_round_sees_every_phase_of_the_profile_at_both_of_its_ends() -> None:
+    """The rounds' coarse grid: increasing, from 0 to T, with every phase boundary and the
+    instant just before it, where the jerk is the ending phase's (the profile's own states)."""
+    import time
+
+    from planners.backends.ruckig.table import BEFORE, N_ROUND, round_grid
+    from planners.planning import get_backend
+
+    out = get_backend("ruckig").solve(
+        PlanningProblem.create(PHX, E_BENCH), time.perf_counter() + 10
+    )
+    profile = out.motion.profile
+    t = round_grid(profile)
+    T = profile.duration
+    assert t[0] == 0.0 and t[-1] == T and np.all(np.diff(t) > 0) and len(t) > N_ROUND + 1
+    inner = profile.t0[0][(profile.t0[0] > 0) & (profile.t0[0] < T)]
+    assert len(inner) >= 3 and np.isin(inner, t).all() and np.isin(inner * (1 - BEFORE), t).all()
+    jerk_at = profile.states(inner)[3][:, 0]
+    jerk_before = profile.states(inner * (1 - BEFORE))[3][:, 0]
+    phases = profile.j[0][np.searchsorted(profile.t0[0], inner, side="right") - 1]
+    np.testing.assert_array_equal(jerk_at, phases)  # the phase that starts there
+    assert np.any(jerk_before != jerk_at)  # the one that ends there

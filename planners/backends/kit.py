@@ -304,20 +304,23 @@ def rate_ratios(
     lim: Limits,
     *,
     jerk_limit: np.ndarray | None = None,
+    qddd: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Worst share used of each rate limit over samples ``t (n,)`` of joint rates ``qd, qdd``
     and torques ``tau`` (``(n, m, 3)``), by the verifier's own ratio functions (as its checks
-    compute them): ``velocity``, ``acceleration``, ``jerk`` (numerical from q̈, as the
-    verifier, against ``jerk_limit`` or the limits' own), ``torque`` and ``torque_speed``; a class
-    without a finite limit is left out. A NaN sample counts as :data:`INF`."""
+    compute them): ``velocity``, ``acceleration``, ``jerk`` (the jerk ``qddd`` where the caller
+    has it exactly, else numerical from q̈ as the verifier's, against ``jerk_limit`` or the
+    limits' own), ``torque`` and ``torque_speed``; a class without a finite limit is left out.
+    A NaN sample counts as :data:`INF`."""
     ratios: dict[str, np.ndarray] = {}
     if np.isfinite(lim.velocity).any():
         ratios["velocity"] = rate_ratio(qd, lim.velocity)
     if np.isfinite(lim.acceleration).any():
         ratios["acceleration"] = rate_ratio(qdd, lim.acceleration)
     jl = lim.jerk if jerk_limit is None else jerk_limit
-    if np.isfinite(jl).any() and len(t) >= 3:
-        ratios["jerk"] = rate_ratio(np.gradient(qdd, t, axis=0, edge_order=2), jl)
+    if np.isfinite(jl).any() and (qddd is not None or len(t) >= 3):
+        jerk = np.gradient(qdd, t, axis=0, edge_order=2) if qddd is None else qddd
+        ratios["jerk"] = rate_ratio(jerk, jl)
     if tau is not None and np.isfinite(lim.torque).any():
         ratios["torque"] = rate_ratio(tau, lim.torque)
     if tau is not None and np.isfinite(lim.omega_no_load).any():

@@ -19,14 +19,15 @@ differential mapping), and weights w_i = |x_goal,i − x_start,i| + 0.6 s · |�
 
 (v_j from the velocity limit and the torque-speed line at the largest quasi-static torque on
 the segment; the 20 % and 30 % reserves leave room for the velocity-product terms of q̈ and q⃛).
-The result is then checked in joint space on the verifier's grid and each posture limit scaled
+The result is then checked in joint space and each posture limit scaled
 by the share of its joint limit used — down past a limit (to land just inside it), up while
 every limit has room (aiming at 99 %, the middle of the band the search stops in) — until the
 binding joint limit is used to 98–100 % (at most 8 rounds; the fastest plan within every limit is
-kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates and
-torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the body
-on it), whose torques at rest also give the posture limits' quasi-static torques (the 11 poses
-are table points), and the chosen profile is checked once densely, by the verifier's report
+kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates, jerks
+and torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the
+body on it) on a coarse grid of the profile (its phase boundaries from both sides and 64
+intervals), whose torques at rest also give the posture limits' quasi-static torques (the 11
+poses are table points), and the chosen profile is checked once densely, by the verifier's report
 of it (``BackendOutput.refine``; with the jerk against the default limit where none is given;
 ``details.dense_check``); should that find a limit broken, the rounds run again with a joint
 pass each. Below a fixed duration (the minimum squeezed into it) that check is a joint pass

@@ -37,12 +37,13 @@ from ..violation import check_straight_path, violation_message
 from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
 from .results import calculate
-from .table import PathTable
+from .table import PathTable, round_grid
 
 MAX_ROUNDS = 8
 USE_TARGET = 0.98  # stop once the binding joint limit is used to this share
 RELAX_AIM = (1.0 + USE_TARGET) / 2  # with room everywhere, scale up to this share: mid-band
 DEFAULT_JERK_RAMP_S = 0.05  # no jerk limit given: a_max reached in 50 ms
+JERK_STEP_S = 1e-6  # a coarse round's central difference of q̈ in time
 
 
 class RuckigBackend:
@@ -104,10 +105,10 @@ class RuckigBackend:
                 f"({MAX_T:g} s)"
             )
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
-        if table is None:  # a moving start: every round is a joint pass
-            found = _rounds(problem, ends, base, details, deadline, _rate_ratios)
-            return _answer(problem, ends, found, details, source)
-        found = _rounds(problem, ends, base, details, deadline, partial(_table_ratios, table))
+        # the rounds on a coarse grid: from rest read off the table, from a moving start a joint
+        # pass there; the chosen profile is then checked densely
+        coarse = _coarse_ratios if table is None else partial(_table_ratios, table)
+        found = _rounds(problem, ends, base, details, deadline, coarse)
         if isinstance(found, BackendOutput):
             return found
         chosen = found
@@ -117,20 +118,20 @@ class RuckigBackend:
             if dense is None or max(dense.values()) <= 1.0:
                 details["dense_check"] = dense
             else:  # a limit broken: the rounds again, each checked densely
-                details["table_rounds"] = {"rounds": found[2], "dense_check": dense}
+                details["coarse_rounds"] = {"rounds": found[2], "dense_check": dense}
                 found = dense_rounds()
             return _answer(problem, ends, found, details, source)
 
         def refine(
             traj: Trajectory, report: FeasibilityReport, deadline: float
         ) -> BackendOutput | None:
-            """The table's choice checked by the verifier's report (its jerk against the
+            """The coarse rounds' choice checked by the verifier's report (its jerk against the
             back-end's own limit where none is given); a limit broken: the dense rounds."""
             dense = {**report_ratios(report), **_own_jerk(problem, traj)}
             if not report[Check.REACHABILITY].passed or max(dense.values()) <= 1.0:
                 details["dense_check"] = dense
                 return None
-            details["table_rounds"] = {"rounds": chosen[2], "dense_check": dense}
+            details["coarse_rounds"] = {"rounds": chosen[2], "dense_check": dense}
             return _answer(problem, ends, dense_rounds(), details, source)
 
         return replace(_answer(problem, ends, chosen, details, source), refine=refine)
@@ -287,40 +288,65 @@ def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str
     grid, by the verifier's own checks (:func:`planners.backends.kit.rate_ratios`); None when a
     foot is out of reach somewhere (the joint motion is undefined there). One joint pass: its
     Jacobian serves the torques in motion and at rest, both from one support-torque pass."""
+    return _mapped_ratios(problem, profile, d, verification_grid(profile.duration))
+
+
+def _coarse_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:
+    """:func:`_rate_ratios` on a round's coarse grid (:func:`~.table.round_grid`), the joint
+    jerk the central difference in time of the exact q̈ over ±:data:`JERK_STEP_S` (one joint
+    pass of the grid and both its neighbours)."""
+    return _mapped_ratios(problem, profile, d, round_grid(profile), exact_jerk=True)
+
+
+def _mapped_ratios(
+    problem: PlanningProblem, profile: Profile, d: int, t: np.ndarray, exact_jerk: bool = False
+) -> dict[str, float] | None:
+    """The shares on grid ``t (n,)`` by a joint pass (:func:`_rate_ratios`), the jerk numerical
+    from q̈ on ``t`` as the verifier's or, with ``exact_jerk``, from q̈ ±:data:`JERK_STEP_S`
+    around each sample (within [0, T], in the same pass)."""
     from ...statics import support_torques
 
-    t = verification_grid(profile.duration)
+    if exact_jerk:
+        lo = np.maximum(t - JERK_STEP_S, 0.0)
+        hi = np.minimum(t + JERK_STEP_S, profile.duration)
+        grid = np.unique(np.concatenate([t, lo, hi]))
+        at, at_lo, at_hi = (np.searchsorted(grid, a) for a in (t, lo, hi))
+        t = grid
     mm = Motion(problem, profile, d).mapped(t)
-    traj = mm.trajectory
-    if not (np.isfinite(traj.qd).all() and np.isfinite(traj.qdd).all()):
+    full = mm.trajectory
+    if not (np.isfinite(full.qd).all() and np.isfinite(full.qdd).all()):
         return None
+    traj, J, qddd = full, mm.jacobian, None
+    if exact_jerk:
+        qddd = (full.qdd[at_hi] - full.qdd[at_lo]) / (hi - lo)[:, None, None]
+        traj, J = full.take(at), mm.jacobian[at]
     still = np.zeros_like(traj.acceleration)
     tau, tau0 = support_torques(  # in motion and at rest, stacked: one pass
         problem.robot,
         problem.stance.feet_world,
         traj.position,
         traj.R,
-        mm.jacobian,
+        J,
         np.concatenate([traj.acceleration, still]),
         np.concatenate([traj.omega, still]),
         np.concatenate([traj.omega_dot, still]),
     ).reshape((2, *traj.qd.shape))
-    return _joint_ratios(problem, t, traj.qd, traj.qdd, tau, tau0)
+    return _joint_ratios(problem, traj.t, traj.qd, traj.qdd, tau, tau0, qddd)
 
 
 def _table_ratios(
     table: PathTable, problem: PlanningProblem, profile: Profile, d: int
 ) -> dict[str, float] | None:
-    """:func:`_rate_ratios` from the straight path's table (the profile mapped exactly where
-    it leaves the straight line)."""
-    t = verification_grid(profile.duration)
+    """:func:`_rate_ratios` from the straight path's table on a round's coarse grid, with the
+    exact jerk (:mod:`.table`; the profile mapped exactly where it leaves the straight line)."""
+    t = round_grid(profile)
     rates = table.rates(profile, t)
     if rates is None:
         return _rate_ratios(problem, profile, d)
-    qd, qdd, tau, tau0 = rates
+    qd, qdd, qddd, tau, tau0 = rates
     if not (np.isfinite(qd).all() and np.isfinite(qdd).all()):
         return None
-    return _joint_ratios(problem, t, qd, qdd, tau, tau0)
+    return _joint_ratios(problem, t, qd, qdd, tau, tau0, qddd)
 
 
 def _joint_ratios(
@@ -330,9 +356,11 @@ def _joint_ratios(
     qdd: np.ndarray,
     tau: np.ndarray,
     tau0: np.ndarray,
+    qddd: np.ndarray | None = None,
 ) -> dict[str, float]:
     """The shares of the velocity, acceleration and jerk scales from joint rates and torques
-    ``(n, m, 3)`` on grid ``t``, ``tau0`` the torques at rest at the same poses.
+    ``(n, m, 3)`` on grid ``t``, ``tau0`` the torques at rest at the same poses (the jerk
+    ``qddd`` where the caller has it, else numerical from q̈ as the verifier's).
 
     The torque-speed line counts against the velocity scale. The torque limit counts against
     the acceleration scale as the share its dynamic part uses of the room left at rest,
@@ -340,7 +368,7 @@ def _joint_ratios(
     body's accelerations."""
     lim = problem.limits
     jerk_lim = lim.jerk if np.isfinite(lim.jerk).all() else lim.acceleration / DEFAULT_JERK_RAMP_S
-    r = rate_ratios(t, qd, qdd, tau, lim, jerk_limit=jerk_lim)
+    r = rate_ratios(t, qd, qdd, tau, lim, jerk_limit=jerk_lim, qddd=qddd)
     ratios = {k: r.get(k, 0.0) for k in ("velocity", "acceleration", "jerk")}
     if "torque" in r:
         n, m = len(t), problem.stance.n

@@ -78,6 +78,12 @@ class Profile:
 
     def at(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, ẋ, ẍ ``(n, d)`` at times ``t (n,)``."""
+        x, xd, xdd, _ = self.states(t)
+        return x, xd, xdd
+
+    def states(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """x, ẋ, ẍ and the jerk ``(n, d)`` at times ``t (n,)`` (at a phase boundary, the jerk
+        of the phase that starts there)."""
         rows = np.arange(self.t0.shape[0])[:, None]
         k = np.empty((self.t0.shape[0], len(t)), dtype=np.intp)
         for i in range(self.t0.shape[0]):  # per coordinate (≤ 6), vectorised over samples
@@ -88,7 +94,7 @@ class Profile:
         x = p + tau * (v + tau * (a / 2.0 + tau * j / 6.0))
         xd = v + tau * (a + tau * j / 2.0)
         xdd = a + tau * j
-        return x.T, xd.T, xdd.T
+        return x.T, xd.T, xdd.T, j.T
 
 
 class Motion:
