@@ -162,6 +162,8 @@ class BodyClearance:
         self.hip_edge = (
             np.array(hip_distances(self.hip_x, self.hip_y, edges)).reshape(-1, len(self.hip_x)).T
         )
+        for a in (self.hip_x, self.hip_y, self.edge_rows, self.hip_edge):
+            a.setflags(write=False)  # a robot keeps its tests (Robot.clearance): shared
 
     def point_test_applies(self, l1: float) -> bool:
         """The compiled kernels' case (:func:`clearance_fails` by its point test alone): every

@@ -24,4 +24,14 @@ def kernel_arrays(*arrays: Any, dtype: Any = float) -> list[np.ndarray]:
     """Each array as a writable C-contiguous ``dtype`` array (a copy only where needed), as the
     compiled kernels take them: numba compiles one signature per layout, read-only flag
     included."""
-    return [np.require(a, dtype, ("C", "W")) for a in arrays]
+    want = np.dtype(dtype)
+    return [
+        a
+        if type(a) is np.ndarray
+        and a.dtype == want
+        and a.flags.c_contiguous
+        and a.flags.writeable
+        and a.flags.aligned
+        else np.require(a, want, ("C", "W", "A"))
+        for a in arrays
+    ]

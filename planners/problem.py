@@ -7,6 +7,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any, TypeVar
 
@@ -45,7 +46,7 @@ class BodyState:
             v.setflags(write=False)
             object.__setattr__(self, name, v)
 
-    @property
+    @cached_property  # a state is immutable
     def at_rest(self) -> bool:
         return not any(
             np.any(getattr(self, n)) for n in ("velocity", "acceleration", "omega", "omega_dot")

@@ -11,6 +11,7 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 from .problem import PlanningProblem
+from .robot import Robot
 
 PACKAGES = ("hexapose", "numpy", "scipy", "toppra", "ruckig", "casadi")
 
@@ -31,6 +32,14 @@ def sha256_json(value: Any) -> str:
     """The SHA-256 of ``value`` as canonical JSON (sorted keys, no spaces)."""
     text = json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def robot_sha256(robot: Robot) -> str:
+    """The robot's fingerprint: :func:`sha256_json` of its description, computed once per
+    robot (it is immutable)."""
+    from .memo import derived
+
+    return derived(robot, "sha256", lambda: sha256_json(robot.to_dict()))
 
 
 def effective_options(problem: PlanningProblem, backend: str) -> dict[str, Any]:

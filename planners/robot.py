@@ -19,13 +19,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import (
-    AfterValidator,
-    BaseModel,
-    ConfigDict,
-    Field,
-    model_validator,
-)
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
 
 from .geometry import convex_hull_ccw, edge_lines, signed_margin
 from .servo import Servo
@@ -365,13 +359,18 @@ class Robot(_Frozen):
         return _ro(convex_hull_ccw(pts))
 
     def clearance(self, leg_index: Any) -> BodyClearance:
-        """The body clearance test for the legs ``leg_index`` (canonical indices)."""
+        """The body clearance test for the legs ``leg_index`` (canonical indices), made once."""
         from .clearance import BodyClearance
+        from .memo import derived
 
-        idx = list(leg_index)
-        return BodyClearance(
-            self.hip_body[idx, :2], edge_lines(self.outline_hull), self.link_radius
-        )
+        idx = [int(i) for i in leg_index]
+
+        def make() -> BodyClearance:
+            return BodyClearance(
+                self.hip_body[idx, :2], edge_lines(self.outline_hull), self.link_radius
+            )
+
+        return derived(self, tuple(idx), make)
 
     # ---- files ----------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -70,18 +71,26 @@ class Stance:
         idx = [LEG_NAMES.index(n) for n in names]
         return cls(names, robot.default_feet_world[idx])
 
-    @property
+    @cached_property  # a stance is immutable: its derived arrays are computed once
     def leg_index(self) -> np.ndarray:
-        """(n,) canonical indices (0..5) of the support legs."""
-        return np.array([LEG_NAMES.index(n) for n in self.support])
+        """(n,) canonical indices (0..5) of the support legs (read-only)."""
+        idx = np.array([LEG_NAMES.index(n) for n in self.support])
+        idx.setflags(write=False)
+        return idx
 
     @property
     def n(self) -> int:
         return len(self.support)
 
     def hull(self) -> np.ndarray:
-        """CCW support polygon ``(h, 2)`` on the ground plane."""
-        return convex_hull_ccw(self.feet_world[:, :2])
+        """CCW support polygon ``(h, 2)`` on the ground plane (read-only)."""
+        return self._hull
+
+    @cached_property
+    def _hull(self) -> np.ndarray:
+        hull = convex_hull_ccw(self.feet_world[:, :2])
+        hull.setflags(write=False)
+        return hull
 
     def stability_margin(self, com_world: np.ndarray) -> np.ndarray:
         """Signed margin (m) of CoM positions ``(..., 3)`` in the world frame → ``(...)``."""

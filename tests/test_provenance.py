@@ -78,6 +78,15 @@ def test_the_hashes_follow_the_robot_and_the_request(api) -> None:
     req = m.PlanRequest.model_validate({"goal": GOAL, "output": "none"}).model_dump(mode="json")
     text = json.dumps(req, sort_keys=True, separators=(",", ":"))
     assert base["request_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    # the robot's, of its description as canonical JSON (computed once per robot)
+    from planners import get_preset
+
+    robot = json.dumps(get_preset("phantomx").to_dict(), sort_keys=True, separators=(",", ":"))
+    assert base["robot_sha256"] == hashlib.sha256(robot.encode()).hexdigest()
+    from planners.provenance import robot_sha256
+
+    changed = get_preset("phantomx").model_copy(update={"mass": 2.5})
+    assert robot_sha256(changed) != robot_sha256(get_preset("phantomx")) == base["robot_sha256"]
 
 
 def test_compare_rows_carry_their_provenance(api) -> None:

@@ -19,7 +19,7 @@ from planners.planning import (
     backend_names,
 )
 from planners.planning import plan as plan_problem
-from planners.provenance import effective_options, sha256_json, versions
+from planners.provenance import effective_options, robot_sha256, sha256_json, versions
 
 from ..convert import (
     RequestError,
@@ -80,7 +80,7 @@ def provenance(
     """How this answer was made (docs/api.md, "Provenance")."""
     return m.Provenance(
         versions=versions(),
-        robot_sha256=sha256_json(problem.robot.model_dump(mode="json")),
+        robot_sha256=robot_sha256(problem.robot),
         request_sha256=sha256_json(req.model_dump(mode="json")),
         options=jsonable(effective_options(problem, res.backend)),
         verified_on=jsonable(res.details.get("verified_on")),
