@@ -14,6 +14,7 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 
+from . import engines
 from .errors import UnknownNameError
 from .robot import JOINT_NAMES
 
@@ -135,10 +136,11 @@ def joint_names(support: tuple[str, ...]) -> np.ndarray:
 class ReportBuilder:
     """Builds each check's :class:`CheckResult` on one trajectory's samples."""
 
-    def __init__(self, t: np.ndarray, support: tuple[str, ...]) -> None:
+    def __init__(self, t: np.ndarray, support: tuple[str, ...], engine: str = "compiled") -> None:
         self.t = t  # (n,) s
         self.support = support
         self.joint_names = joint_names(support)
+        self.compiled = engines.compiled(engine)  # the scan of each check's ratios
 
     def from_ratio(
         self,
@@ -154,13 +156,13 @@ class ReportBuilder:
         their worst element is read."""
         r = np.asarray(ratio, dtype=float)
         n = len(self.t)
-        flat = r.reshape(n, -1)
-        fail = (~(flat <= 1.0)).any(axis=1)  # NaN fails
-        n_failed = int(fail.sum())
-        i = int(np.argmax(flat))  # the first maximum, or the first NaN
-        worst_ratio = float(flat.flat[i])
-        if not worst_ratio < np.inf:  # NaN as inf: the first sample that is either
-            i, worst_ratio = int(np.argmax(~(flat < np.inf))), np.inf
+        flat = np.ascontiguousarray(r.reshape(n, -1))
+        if self.compiled:
+            from . import report_kernel
+
+            i, worst_ratio, n_failed, first_row = report_kernel.scan_ratios(flat)
+        else:
+            i, worst_ratio, n_failed, first_row = scan_ratios(flat)
         k, col = divmod(i, flat.shape[1])
         leg = joint = None
         if r.ndim >= 2:
@@ -185,10 +187,24 @@ class ReportBuilder:
             leg=leg,
             joint=joint,
         )
-        first = float(self.t[int(np.argmax(fail))]) if n_failed else None
+        first = float(self.t[first_row]) if n_failed else None
         return CheckResult(
             name, "failed" if n_failed else "passed", worst, n_failed, n, first, detail
         )
+
+
+def scan_ratios(flat: np.ndarray) -> tuple[int, float, int, int]:
+    """Ratios ``flat (n, c)`` (a sample per row; > 1 or NaN fails) → the flat index of the worst
+    element and its ratio (the first maximum; where a ratio is NaN or +inf, the first such
+    element, as +inf), the number of failing samples and the first of them (−1: none). The
+    numpy form of :func:`planners.report_kernel.scan_ratios`."""
+    fail = (~(flat <= 1.0)).any(axis=1)  # NaN fails
+    n_failed = int(fail.sum())
+    i = int(np.argmax(flat))  # the first maximum, or the first NaN
+    worst = float(flat.flat[i])
+    if not worst < np.inf:  # NaN as inf: the first element that is either
+        i, worst = int(np.argmax(~(flat < np.inf))), np.inf
+    return i, worst, n_failed, int(np.argmax(fail)) if n_failed else -1
 
 
 class StageClock:

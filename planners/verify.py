@@ -71,7 +71,8 @@ def verify(
     infeasible trajectory; raises :class:`FieldError` only when ``traj`` does not match
     ``stance``. Checks come in :data:`CHECKS` order. A ``timings`` dict receives the seconds
     of each stage (the per-leg pass, then each check), for ``bench/bench_plan.py``. ``engine``
-    chooses the form of the per-leg pass (:func:`planners.verify_legs.leg_quantities`); both
+    chooses the form of the per-leg pass (:func:`planners.verify_legs.leg_quantities`) and of
+    the scan of each check's ratios (:meth:`~planners.report.ReportBuilder.from_ratio`); both
     give the same report."""
     if traj.support != stance.support:
         raise FieldError(
@@ -81,7 +82,7 @@ def verify(
     clock = StageClock(timings)
     lim = limits or Limits.from_robot(robot)
     opt = options or VerifyOptions()
-    ctx = ReportBuilder(traj.t, traj.support)
+    ctx = ReportBuilder(traj.t, traj.support, engine)
     idx = stance.leg_index
     legs = leg_quantities(robot, stance, traj, engine)
     model = "min_norm" if traj.foot_forces is None else "foot_forces"

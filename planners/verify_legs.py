@@ -118,6 +118,7 @@ def warm_up() -> None:
     """Load the verifier's compiled passes (from numba's on-disk cache, or compiled into it the
     first time) so that no request pays for them: a worker's warm-up runs this."""
     from .presets import get_preset
+    from .report_kernel import scan_ratios
     from .trajectory import map_body_motion
 
     robot = get_preset("phantomx")
@@ -125,3 +126,4 @@ def warm_up() -> None:
     p, z, R = robot.default_body_position[None], np.zeros((1, 3)), np.eye(3)[None]
     traj = map_body_motion(robot, stance, np.zeros(1), p, z, z, R, z, z).trajectory
     leg_quantities(robot, stance, traj)
+    scan_ratios(np.zeros((1, 1)))  # the report's scan of each check's ratios

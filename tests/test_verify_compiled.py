@@ -162,3 +162,32 @@ def test_the_numpy_form_runs_where_the_point_test_does_not_apply() -> None:
     _same_quantities(thin, stance, traj)
     with pytest.raises(FieldError, match="engine"):
         leg_quantities(robot, stance, traj, engine="numba")
+
+
+_RATIO = st.one_of(
+    st.floats(-2.0, 3.0),
+    st.sampled_from([0.0, 1.0, np.nextafter(1.0, 2.0), 2.5, np.inf, -np.inf, np.nan]),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(1, 7), st.integers(1, 5), st.data())
+def test_the_report_scans_ratios_alike_in_both_forms(n: int, c: int, data) -> None:
+    """The worst element (first maximum; the first NaN or +inf, as +inf), the failing samples
+    (> 1 or NaN) and the first of them: the compiled scan and the numpy one agree on any ratios,
+    ties, NaN and infinities included."""
+    from planners.report import scan_ratios
+    from planners.report_kernel import scan_ratios as compiled
+
+    flat = np.array(data.draw(st.lists(_RATIO, min_size=n * c, max_size=n * c))).reshape(n, c)
+    want, got = scan_ratios(flat), compiled(flat)
+    assert (got[0], got[2], got[3]) == (want[0], want[2], want[3])
+    assert got[1] == want[1] or (math.isinf(got[1]) and math.isinf(want[1]))
+    fails = ~(flat <= 1.0)
+    assert want[2] == int(fails.any(axis=1).sum())  # against the definition itself
+    assert want[3] == (int(np.flatnonzero(fails.any(axis=1))[0]) if want[2] else -1)
+    bad = ~(flat < np.inf)
+    if bad.any():
+        assert want[0] == int(np.flatnonzero(bad)[0]) and want[1] == np.inf
+    else:
+        assert want[1] == flat.max() and want[0] == int(np.flatnonzero(flat == flat.max())[0])
