@@ -225,7 +225,7 @@ def test_ruckig_rate_ratios_are_the_verifiers() -> None:
     out = get_backend("ruckig").solve(pr, float("inf"))
     assert out.status == Status.OK
     profile = out.motion.profile
-    used = rb._rate_ratios(pr, profile, 3)
+    used = rb.dense_ratios(pr, profile, 3)
     rep = verify(PHX, pr.stance, out.motion(verification_grid(profile.duration)), pr.limits)
     assert used["velocity"] == pytest.approx(
         max(rep["joint_velocity"].worst.ratio, rep["torque_speed"].worst.ratio), rel=1e-9

@@ -173,8 +173,8 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
     import time
 
     from planners.backends.kit import PostureEnds
-    from planners.backends.ruckig.backend import _rate_ratios, _table_ratios
     from planners.backends.ruckig.profile import Motion
+    from planners.backends.ruckig.shares import dense_ratios, table_ratios
     from planners.backends.ruckig.table import PathTable
     from planners.planning import get_backend, verification_grid, verified
 
@@ -211,7 +211,7 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
     assert np.abs(qddd[inside] - want).max() <= 5e-4 * np.abs(want).max()
     # a round's shares, on its coarse grid with the exact jerk, against the dense joint pass's
     # (the verifier's numerical jerk): within 1 %, well inside the band the rounds stop in
-    a, b = _table_ratios(table, pr, profile, ends.d), _rate_ratios(pr, profile, ends.d)
+    a, b = table_ratios(table, pr, profile, ends.d), dense_ratios(pr, profile, ends.d)
     assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-2 * b[k] for k in a)
 
 
@@ -222,7 +222,7 @@ def test_a_moving_start_is_mapped_on_the_coarse_grid_then_checked_densely() -> N
     import time
 
     from planners.backends.kit import PostureEnds
-    from planners.backends.ruckig.backend import _coarse_ratios, _rate_ratios
+    from planners.backends.ruckig.shares import coarse_ratios, dense_ratios
     from planners.planning import get_backend
 
     first = plan(PlanningProblem.create(PHX, E_BENCH), "quintic")
@@ -233,7 +233,7 @@ def test_a_moving_start_is_mapped_on_the_coarse_grid_then_checked_densely() -> N
     assert 0.97 <= max(res.details["dense_check"].values()) <= 1.0
     out = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
     d = PostureEnds.of(pr).d
-    a, b = _coarse_ratios(pr, out.motion.profile, d), _rate_ratios(pr, out.motion.profile, d)
+    a, b = coarse_ratios(pr, out.motion.profile, d), dense_ratios(pr, out.motion.profile, d)
     assert a.keys() == b.keys() and all(abs(a[k] - b[k]) <= 1e-2 * b[k] for k in a)
 
 
@@ -242,12 +242,12 @@ def test_a_coarse_round_that_underestimates_a_moving_start_is_caught(monkeypatch
     limit broken and the rounds run again densely: the plan is within every limit."""
     from planners.backends.ruckig import backend as rb
 
-    honest = rb._coarse_ratios
+    honest = rb.coarse_ratios
 
     def low(problem, profile, d):
         return {k: 0.5 * v for k, v in honest(problem, profile, d).items()}
 
-    monkeypatch.setattr(rb, "_coarse_ratios", low)
+    monkeypatch.setattr(rb, "coarse_ratios", low)
     first = plan(PlanningProblem.create(PHX, E_BENCH), "quintic")
     pr = PlanningProblem.create(PHX, np.radians([-4.0, 3.0, 5.0]), start=first.state_at(0.2))
     res = plan(pr, "ruckig")
@@ -260,15 +260,14 @@ def test_a_table_that_underestimates_is_caught_by_the_dense_check(monkeypatch) -
     """Should the table read the rates too low, the profile it picks breaks a limit in the
     dense check, and the rounds run again on the joint pass: the plan is still within every
     limit, and ``details`` says what happened."""
-    from planners.backends.ruckig.table import PathTable
+    from planners.backends.ruckig import backend as rb
 
-    honest = PathTable.rates
+    honest = rb.table_ratios
 
-    def low(self, profile, t):
-        qd, qdd, qddd, tau, tau0 = honest(self, profile, t)
-        return 0.5 * qd, 0.5 * qdd, 0.5 * qddd, tau0 + 0.5 * (tau - tau0), tau0
+    def low(*args, **kw):
+        return {k: 0.5 * v for k, v in honest(*args, **kw).items()}
 
-    monkeypatch.setattr(PathTable, "rates", low)
+    monkeypatch.setattr(rb, "table_ratios", low)
     res = plan(PlanningProblem.create(PHX, E_BENCH), "ruckig")
     check(res)
     redo = res.details["coarse_rounds"]
@@ -313,3 +312,90 @@ def test_a_round_sees_every_phase_of_the_profile_at_both_of_its_ends() -> None:
     phases = profile.j[0][np.searchsorted(profile.t0[0], inner, side="right") - 1]
     np.testing.assert_array_equal(jerk_at, phases)  # the phase that starts there
     assert np.any(jerk_before != jerk_at)  # the one that ends there
+
+
+@pytest.mark.parametrize(
+    ("name", "overrides"),
+    [
+        ("phantomx", {}),
+        ("pxmark4", {}),
+        ("phantomx", {"jerk": np.array([40.0, 50.0, 60.0]), "omega_no_load": np.full(3, np.inf)}),
+        ("phantomx", {"torque": np.array([0.3, 0.05, 0.4])}),  # no room at rest for some
+    ],
+)
+def test_the_compiled_table_round_gives_the_numpy_shares(name, overrides) -> None:
+    """A round's shares off the table: the compiled pass and the numpy arrays agree (to 1e-12)
+    for the chosen profile and time-scaled ones (faster: over the limits; slower: within), with
+    or without a jerk limit and a torque-speed line, and with joints whose torque at rest
+    leaves no room (inf); a NaN in the table (a foot out of reach) gives None from both."""
+    import time
+    from dataclasses import replace
+
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.shares import table_ratios
+    from planners.backends.ruckig.table import PathTable
+    from planners.limits import Limits
+    from planners.planning import get_backend
+
+    robot = get_preset(name)
+    lim = Limits.from_robot(robot, **overrides)
+    pr = PlanningProblem.create(robot, np.radians([9.0, -5.0, 6.0]), limits=lim)
+    free = PlanningProblem.create(robot, np.radians([9.0, -5.0, 6.0]))
+    out = get_backend("ruckig").solve(free, time.perf_counter() + 10)
+    ends = PostureEnds.of(pr)
+    table = PathTable.of(pr, ends)
+    assert table is not None
+    profile = out.motion.profile
+    seen_inf = False
+    for k in (0.5, 0.9, 1.0, 1.7):
+        prof = profile.lasting(profile.duration * k)
+        a = table_ratios(table, pr, prof, ends.d)
+        b = table_ratios(table, pr, prof, ends.d, engine="numpy")
+        assert a is not None and b is not None and a.keys() == b.keys()
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-300), key
+        seen_inf |= max(a.values()) >= 1e9
+    assert seen_inf == ("torque" in overrides)
+    rows = table.rows.copy()
+    rows[20, 0, 1, 2] = np.nan
+    broken = replace(table, rows=rows)
+    assert table_ratios(broken, pr, profile, ends.d) is None
+    assert table_ratios(broken, pr, profile, ends.d, engine="numpy") is None
+
+
+def test_a_profile_without_a_brake_reads_alike_as_arrays_and_phase_by_phase() -> None:
+    """From rest no coordinate brakes: the array reading of the seven phases gives exactly the
+    phase-by-phase one's times, jerks and states (the moving start's path, which may brake)."""
+    import ruckig
+
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.backend import _input
+    from planners.backends.ruckig.limits import posture_limits
+    from planners.backends.ruckig.profile import Profile
+    from planners.backends.ruckig.shares import jerk_limit
+
+    pr = PlanningProblem.create(PHX, E_BENCH)
+    ends = PostureEnds.of(pr)
+    base = posture_limits(pr, ends.x0, ends.v0, ends.x1, ends.d, jerk_limit(pr.limits))
+    otg, inp, traj = ruckig.Ruckig(ends.d), _input(ruckig, pr, ends), ruckig.Trajectory(ends.d)
+    inp.max_velocity = base["velocity"].tolist()
+    inp.max_acceleration = base["acceleration"].tolist()
+    inp.max_jerk = base["jerk"].tolist()
+    otg.calculate(inp, traj)
+    profiles = traj.profiles[-1]
+    assert not any(t > 0 for p in profiles for t in p.brake.t)
+    a = Profile.of(traj, ends.d)
+    b = Profile.braking(profiles, ends.d, float(traj.duration))
+    for name in ("t0", "j", "p", "v", "a"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.duration == b.duration
+
+
+def test_the_tables_third_derivative_is_numpys_gradient() -> None:
+    from planners.backends.ruckig.table import _along
+
+    s = np.linspace(0.0, 1.0, 51)
+    f = np.sin(3.0 * s)[:, None, None] * np.arange(1.0, 19.0).reshape(1, 6, 3)
+    want = np.gradient(f, s, axis=0, edge_order=2)
+    np.testing.assert_allclose(_along(f, s[1] - s[0]), want, rtol=1e-12, atol=1e-12)
+    assert np.abs(want[:, 0, 0] - 3.0 * np.cos(3.0 * s)).max() < 1e-2  # a derivative indeed

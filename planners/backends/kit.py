@@ -325,10 +325,10 @@ def rate_ratios(
         ratios["torque"] = rate_ratio(tau, lim.torque)
     if tau is not None and np.isfinite(lim.omega_no_load).any():
         ratios["torque_speed"] = torque_speed_ratio(tau, qd, lim)
-    return {k: _capped(float(np.max(r))) for k, r in ratios.items()}  # NaN propagates: over
+    return {k: capped(float(np.max(r))) for k, r in ratios.items()}  # NaN propagates: over
 
 
-def _capped(ratio: float) -> float:
+def capped(ratio: float) -> float:
     """A worst ratio as a scale reads it: NaN or infinite as :data:`INF`, at most INF."""
     return INF if not np.isfinite(ratio) else min(ratio, INF)
 
@@ -338,7 +338,7 @@ def report_ratios(report: FeasibilityReport) -> dict[str, float]:
     verifier's report: a check skipped for want of a limit is left out, and a NaN or infinite
     ratio counts as :data:`INF`."""
     return {
-        SCALE_OF_CHECK[c.name]: _capped(c.worst.ratio)
+        SCALE_OF_CHECK[c.name]: capped(c.worst.ratio)
         for c in report
         if c.name in SCALE_OF_CHECK and c.status != "skipped" and c.worst is not None
     }

@@ -41,9 +41,10 @@ The profile is evaluated in closed form (7 constant-jerk phases per coordinate, 
 brake pre-phase when the start exceeds the limits), vectorised over samples.
 """
 
-from .backend import DEFAULT_JERK_RAMP_S, MAX_ROUNDS, USE_TARGET, RuckigBackend, _rate_ratios
+from .backend import MAX_ROUNDS, USE_TARGET, RuckigBackend
 from .limits import N_REGION, RESERVE, START_WEIGHT_S, posture_limits, region_torques, unit_rates
 from .profile import Motion, Profile
+from .shares import DEFAULT_JERK_RAMP_S, dense_ratios
 
 __all__ = [
     "DEFAULT_JERK_RAMP_S",
@@ -55,7 +56,7 @@ __all__ = [
     "Motion",
     "Profile",
     "RuckigBackend",
-    "_rate_ratios",
+    "dense_ratios",
     "posture_limits",
     "region_torques",
     "unit_rates",

@@ -18,13 +18,11 @@ from ...planning import (
     BackendOutput,
     PlanningProblem,
     Status,
-    verification_grid,
 )
 from ...report import Check, FeasibilityReport
 from ...robot import JOINT_NAMES
 from ...trajectory import Trajectory
 from ..kit import (
-    INF,
     MIN_T,
     PostureEnds,
     hold,
@@ -37,13 +35,18 @@ from ..violation import check_straight_path, violation_message
 from .limits import binding_joint, posture_limits, region_torques, shortest_duration
 from .profile import Motion, Profile
 from .results import calculate
-from .table import PathTable, round_grid
+from .shares import (
+    DEFAULT_JERK_RAMP_S,
+    coarse_ratios,
+    dense_ratios,
+    jerk_limit,
+    table_ratios,
+)
+from .table import PathTable
 
 MAX_ROUNDS = 8
 USE_TARGET = 0.98  # stop once the binding joint limit is used to this share
 RELAX_AIM = (1.0 + USE_TARGET) / 2  # with room everywhere, scale up to this share: mid-band
-DEFAULT_JERK_RAMP_S = 0.05  # no jerk limit given: a_max reached in 50 ms
-JERK_STEP_S = 1e-6  # a coarse round's central difference of q̈ in time
 
 
 class RuckigBackend:
@@ -63,7 +66,7 @@ class RuckigBackend:
         st, lim = problem.start, problem.limits
         ends = PostureEnds.of(problem)
         jerk_given = bool(np.isfinite(lim.jerk).all())
-        jerk = lim.jerk if jerk_given else lim.acceleration / DEFAULT_JERK_RAMP_S
+        jerk = jerk_limit(lim)
         source = (
             "limits"
             if jerk_given
@@ -107,14 +110,14 @@ class RuckigBackend:
             return BackendOutput(Status.LIMITS_TOO_TIGHT, None, why, {**details, "T_min": T_low})
         # the rounds on a coarse grid: from rest read off the table, from a moving start a joint
         # pass there; the chosen profile is then checked densely
-        coarse = _coarse_ratios if table is None else partial(_table_ratios, table)
+        coarse = coarse_ratios if table is None else partial(table_ratios, table)
         found = _rounds(problem, ends, base, details, deadline, coarse)
         if isinstance(found, BackendOutput):
             return found
         chosen = found
-        dense_rounds = partial(_rounds, problem, ends, base, details, deadline, _rate_ratios)
+        dense_rounds = partial(_rounds, problem, ends, base, details, deadline, dense_ratios)
         if _squeezed(problem, found[0]):  # the answer is not the profile: check it here
-            dense = _rate_ratios(problem, found[0], ends.d)
+            dense = dense_ratios(problem, found[0], ends.d)
             if dense is None or max(dense.values()) <= 1.0:
                 details["dense_check"] = dense
             else:  # a limit broken: the rounds again, each checked densely
@@ -281,104 +284,3 @@ def _torque_at_rest(problem: PlanningProblem, tau: np.ndarray) -> tuple[str, dic
         f"{tau[c]:.3f} N·m, over its {cap[c]:.3f} N·m limit even at rest"
     )
     return msg, {"joint": joint, "value_nm": float(tau[c]), "limit_nm": float(cap[c])}
-
-
-def _rate_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:
-    """Worst share used of the joint velocity, acceleration and jerk limits on the verifier's
-    grid, by the verifier's own checks (:func:`planners.backends.kit.rate_ratios`); None when a
-    foot is out of reach somewhere (the joint motion is undefined there). One joint pass: its
-    Jacobian serves the torques in motion and at rest, both from one support-torque pass."""
-    return _mapped_ratios(problem, profile, d, verification_grid(profile.duration))
-
-
-def _coarse_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:
-    """:func:`_rate_ratios` on a round's coarse grid (:func:`~.table.round_grid`), the joint
-    jerk the central difference in time of the exact q̈ over ±:data:`JERK_STEP_S` (one joint
-    pass of the grid and both its neighbours)."""
-    return _mapped_ratios(problem, profile, d, round_grid(profile), exact_jerk=True)
-
-
-def _mapped_ratios(
-    problem: PlanningProblem, profile: Profile, d: int, t: np.ndarray, exact_jerk: bool = False
-) -> dict[str, float] | None:
-    """The shares on grid ``t (n,)`` by a joint pass (:func:`_rate_ratios`), the jerk numerical
-    from q̈ on ``t`` as the verifier's or, with ``exact_jerk``, from q̈ ±:data:`JERK_STEP_S`
-    around each sample (within [0, T], in the same pass)."""
-    from ...statics import support_torques
-
-    if exact_jerk:
-        lo = np.maximum(t - JERK_STEP_S, 0.0)
-        hi = np.minimum(t + JERK_STEP_S, profile.duration)
-        grid = np.unique(np.concatenate([t, lo, hi]))
-        at, at_lo, at_hi = (np.searchsorted(grid, a) for a in (t, lo, hi))
-        t = grid
-    mm = Motion(problem, profile, d).mapped(t)
-    full = mm.trajectory
-    if not (np.isfinite(full.qd).all() and np.isfinite(full.qdd).all()):
-        return None
-    traj, J, qddd = full, mm.jacobian, None
-    if exact_jerk:
-        qddd = (full.qdd[at_hi] - full.qdd[at_lo]) / (hi - lo)[:, None, None]
-        traj, J = full.take(at), mm.jacobian[at]
-    still = np.zeros_like(traj.acceleration)
-    tau, tau0 = support_torques(  # in motion and at rest, stacked: one pass
-        problem.robot,
-        problem.stance.feet_world,
-        traj.position,
-        traj.R,
-        J,
-        np.concatenate([traj.acceleration, still]),
-        np.concatenate([traj.omega, still]),
-        np.concatenate([traj.omega_dot, still]),
-    ).reshape((2, *traj.qd.shape))
-    return _joint_ratios(problem, traj.t, traj.qd, traj.qdd, tau, tau0, qddd)
-
-
-def _table_ratios(
-    table: PathTable, problem: PlanningProblem, profile: Profile, d: int
-) -> dict[str, float] | None:
-    """:func:`_rate_ratios` from the straight path's table on a round's coarse grid, with the
-    exact jerk (:mod:`.table`; the profile mapped exactly where it leaves the straight line)."""
-    t = round_grid(profile)
-    rates = table.rates(profile, t)
-    if rates is None:
-        return _rate_ratios(problem, profile, d)
-    qd, qdd, qddd, tau, tau0 = rates
-    if not (np.isfinite(qd).all() and np.isfinite(qdd).all()):
-        return None
-    return _joint_ratios(problem, t, qd, qdd, tau, tau0, qddd)
-
-
-def _joint_ratios(
-    problem: PlanningProblem,
-    t: np.ndarray,
-    qd: np.ndarray,
-    qdd: np.ndarray,
-    tau: np.ndarray,
-    tau0: np.ndarray,
-    qddd: np.ndarray | None = None,
-) -> dict[str, float]:
-    """The shares of the velocity, acceleration and jerk scales from joint rates and torques
-    ``(n, m, 3)`` on grid ``t``, ``tau0`` the torques at rest at the same poses (the jerk
-    ``qddd`` where the caller has it, else numerical from q̈ as the verifier's).
-
-    The torque-speed line counts against the velocity scale. The torque limit counts against
-    the acceleration scale as the share its dynamic part uses of the room left at rest,
-    (|τ| − |τ0|) / (τ_max − |τ0|), which is ≤ 1 exactly when |τ| ≤ τ_max and scales with the
-    body's accelerations."""
-    lim = problem.limits
-    jerk_lim = lim.jerk if np.isfinite(lim.jerk).all() else lim.acceleration / DEFAULT_JERK_RAMP_S
-    r = rate_ratios(t, qd, qdd, tau, lim, jerk_limit=jerk_lim, qddd=qddd)
-    ratios = {k: r.get(k, 0.0) for k in ("velocity", "acceleration", "jerk")}
-    if "torque" in r:
-        n, m = len(t), problem.stance.n
-        rest = np.abs(tau0).reshape(n, -1)
-        room = np.tile(lim.torque, m) - rest
-        with np.errstate(divide="ignore", invalid="ignore"):
-            share = np.where(
-                room > 0, np.maximum(np.abs(tau).reshape(n, -1) - rest, 0.0) / room, np.inf
-            )
-        ratios["acceleration"] = max(ratios["acceleration"], min(float(np.nanmax(share)), INF))
-    if "torque_speed" in r:
-        ratios["velocity"] = max(ratios["velocity"], r["torque_speed"])
-    return ratios

@@ -29,8 +29,28 @@ class Profile:
 
     @classmethod
     def of(cls, traj: Any, d: int) -> Profile:
+        """Ruckig's trajectory ``traj`` of ``d`` coordinates in closed form."""
+        profiles = traj.profiles[-1]  # one section: no intermediate waypoints
+        if any(t > 0 for pr in profiles for t in pr.brake.t):
+            return cls.braking(profiles, d, float(traj.duration))
+        return cls.steady(profiles, d, float(traj.duration))
+
+    @classmethod
+    def steady(cls, profiles: Any, d: int, duration: float) -> Profile:
+        """The profiles without a brake pre-phase (from rest, always): the seven phases and rest,
+        read as arrays (:meth:`braking` gives the same, phase by phase)."""
+        t0, j, v, a = np.zeros((d, 8)), np.zeros((d, 8)), np.zeros((d, 8)), np.zeros((d, 8))
+        t0[:, 1:] = np.cumsum([pr.t for pr in profiles], axis=1)
+        j[:, :7] = [pr.j for pr in profiles]
+        v[:, :7] = [pr.v[:7] for pr in profiles]
+        a[:, :7] = [pr.a[:7] for pr in profiles]
+        return cls(t0, j, np.array([pr.p for pr in profiles], dtype=float), v, a, duration)
+
+    @classmethod
+    def braking(cls, profiles: Any, d: int, duration: float) -> Profile:
+        """Any profiles, an optional two-phase brake first, phase by phase."""
         rows: list[tuple[list[float], ...]] = []
-        for pr in traj.profiles[-1]:  # one section: no intermediate waypoints
+        for pr in profiles:
             b = pr.brake
             ts: list[float] = []
             js: list[float] = []
@@ -65,9 +85,7 @@ class Profile:
             return out
 
         t0 = pad(0, True)
-        return cls(
-            t0, pad(1, False), pad(2, True), pad(3, False), pad(4, False), float(traj.duration)
-        )
+        return cls(t0, pad(1, False), pad(2, True), pad(3, False), pad(4, False), duration)
 
     def lasting(self, T: float) -> Profile:
         """The same motion, time-scaled uniformly to last ``T``: with k = duration / T, times

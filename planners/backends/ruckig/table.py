@@ -58,7 +58,7 @@ class PathTable:
         p: PathDerivatives = path_derivatives(problem, straight_path(problem), s)
         if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
             raise TypeError("the path derivatives came without their torque terms")
-        d3 = np.gradient(p.d2, s, axis=0, edge_order=2)  # Q''', second order in the step
+        d3 = _along(p.d2, s[1] - s[0])  # Q''', second order in the step
         rows = np.stack([p.d1, p.d2, d3, p.tau, p.tau_sdd, p.tau_sd2], axis=1)
         return cls(ends.x0, delta, k, rows)
 
@@ -71,13 +71,25 @@ class PathTable:
     def rates(self, profile: Profile, t: np.ndarray) -> Rates | None:
         """q̇, q̈, q⃛, τ and the torque at rest τ0 ``(n, m, 3)`` at times ``t (n,)``; None when
         the profile leaves the straight line (then it is mapped exactly)."""
+        on = self.line(profile, t)
+        return None if on is None else self.rates_at(*on)
+
+    def line(
+        self, profile: Profile, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The path point s and its rates ṡ, s̈, s⃛ ``(n,)`` of the profile at times ``t (n,)``;
+        None when the profile leaves the straight line."""
         x, xd, xdd, xddd = profile.states(t)
         k, dk = self.k, self.delta[self.k]
         s = (x[:, k] - self.x0[k]) / dk
         off = np.abs(x - (self.x0 + s[:, None] * self.delta)).max()
         if not off <= IN_PROPORTION * np.abs(self.delta).max():
             return None
-        sd, sdd, sddd = ((a[:, k] / dk)[:, None, None] for a in (xd, xdd, xddd))
+        return s, xd[:, k] / dk, xdd[:, k] / dk, xddd[:, k] / dk
+
+    def rates_at(self, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, sddd: np.ndarray) -> Rates:
+        """:meth:`rates` at path points ``s`` with rates ``sd, sdd, sddd`` ``(n,)``."""
+        sd, sdd, sddd = (a[:, None, None] for a in (sd, sdd, sddd))
         u = np.clip(s, 0.0, 1.0) * (N_TABLE - 1)
         i = np.minimum(u.astype(np.intp), N_TABLE - 2)
         w = (u - i)[:, None, None, None]
@@ -90,6 +102,16 @@ class PathTable:
         qddd = d1 * sddd + 3.0 * d2 * sd * sdd + d3 * sd2 * sd
         tau = tau0 + tau_sdd * sdd + tau_sd2 * sd2
         return qd, qdd, qddd, tau, tau0
+
+
+def _along(f: np.ndarray, h: float) -> np.ndarray:
+    """The derivative of ``f (N, ...)`` along its first axis, sampled evenly ``h`` apart: central
+    differences, one-sided of second order at the ends (as ``np.gradient(edge_order=2)``)."""
+    out = np.empty_like(f)
+    out[1:-1] = (f[2:] - f[:-2]) / (2.0 * h)
+    out[0] = (-3.0 * f[0] + 4.0 * f[1] - f[2]) / (2.0 * h)
+    out[-1] = (3.0 * f[-1] - 4.0 * f[-2] + f[-3]) / (2.0 * h)
+    return out
 
 
 def round_grid(profile: Profile) -> np.ndarray:
