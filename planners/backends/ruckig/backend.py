@@ -62,6 +62,10 @@ class RuckigBackend:
     def warm_up(self) -> None:
         import ruckig  # noqa: F401
 
+        from .kernel import warm_up
+
+        warm_up()  # the rounds' compiled pass
+
     def solve(self, problem: PlanningProblem, deadline: float) -> BackendOutput:
         st, lim = problem.start, problem.limits
         ends = PostureEnds.of(problem)

@@ -81,3 +81,10 @@ def table_peaks(
     out[:5] = peaks
     out[5] = share if seen else math.nan
     return finite
+
+
+def warm_up() -> None:
+    """Load :func:`table_peaks` (from numba's on-disk cache, or compiled into it the first time)
+    so that no request pays for it: the back-end's warm-up runs this."""
+    one = np.zeros(1)
+    table_peaks(np.zeros((2, 6, 1, 3)), one, one, one, one.copy(), np.ones((6, 3)), np.empty(6))
