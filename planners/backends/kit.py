@@ -217,6 +217,8 @@ def start_euler_rates(problem: PlanningProblem) -> tuple[np.ndarray, np.ndarray]
         raise FieldError(
             ("start", "euler"), "pitch at ±90° is an Euler singularity; rates are undefined there"
         )
+    if st.at_rest:  # both are zero: nothing to solve
+        return np.zeros(3), np.zeros(3)
     W = euler_rate_matrix(st.euler)
     Ed = np.linalg.solve(W, st.omega)
     Wd_Ed = euler_accels_to_omega_dot(st.euler, Ed, np.zeros(3))
