@@ -23,15 +23,17 @@ The result is then checked in joint space and each posture limit scaled
 by the share of its joint limit used — down past a limit (to land just inside it), up while
 every limit has room (aiming at 99 %, the middle of the band the search stops in) — until the
 binding joint limit is used to 98–100 % (at most 8 rounds; the fastest plan within every limit is
-kept; ``details`` gives the scale and rounds). From rest the rounds read the joint rates, jerks
-and torques from a table of the straight path (:mod:`.table`: phase synchronisation keeps the
-body on it) on a coarse grid of the profile (its phase boundaries from both sides and 64
-intervals), whose torques at rest also give the posture limits' quasi-static torques (the 11
-poses are table points), and the chosen profile is checked once densely, by the verifier's report
-of it (``BackendOutput.refine``; with the jerk against the default limit where none is given;
-``details.dense_check``); should that find a limit broken, the rounds run again with a joint
-pass each. Below a fixed duration (the minimum squeezed into it) that check is a joint pass
-of its own, on the same grid. From a moving start every round is a joint pass. A joint jerk
+kept; ``details`` gives the scale and rounds). The rounds read the profile on a coarse grid
+(its phase boundaries from both sides and 64 intervals, :mod:`.shares`): from rest the joint
+rates, exact jerks and torques off a table of the straight path (:mod:`.table`: phase
+synchronisation keeps the body on it; one compiled pass, :mod:`.kernel`), whose torques at rest
+also give the posture limits' quasi-static torques (the 11 poses are table points); from a
+moving start a joint pass there, the jerk a central difference of the exact q̈. The chosen
+profile is then checked once densely, by the verifier's report of it (``BackendOutput.refine``;
+with the jerk against the default limit where none is given; ``details.dense_check``); should
+that find a limit broken, the rounds run again with a joint pass on the verifier's grid each
+(``details.coarse_rounds`` keeps the coarse ones). Below a fixed duration (the minimum squeezed
+into it) that check is a joint pass of its own, on the verifier's grid. A joint jerk
 limit applies where the request or robot gives one; without one the default is a_max / 0.05 s
 per joint (the acceleration limit reached in 50 ms), stated in ``details.jerk_limit``.
 

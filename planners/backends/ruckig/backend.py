@@ -156,7 +156,7 @@ def _own_jerk(problem: PlanningProblem, traj: Trajectory) -> dict[str, float]:
     lim = problem.limits
     if np.isfinite(lim.jerk).all():
         return {}
-    jerk = lim.acceleration / DEFAULT_JERK_RAMP_S
+    jerk = jerk_limit(lim)  # the default
     return {"jerk": rate_ratios(traj.t, traj.qd, traj.qdd, None, lim, jerk_limit=jerk)["jerk"]}
 
 
