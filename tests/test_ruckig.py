@@ -6,6 +6,8 @@ import socket
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners import get_preset
 from planners.limits import Limits
@@ -399,3 +401,44 @@ def test_the_tables_third_derivative_is_numpys_gradient() -> None:
     want = np.gradient(f, s, axis=0, edge_order=2)
     np.testing.assert_allclose(_along(f, s[1] - s[0]), want, rtol=1e-12, atol=1e-12)
     assert np.abs(want[:, 0, 0] - 3.0 * np.cos(3.0 * s)).max() < 1e-2  # a derivative indeed
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    st.tuples(*(st.floats(-12.0, 12.0) for _ in range(3))),
+    st.tuples(*(st.floats(-0.01, 0.01) for _ in range(3))),
+)
+def test_the_coarse_rounds_land_where_the_dense_ones_do(E_deg, dp) -> None:
+    """Over random goals from rest: the rounds on the coarse grid (the table) end as the rounds
+    on the verifier's grid do — the same number of rounds' worth of T, within 1 % — and their
+    plan is within every limit by the verifier's report (a broken limit there would have sent
+    them to the dense rounds, which then decide)."""
+    import time
+
+    from planners.backends.kit import MIN_T, is_null_move
+    from planners.backends.ruckig import backend as rb
+    from planners.backends.ruckig.shares import dense_ratios
+    from planners.planning import get_backend
+
+    pr = PlanningProblem.create(
+        PHX, np.radians(E_deg), goal_position=PHX.default_body_position + np.array(dp)
+    )
+    res = plan(pr, "ruckig")
+    if res.status != Status.OK:  # a goal outside the workspace: said, with the leg
+        assert res.status == Status.INFEASIBLE and res.message
+        return
+    check(res)
+    if is_null_move(pr):  # held, no rounds
+        return
+    coarse_T = res.details["T"]
+    honest = rb.table_ratios
+    try:
+        rb.table_ratios = lambda table, problem, profile, d: dense_ratios(problem, profile, d)
+        dense = get_backend("ruckig").solve(pr, time.perf_counter() + 10)
+    finally:
+        rb.table_ratios = honest
+    assert dense.status == Status.OK
+    assert abs(coarse_T - dense.details["T"]) <= 1e-2 * dense.details["T"]
+    used = max(res.details["dense_check"].values())
+    floor = max(pr.options.min_duration, MIN_T)  # a tiny move takes the shortest T planned
+    assert used <= 1.0 and (used >= 0.97 or coarse_T <= floor * (1 + 1e-9))
