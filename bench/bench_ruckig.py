@@ -3,9 +3,10 @@
 Run: ``python bench/bench_ruckig.py``. Case: phantomx, E = (11°, 7°, −7°) from rest, and a
 moving start (the quintic's state at t = 0.2 s towards a new goal). "Bare ruckig" is one
 ``Ruckig.calculate`` of the same start, target and posture-space limits (the back-end's final
-ones). The back-end adds the limit derivation (J_x at 11 poses), the scaling rounds (from rest
-each read from a table of the straight path and the chosen profile checked once by the
-verifier's report of it; from a moving start a joint pass each) and the closed-form profile:
+ones). The back-end adds the limit derivation (J_x at 11 poses), the scaling rounds (each on a
+coarse grid of its profile: from rest read off a table of the straight path in one compiled
+pass, from a moving start a joint pass there; the chosen profile then checked once by the
+verifier's report of it) and the closed-form profile:
 "backend" is a plan's ``timings["backend"]``, its solve and refinement, every verification
 excluded. Target: back-end ≤ 1 ms p50
 (phantomx, from rest).
