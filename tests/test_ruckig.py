@@ -442,3 +442,39 @@ def test_the_coarse_rounds_land_where_the_dense_ones_do(E_deg, dp) -> None:
     used = max(res.details["dense_check"].values())
     floor = max(pr.options.min_duration, MIN_T)  # a tiny move takes the shortest T planned
     assert used <= 1.0 and (used >= 0.97 or coarse_T <= floor * (1 + 1e-9))
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"torque": np.array([0.3, 0.05, 0.4])}, {"jerk": np.array([400.0, 500.0, 600.0])}],
+)
+def test_a_moving_starts_compiled_round_gives_the_numpy_shares(overrides) -> None:
+    """A moving start's round on the coarse grid: the compiled pass over the sampled rates and
+    torques and the numpy arrays agree (to 1e-12) on several starts, with and without a jerk
+    limit, and with joints whose torque at rest leaves no room (inf)."""
+    import time
+
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.shares import coarse_ratios
+    from planners.planning import get_backend
+
+    lim = Limits.from_robot(PHX, **overrides)
+    seen, seen_inf = 0, False
+    for start in seeded_moving_starts(4):
+        free = PlanningProblem.create(PHX, np.radians([4.0, -3.0, 5.0]), start=start)
+        out = get_backend("ruckig").solve(free, time.perf_counter() + 10)
+        if out.motion is None:
+            continue
+        pr = PlanningProblem.create(PHX, np.radians([4.0, -3.0, 5.0]), start=start, limits=lim)
+        d = PostureEnds.of(pr).d
+        a = coarse_ratios(pr, out.motion.profile, d)
+        b = coarse_ratios(pr, out.motion.profile, d, engine="numpy")
+        assert (a is None) == (b is None)
+        if a is None or b is None:
+            continue
+        seen += 1
+        assert a.keys() == b.keys()
+        for key in a:
+            assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-300), key
+        seen_inf |= max(a.values()) >= 1e9
+    assert seen >= 2 and seen_inf == ("torque" in overrides)

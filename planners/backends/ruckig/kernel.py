@@ -1,10 +1,11 @@
-"""A scaling round's peaks read off the straight path's table, compiled with numba
-(:func:`planners.backends.ruckig.shares.table_ratios` calls it): the same interpolation and
-formulas as :meth:`planners.backends.ruckig.table.PathTable.rates_at` and the same ratios as
-:func:`planners.backends.ruckig.shares.joint_ratios`, in one pass over samples and joints
-instead of a dozen array passes. Tests require the same shares from both forms.
+"""A scaling round's peaks compiled with numba: read off the straight path's table
+(:func:`table_peaks`, for :func:`planners.backends.ruckig.shares.table_ratios`: the same
+interpolation and formulas as :meth:`planners.backends.ruckig.table.PathTable.rates_at`) or
+from joint rates already sampled (:func:`rate_peaks`, a moving start's round), with the same
+ratios as :func:`planners.backends.ruckig.shares.joint_ratios`, in one pass over samples and
+joints instead of a dozen array passes. Tests require the same shares from both forms.
 
-numba is imported by the compiled modules only; the function is cached on disk.
+numba is imported by the compiled modules only; the functions are cached on disk.
 """
 
 from __future__ import annotations
@@ -27,6 +28,30 @@ def _peak(old: float, x: float) -> float:
 
 
 @_jit
+def _add(
+    peaks: Any, limits: Any, jt: int, qd: float, qdd: float, qddd: float, tau: float, tau0: float
+) -> None:
+    """One joint sample's shares into ``peaks (7,)`` (the six of :func:`table_peaks`, then 1.0
+    once a torque share was seen, as np.nanmax needs one)."""
+    peaks[0] = _peak(peaks[0], abs(qd) / limits[0, jt])
+    peaks[1] = _peak(peaks[1], abs(qdd) / limits[1, jt])
+    peaks[2] = _peak(peaks[2], abs(qddd) / limits[2, jt])
+    peaks[3] = _peak(peaks[3], abs(tau) / limits[3, jt])
+    capacity = limits[4, jt] * (1.0 - abs(qd) / limits[5, jt])
+    peaks[4] = _peak(peaks[4], abs(tau) / capacity if capacity > 0 else np.inf)
+    rest = abs(tau0)
+    room = limits[3, jt] - rest
+    if room > 0:
+        used = abs(tau) - rest
+        x = (used if used > 0.0 or used != used else 0.0) / room
+    else:
+        x = np.inf
+    if x == x:
+        peaks[5] = max(peaks[5], x) if peaks[6] else x
+        peaks[6] = 1.0
+
+
+@_jit
 def table_peaks(
     rows: Any,
     s: Any,
@@ -45,8 +70,7 @@ def table_peaks(
     Returns False where a q̇ or q̈ is not finite (a foot out of reach)."""
     N, m = rows.shape[0], rows.shape[2]
     finite = True
-    peaks = np.zeros(5)
-    share, seen = -np.inf, False
+    peaks = np.zeros(7)
     r = np.empty(6)
     for i in range(s.shape[0]):
         u = min(max(s[i], 0.0), 1.0) * (N - 1)
@@ -63,28 +87,31 @@ def table_peaks(
                 tau = r[3] + r[4] * b + r[5] * e
                 if not (math.isfinite(qd) and math.isfinite(qdd)):
                     finite = False
-                peaks[0] = _peak(peaks[0], abs(qd) / limits[0, jt])
-                peaks[1] = _peak(peaks[1], abs(qdd) / limits[1, jt])
-                peaks[2] = _peak(peaks[2], abs(qddd) / limits[2, jt])
-                peaks[3] = _peak(peaks[3], abs(tau) / limits[3, jt])
-                capacity = limits[4, jt] * (1.0 - abs(qd) / limits[5, jt])
-                peaks[4] = _peak(peaks[4], abs(tau) / capacity if capacity > 0 else np.inf)
-                rest = abs(r[3])
-                room = limits[3, jt] - rest
-                if room > 0:
-                    used = abs(tau) - rest
-                    x = (used if used > 0.0 or used != used else 0.0) / room
-                else:
-                    x = np.inf
-                if x == x:
-                    share, seen = max(share, x), True
-    out[:5] = peaks
-    out[5] = share if seen else math.nan
+                _add(peaks, limits, jt, qd, qdd, qddd, tau, r[3])
+    out[:5] = peaks[:5]
+    out[5] = peaks[5] if peaks[6] else math.nan
     return finite
 
 
+@_jit
+def rate_peaks(qd: Any, qdd: Any, qddd: Any, tau: Any, tau0: Any, limits: Any, out: Any) -> None:
+    """:func:`table_peaks` of joint rates, jerks, torques and torques at rest already sampled,
+    ``(n, m, 3)`` each (a moving start's round)."""
+    peaks = np.zeros(7)
+    for i in range(qd.shape[0]):
+        for g in range(qd.shape[1]):
+            for jt in range(3):
+                _add(
+                    peaks, limits, jt, qd[i, g, jt], qdd[i, g, jt], qddd[i, g, jt],
+                    tau[i, g, jt], tau0[i, g, jt],
+                )  # fmt: skip
+    out[:5] = peaks[:5]
+    out[5] = peaks[5] if peaks[6] else math.nan
+
+
 def warm_up() -> None:
-    """Load :func:`table_peaks` (from numba's on-disk cache, or compiled into it the first time)
-    so that no request pays for it: the back-end's warm-up runs this."""
-    one = np.zeros(1)
+    """Load :func:`table_peaks` and :func:`rate_peaks` (from numba's on-disk cache, or compiled
+    into it the first time) so that no request pays for them: the back-end's warm-up runs this."""
+    one, rates = np.zeros(1), np.zeros((1, 1, 3))
     table_peaks(np.zeros((2, 6, 1, 3)), one, one, one, one.copy(), np.ones((6, 3)), np.empty(6))
+    rate_peaks(rates, rates, rates, rates, rates, np.ones((6, 3)), np.empty(6))

@@ -26,19 +26,28 @@ def dense_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str
     return mapped_ratios(problem, profile, d, verification_grid(profile.duration))
 
 
-def coarse_ratios(problem: PlanningProblem, profile: Profile, d: int) -> dict[str, float] | None:
+def coarse_ratios(
+    problem: PlanningProblem, profile: Profile, d: int, engine: str = "compiled"
+) -> dict[str, float] | None:
     """:func:`dense_ratios` on a round's coarse grid (:func:`~.table.round_grid`), the joint
     jerk the central difference in time of the exact q̈ over ±:data:`JERK_STEP_S` (one joint
-    pass of the grid and both its neighbours)."""
-    return mapped_ratios(problem, profile, d, round_grid(profile), exact_jerk=True)
+    pass of the grid and both its neighbours); ``engine``: the shares by one compiled pass
+    (:func:`.kernel.rate_peaks`) or by :func:`joint_ratios`, the same from both."""
+    return mapped_ratios(problem, profile, d, round_grid(profile), exact_jerk=True, engine=engine)
 
 
 def mapped_ratios(
-    problem: PlanningProblem, profile: Profile, d: int, t: np.ndarray, exact_jerk: bool = False
+    problem: PlanningProblem,
+    profile: Profile,
+    d: int,
+    t: np.ndarray,
+    exact_jerk: bool = False,
+    engine: str = "numpy",
 ) -> dict[str, float] | None:
     """The shares on grid ``t (n,)`` by a joint pass (:func:`dense_ratios`), the jerk numerical
     from q̈ on ``t`` as the verifier's or, with ``exact_jerk``, from q̈ ±:data:`JERK_STEP_S`
-    around each sample (within [0, T], in the same pass)."""
+    around each sample (within [0, T], in the same pass); ``engine`` as for
+    :func:`coarse_ratios` (with ``exact_jerk``)."""
     from ...statics import support_torques
 
     if exact_jerk:
@@ -66,6 +75,14 @@ def mapped_ratios(
         np.concatenate([traj.omega, still]),
         np.concatenate([traj.omega_dot, still]),
     ).reshape((2, *traj.qd.shape))
+    if qddd is not None and engines.compiled(engine):
+        from .kernel import rate_peaks
+
+        peaks = np.empty(6)
+        lim = problem.limits
+        qd, qdd, jerk, tau, tau0 = engines.kernel_arrays(traj.qd, traj.qdd, qddd, tau, tau0)
+        rate_peaks(qd, qdd, jerk, tau, tau0, _limits(lim), peaks)
+        return peak_ratios(lim, peaks)
     return joint_ratios(problem, traj.t, traj.qd, traj.qdd, tau, tau0, qddd)
 
 
@@ -92,15 +109,18 @@ def table_ratios(
     from .kernel import table_peaks
 
     lim = problem.limits
-    limits = np.array(
-        [lim.velocity, lim.acceleration, jerk_limit(lim), lim.torque, lim.tau_stall]
-        + [lim.omega_no_load]
-    )
     peaks = np.empty(6)
     rows, s, sd, sdd, sddd = engines.kernel_arrays(table.rows, *on)
-    if not table_peaks(rows, s, sd, sdd, sddd, limits, peaks):
+    if not table_peaks(rows, s, sd, sdd, sddd, _limits(lim), peaks):
         return None
     return peak_ratios(lim, peaks)
+
+
+def _limits(lim: Limits) -> np.ndarray:
+    """The kernels' limits ``(6, 3)`` per joint type: velocity, acceleration, the rounds' jerk
+    limit, torque, stall torque, no-load speed."""
+    rows = [lim.velocity, lim.acceleration, jerk_limit(lim), lim.torque, lim.tau_stall]
+    return np.array([*rows, lim.omega_no_load])
 
 
 def jerk_limit(lim: Limits) -> np.ndarray:
@@ -109,7 +129,8 @@ def jerk_limit(lim: Limits) -> np.ndarray:
 
 
 def peak_ratios(lim: Limits, peaks: np.ndarray) -> dict[str, float]:
-    """:func:`joint_ratios` from the peaks of :func:`.kernel.table_peaks` ``(6,)``."""
+    """:func:`joint_ratios` from the peaks of :func:`.kernel.table_peaks` or
+    :func:`.kernel.rate_peaks` ``(6,)``."""
     limits = (lim.velocity, lim.acceleration, jerk_limit(lim))
     ratios = {
         k: capped(float(peaks[i])) if np.isfinite(limits[i]).any() else 0.0
