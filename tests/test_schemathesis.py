@@ -8,6 +8,7 @@ from collections import Counter
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis import GenerationMode
+from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
 from app.main import create_app
@@ -82,7 +83,23 @@ def test_every_operation_conforms(case) -> None:
         _reach_every_backend(case)
     CASES["total"] += 1
     excluded = [positive_data_acceptance] if op in SEMANTIC_422 else []
-    case.call_and_validate(excluded_checks=excluded)
+    response = case.call()
+    if _overloaded(response):  # the documented answer, not a server error: every other check runs
+        excluded.append(not_a_server_error)
+    case.validate_response(response, excluded_checks=excluded)
+
+
+def _overloaded(response) -> bool:
+    """A lane's queue outlasted the request's budget (a heavy request behind another one still
+    holding its thread; the budgets here are 1 s): 503 with Retry-After and the lane named
+    (docs/api.md, "Errors"). Any other 5xx stays a failure."""
+    detail = response.json().get("detail", "") if response.status_code == 503 else ""
+    return (
+        response.status_code == 503
+        and "retry-after" in response.headers
+        and isinstance(detail, str)
+        and "lane" in detail
+    )
 
 
 def test_every_backend_was_reached() -> None:
