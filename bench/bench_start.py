@@ -25,9 +25,13 @@ import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import _common
 import httpx
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from live import metric  # tests/ first
 
 GOAL = {"euler": [0.05, 0.1, -0.12]}
 COMPILE_WAIT_S = 900.0  # the longest wait for the first start's compiles
@@ -45,10 +49,6 @@ def _port() -> int:
         return int(s.getsockname()[1])
 
 
-def _metric(text: str, name: str) -> float:
-    return sum(float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{"))
-
-
 def _compiles_done(url: str, t0: float) -> dict[str, float]:
     """Wait for the warm-up's structures and their compiled code: a cheap heavy request each
     second refreshes the heavy worker's gauges (they are its last job's). Returns the seconds
@@ -57,12 +57,12 @@ def _compiles_done(url: str, t0: float) -> dict[str, float]:
     while time.monotonic() - t0 < COMPILE_WAIT_S:
         httpx.post(url + "/v1/plan", json=body, timeout=60)
         m = httpx.get(url + "/metrics").text
-        built = _metric(m, "hexapose_nlp_cache_entries") >= 8  # the warm-up's structures
-        if built and _metric(m, "hexapose_codegen_pending") == 0:
+        built = metric(m, "hexapose_nlp_cache_entries") >= 8  # the warm-up's structures
+        if built and metric(m, "hexapose_codegen_pending") == 0:
             return {
                 "compiles done s": time.monotonic() - t0,
-                "compiled": _metric(m, "hexapose_codegen_compiled"),
-                "loaded": _metric(m, "hexapose_codegen_loaded"),
+                "compiled": metric(m, "hexapose_codegen_compiled"),
+                "loaded": metric(m, "hexapose_codegen_loaded"),
             }
         time.sleep(1.0)
     return {"compiles done s": float("nan")}

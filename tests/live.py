@@ -124,3 +124,11 @@ def raw_post(port: int, body: bytes, path: str = "/v1/plan") -> socket.socket:
     ).encode()
     s.sendall(head + body)
     return s
+
+
+def metric(text: str, name: str, *, required: bool = False) -> float:
+    """A gauge or counter of ``/metrics`` text summed over its labels (workers); 0.0 where it has
+    no sample yet, unless ``required``."""
+    vals = [float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{")]
+    assert vals or not required, f"{name} not in /metrics"
+    return sum(vals)

@@ -19,7 +19,7 @@ from types import SimpleNamespace
 import httpx
 import numpy as np
 import pytest
-from live import live_server
+from live import live_server, metric
 from test_optimal_active import _case
 
 from planners import get_preset
@@ -227,10 +227,6 @@ def test_a_broken_artifact_is_compiled_again_and_no_compiler_leaves_the_vm(
         codegen.configure("off")
 
 
-def _metric(text: str, name: str) -> float:
-    return sum(float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{"))
-
-
 def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(
     compiling, tmp_path: Path
 ) -> None:
@@ -259,7 +255,7 @@ def test_a_fresh_server_runs_the_active_set_on_code_from_the_disk_cache(
             codes = {c for r_ in out["details"]["round_log"] for c in r_["node_code"].values()}
             assert codes == {"compiled"}, out["details"]["round_log"]
         deadline = time.monotonic() + 30
-        while _metric(httpx.get(url + "/metrics").text, "hexapose_codegen_loaded") < 4:
+        while metric(httpx.get(url + "/metrics").text, "hexapose_codegen_loaded") < 4:
             assert time.monotonic() < deadline, httpx.get(url + "/metrics").text
             time.sleep(0.2)
 

@@ -10,7 +10,7 @@ import time
 import httpx
 import numpy as np
 import pytest
-from live import live_server
+from live import live_server, metric
 
 from planners import get_preset
 from planners.backends.optimal import (
@@ -28,9 +28,7 @@ GOAL = [0.05, 0.1, -0.12]  # rad
 
 
 def _metric(text: str, name: str) -> float:
-    vals = [float(x.rsplit(" ", 1)[1]) for x in text.splitlines() if x.startswith(name + "{")]
-    assert vals, f"{name} not in /metrics"
-    return sum(vals)
+    return metric(text, name, required=True)
 
 
 @pytest.mark.alone

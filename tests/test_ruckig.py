@@ -194,7 +194,9 @@ def test_the_path_table_reads_the_rates_the_joint_pass_computes(name, E, dp) -> 
     table = PathTable.of(pr, ends)
     profile = out.motion.profile
     t = verification_grid(profile.duration)
-    qd, qdd, qddd, tau, _ = table.rates(profile, t)
+    on = table.line(profile, t)
+    assert on is not None  # from rest: on the straight line
+    qd, qdd, qddd, tau, _ = table.rates_at(*on)
     motion = Motion(pr, profile, ends.d)
     exact = motion.mapped(t).trajectory
     from planners.metrics import trajectory_torques

@@ -14,8 +14,8 @@ tens of seconds), far too long for a request. So:
   Otherwise a background thread writes its C source (under :data:`SYMBOLIC`) and compiles it
   (the compiler a child process at a lower priority); the NLP runs on the virtual machine
   meanwhile.
-- :func:`adopt` (before each active-set solve, under the solver lock) loads what has been
-  compiled since, so a structure's later requests run compiled.
+- :func:`adopt` (before each solve, under the solver lock) loads what has been compiled
+  since, so a structure's later requests run compiled.
 - Processes that want the same function at once compile it once: the first takes a lock file,
   the others wait for its artifact. Artifacts are written to a temporary name and renamed, so
   none is ever read half-written.

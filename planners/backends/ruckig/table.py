@@ -68,12 +68,6 @@ class PathTable:
         tau = np.abs(self.tau[::REGION_STEP])
         return np.nanmax(tau.reshape(len(tau), -1), axis=0)
 
-    def rates(self, profile: Profile, t: np.ndarray) -> Rates | None:
-        """q̇, q̈, q⃛, τ and the torque at rest τ0 ``(n, m, 3)`` at times ``t (n,)``; None when
-        the profile leaves the straight line (then it is mapped exactly)."""
-        on = self.line(profile, t)
-        return None if on is None else self.rates_at(*on)
-
     def line(
         self, profile: Profile, t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
@@ -88,7 +82,8 @@ class PathTable:
         return s, xd[:, k] / dk, xdd[:, k] / dk, xddd[:, k] / dk
 
     def rates_at(self, s: np.ndarray, sd: np.ndarray, sdd: np.ndarray, sddd: np.ndarray) -> Rates:
-        """:meth:`rates` at path points ``s`` with rates ``sd, sdd, sddd`` ``(n,)``."""
+        """q̇, q̈, q⃛, τ and the torque at rest τ0 ``(n, m, 3)`` at path points ``s`` with rates
+        ``sd, sdd, sddd`` ``(n,)`` (:meth:`line` gives them for a profile's times)."""
         sd, sdd, sddd = (a[:, None, None] for a in (sd, sdd, sddd))
         u = np.clip(s, 0.0, 1.0) * (N_TABLE - 1)
         i = np.minimum(u.astype(np.intp), N_TABLE - 2)
