@@ -234,6 +234,22 @@ def test_ruckig_rate_ratios_are_the_verifiers() -> None:
     assert 0.97 <= max(used.values()) <= 1.0  # scaled until the binding limit is used to 98 %
 
 
+def test_the_numerical_jerk_share_is_the_verifiers() -> None:
+    """kit.jerk_ratio (ruckig's check of its own default jerk limit, and rate_ratios') reads the
+    jerk as the verifier's joint_jerk check does: the same worst share, to the bit; an
+    understated jerk (a first-order difference, a wrong spacing) would differ."""
+    from planners.backends.kit import jerk_ratio
+
+    jerk = np.array([40.0, 55.0, 70.0])  # rad/s³
+    pr = PlanningProblem.create(PHX, E, limits=Limits.from_robot(PHX, jerk=jerk))
+    res = plan(pr, "quintic")
+    traj = res.motion(verification_grid(res.duration))
+    rep = verify(PHX, pr.stance, traj, pr.limits)
+    assert jerk_ratio(traj.t, traj.qdd, jerk) == {"jerk": rep["joint_jerk"].worst.ratio}
+    assert jerk_ratio(traj.t[:2], traj.qdd[:2], jerk) == {}  # no jerk from two samples
+    assert jerk_ratio(traj.t, traj.qdd, np.full(3, np.inf)) == {}  # no finite limit
+
+
 def test_ruckig_null_move_from_a_tilted_pose() -> None:
     tilted = np.radians([2.0, -3.0, 1.0])
     from planners.planning import BodyState

@@ -320,14 +320,26 @@ def rate_ratios(
     if np.isfinite(lim.acceleration).any():
         ratios["acceleration"] = rate_ratio(qdd, lim.acceleration)
     jl = lim.jerk if jerk_limit is None else jerk_limit
-    if np.isfinite(jl).any() and (qddd is not None or len(t) >= 3):
-        jerk = np.gradient(qdd, t, axis=0, edge_order=2) if qddd is None else qddd
-        ratios["jerk"] = rate_ratio(jerk, jl)
+    if qddd is not None and np.isfinite(jl).any():
+        ratios["jerk"] = rate_ratio(qddd, jl)
     if tau is not None and np.isfinite(lim.torque).any():
         ratios["torque"] = rate_ratio(tau, lim.torque)
     if tau is not None and np.isfinite(lim.omega_no_load).any():
         ratios["torque_speed"] = torque_speed_ratio(tau, qd, lim)
-    return {k: capped(float(np.max(r))) for k, r in ratios.items()}  # NaN propagates: over
+    out = {k: capped(float(np.max(r))) for k, r in ratios.items()}  # NaN propagates: over
+    if qddd is None:
+        out.update(jerk_ratio(t, qdd, jl))
+    return out
+
+
+def jerk_ratio(t: np.ndarray, qdd: np.ndarray, limit: np.ndarray) -> dict[str, float]:
+    """``{"jerk": worst share}`` of the numerical jerk of q̈ ``(n, ...)`` at samples ``t (n,)``,
+    as the verifier computes it (second order at the ends too), against ``limit``; empty where
+    no limit is finite or fewer than three samples exist."""
+    if not (np.isfinite(limit).any() and len(t) >= 3):
+        return {}
+    jerk = np.gradient(qdd, t, axis=0, edge_order=2)
+    return {"jerk": capped(float(np.max(rate_ratio(jerk, limit))))}
 
 
 def capped(ratio: float) -> float:

@@ -27,7 +27,7 @@ from ..kit import (
     PostureEnds,
     hold,
     is_null_move,
-    rate_ratios,
+    jerk_ratio,
     report_ratios,
     rescale,
 )
@@ -156,8 +156,7 @@ def _own_jerk(problem: PlanningProblem, traj: Trajectory) -> dict[str, float]:
     lim = problem.limits
     if np.isfinite(lim.jerk).all():
         return {}
-    jerk = jerk_limit(lim)  # the default
-    return {"jerk": rate_ratios(traj.t, traj.qd, traj.qdd, None, lim, jerk_limit=jerk)["jerk"]}
+    return jerk_ratio(traj.t, traj.qdd, jerk_limit(lim))  # against the default
 
 
 def _answer(
