@@ -55,6 +55,10 @@ def consistency(
     n = len(t)
     if n < 2:
         return CheckResult(Check.CONSISTENCY, "skipped", n_samples=n, detail="a single sample")
+    tol_v, tol_a = _tolerances(lim, opt)
+    detail = DETAIL.format(opt.consistency_rtol)
+    if ctx.compiled and _smooth_uniform(t, breaks) and q.ndim == 3:
+        return ctx.from_ratio(Check.CONSISTENCY, *_compiled(t, q, qd, qdd, tol_v, tol_a), detail)
     dt = np.diff(t)
     h = dt[:, None, None]
     step, alpha = _break_intervals(t, breaks)  # (n - 1,): one break inside, at fraction α
@@ -89,21 +93,55 @@ def consistency(
             res_a = np.where(near[:, None, None], worse, res_a)
     elif res_int is not None:
         res_a[:-1] = res_int
-    tol_v = opt.consistency_rtol * np.where(np.isfinite(lim.velocity), lim.velocity, 1.0)
-    tol_a = opt.consistency_rtol * np.where(np.isfinite(lim.acceleration), lim.acceleration, 1.0)
     rv, ra = np.abs(res_v) / tol_v, np.abs(res_a) / tol_a
     use_v = rv >= ra
     value = np.where(use_v, res_v, res_a)
     limit = np.broadcast_to(np.where(use_v, tol_v, tol_a), value.shape)
-    detail = (
-        f"q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {opt.consistency_rtol:g} of "
-        "the limit"
-    )
     if stepped:
         detail += f" ({int(step.sum())} intervals hold a declared acceleration step)"
     return ctx.from_ratio(
         Check.CONSISTENCY, np.maximum(rv, ra), value, limit, limit - np.abs(value), detail
     )
+
+
+DETAIL = "q̇, q̈ match O(h⁴) numerical derivatives of q, q̇ within {:g} of the limit"
+
+
+def _tolerances(lim: Limits, opt: VerifyOptions) -> tuple[np.ndarray, np.ndarray]:
+    """The residuals' tolerances ``(3,)`` at the velocity and the acceleration level: the
+    option's share of the joint's limit (of 1 where the limit is not finite)."""
+    v, a = lim.velocity, lim.acceleration
+    rtol = opt.consistency_rtol
+    return rtol * np.where(np.isfinite(v), v, 1.0), rtol * np.where(np.isfinite(a), a, 1.0)
+
+
+def _smooth_uniform(t: np.ndarray, breaks: np.ndarray | None) -> bool:
+    """No declared step inside the samples and a uniform grid of at least three: the case the
+    compiled pass takes (the others are rare and stay in numpy)."""
+    if len(t) < 3 or (breaks is not None and np.any((breaks > t[0]) & (breaks < t[-1]))):
+        return False
+    h0 = t[1] - t[0]
+    return bool(np.all(np.abs(np.diff(t) - h0) <= 1e-9 * abs(h0)))
+
+
+def _compiled(
+    t: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    tol_v: np.ndarray,
+    tol_a: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The smooth, uniform case in one compiled pass: (ratio, value, limit, margin), each
+    ``(n, m, 3)``, as the numpy form computes them."""
+    from .engines import kernel_arrays
+    from .verify_kernel import smooth_consistency
+
+    t, q, qd, qdd, tol_v, tol_a = kernel_arrays(t, q, qd, qdd, tol_v, tol_a)
+    out = np.empty((4, *q.shape))
+    h0 = t[1] - t[0]  # as the numpy form has it, its square too
+    smooth_consistency(t, q, qd, qdd, tol_v, tol_a, float(h0), float(h0**2), out)
+    return out[0], out[1], out[2], out[3]
 
 
 AT_SAMPLE = 1e-9  # a break this close to a sample, relative to the interval, is at it

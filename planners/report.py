@@ -140,7 +140,8 @@ class ReportBuilder:
         self.t = t  # (n,) s
         self.support = support
         self.joint_names = joint_names(support)
-        self.compiled = engines.compiled(engine)  # the scan of each check's ratios
+        # the scan of each check's ratios, and the checks' own passes where they have one
+        self.compiled = engines.compiled(engine)
 
     def from_ratio(
         self,

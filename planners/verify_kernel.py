@@ -127,3 +127,38 @@ def q_legs(
                 d2 += (p - feet[g, a]) ** 2
             drift[i, g] = math.sqrt(d2)
             w[i, g] = abs(r) / total * abs(math.sin(q[i, g, 2]))
+
+
+@_jit
+def smooth_consistency(
+    t: Any, q: Any, qd: Any, qdd: Any, tol_v: Any, tol_a: Any, h0: float, h0_sq: float, out: Any
+) -> None:
+    """The consistency check of a smooth motion on a uniform grid in one pass, as
+    :func:`planners.consistency.consistency` computes it: at samples ``t (n,)`` (n ≥ 3) of
+    ``q, qd, qdd (n, m, 3)``, with tolerances ``tol_v, tol_a (3,)`` and the grid's first step
+    ``h0`` (its square ``h0_sq``), fills ``out (4, n, m, 3)`` with the ratio, the residual that
+    sets it, its tolerance and the margin. The velocity level's residual of interval k sits at
+    sample k (the last sample's is 0), the acceleration level's at the interior samples."""
+    n, m = q.shape[0], q.shape[1]
+    for k in range(n):
+        h = t[k + 1] - t[k] if k < n - 1 else 1.0
+        for g in range(m):
+            for j in range(3):
+                rv_raw = 0.0
+                if k < n - 1:
+                    corr = h * (qdd[k + 1, g, j] - qdd[k, g, j]) / 12.0
+                    dq = (q[k + 1, g, j] - q[k, g, j]) / h
+                    rv_raw = dq - 0.5 * (qd[k + 1, g, j] + qd[k, g, j]) + corr
+                ra_raw = 0.0
+                if 0 < k < n - 1:
+                    d2 = q[k + 1, g, j] - 2.0 * q[k, g, j] + q[k - 1, g, j]
+                    est = 2.0 * d2 / h0_sq - (qd[k + 1, g, j] - qd[k - 1, g, j]) / (2.0 * h0)
+                    ra_raw = qdd[k, g, j] - est
+                rv, ra = abs(rv_raw) / tol_v[j], abs(ra_raw) / tol_a[j]
+                use_v = rv >= ra
+                value = rv_raw if use_v else ra_raw
+                limit = tol_v[j] if use_v else tol_a[j]
+                out[0, k, g, j] = rv if rv != rv else (ra if ra != ra or ra > rv else rv)
+                out[1, k, g, j] = value
+                out[2, k, g, j] = limit
+                out[3, k, g, j] = limit - abs(value)

@@ -120,6 +120,7 @@ def warm_up() -> None:
     from .presets import get_preset
     from .report_kernel import scan_ratios
     from .trajectory import map_body_motion
+    from .verify_kernel import smooth_consistency
 
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
@@ -127,3 +128,7 @@ def warm_up() -> None:
     traj = map_body_motion(robot, stance, np.zeros(1), p, z, z, R, z, z).trajectory
     leg_quantities(robot, stance, traj)
     scan_ratios(np.zeros((1, 1)))  # the report's scan of each check's ratios
+    z = np.zeros((3, 1, 3))  # the consistency check's pass (three samples at least)
+    smooth_consistency(
+        np.arange(3.0), z, z, z, np.ones(3), np.ones(3), 1.0, 1.0, np.empty((4, *z.shape))
+    )

@@ -285,3 +285,37 @@ def test_two_samples() -> None:
     qdd = qdd.copy()
     qdd[1, 0, 0] += 4 * TOL_A[0]
     assert _consistency(_traj(t, q, qd, qdd)).status == "failed"
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(3, 60),
+    T=st.floats(0.05, 3.0),
+    seed=st.integers(0, 2**32 - 1),
+    plant=st.sampled_from(["none", "qd", "qdd", "nan", "inf"]),
+)
+def test_compiled_pass_equals_the_numpy_form(n: int, T: float, seed: int, plant: str) -> None:
+    """The smooth, uniform case's compiled pass gives the numpy form's result to the bit: the
+    worst ratio, its sample, leg and joint, value, limit and margin, the failures; also with a
+    planted wrong rate or a NaN or infinite sample (which fails, as inf)."""
+    from planners.consistency import consistency
+    from planners.report import ReportBuilder
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, T, n)
+    q, qd, qdd = _poly(t, _coef(5, seed % 1000))
+    k, leg, j = int(rng.integers(1, n - 1)), int(rng.integers(6)), int(rng.integers(3))
+    planted = {"qd": 3.0 * TOL_V[j], "qdd": 3.0 * TOL_A[j], "nan": np.nan, "inf": np.inf}
+    arr = {"qd": qd, "qdd": qdd, "nan": q, "inf": qd}.get(plant)
+    if arr is not None:  # at an interior sample: the acceleration level sees a wrong q̈ there
+        arr[k, leg, j] = (
+            arr[k, leg, j] + planted[plant] if plant in ("qd", "qdd") else planted[plant]
+        )
+    opt = VerifyOptions()
+    got = [
+        consistency(ReportBuilder(t, STANCE.support, engine), t, q, qd, qdd, LIM, opt)
+        for engine in ("compiled", "numpy")
+    ]
+    assert repr(got[0]) == repr(got[1])  # floats to the bit, NaN equal to NaN
+    if plant != "none":
+        assert got[0].status == "failed"
