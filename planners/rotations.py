@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import engines
+
 
 def euler_to_matrix(E: np.ndarray) -> np.ndarray:
     """``E (..., 3)`` = (ψ, θ, φ) → ``O_R_C (..., 3, 3)``."""
@@ -120,12 +122,28 @@ def euler_accels_to_omega_dot(E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray) ->
 
 
 def euler_motion(
-    E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray
+    E: np.ndarray, Ed: np.ndarray, Edd: np.ndarray, *, engine: str = "compiled"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(R, ω, ω̇)``: :func:`euler_to_matrix`, :func:`euler_rates_to_omega` and
     :func:`euler_accels_to_omega_dot` of ``E, Ė, Ë (..., 3)`` at once, each angle's cosine and
-    sine evaluated once; the same operations in the same order, so the same numbers to the bit."""
+    sine evaluated once. ``engine="numpy"``: the same operations in the same order, so the same
+    numbers to the bit; ``"compiled"`` (the default): for a batch ``(n, 3)`` of each, one
+    compiled pass (:mod:`planners.rotations_kernel`, the same formulas, to rounding), which
+    spares a call its two dozen array operations."""
     E, Ed, Edd = (np.asarray(a, dtype=float) for a in (E, Ed, Edd))
+    if (
+        engines.compiled(engine)
+        and E.ndim == 2
+        and E.shape[1] == 3
+        and E.shape == Ed.shape == Edd.shape
+    ):
+        from .rotations_kernel import euler_kinematics
+
+        n = len(E)
+        R, omega, omega_dot = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+        e, ed, edd = engines.kernel_arrays(E, Ed, Edd)
+        euler_kinematics(e, ed, edd, R, omega, omega_dot)
+        return R, omega, omega_dot
     trig = _trig(E)
     cps, sps, cth, sth = trig
     R = _zyx_trig(cps, sps, cth, sth, np.cos(E[..., 2]), np.sin(E[..., 2]))

@@ -232,9 +232,9 @@ def map_euler_motion(
 
 
 def warm_up() -> None:
-    """Load the compiled joint pass and support torques (numba's import, and the kernels from
-    its on-disk cache, or compiled into it the first time) so that no request pays for them: a
-    worker's warm-up runs this."""
+    """Load the compiled joint pass, support torques and Euler kinematics (numba's import, and
+    the kernels from its on-disk cache, or compiled into it the first time) so that no request
+    pays for them: a worker's warm-up runs this."""
     from .presets import get_preset
     from .statics import support_torques
 
@@ -243,3 +243,4 @@ def warm_up() -> None:
     p, z, R = robot.default_body_position[None], np.zeros((1, 3)), np.eye(3)[None]
     mm = map_body_motion(robot, stance, np.zeros(1), p, z, z, R, z, z)
     support_torques(robot, stance.feet_world, p, R, mm.jacobian, z, z, z)
+    euler_motion(z, z, z)  # a batch of one pose: the compiled pass

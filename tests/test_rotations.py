@@ -1,7 +1,7 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -33,10 +33,11 @@ rates = st.tuples(*[st.floats(-50, 50)] * 3).map(np.array)
 @given(E=euler, Ed=rates, Edd=rates, n=st.integers(1, 4))
 def test_euler_motion_is_the_three_functions_to_the_bit(E, Ed, Edd, n) -> None:
     """One pass of trigonometry, the same numbers: R, ω and ω̇ exactly as euler_to_matrix,
-    euler_rates_to_omega and euler_accels_to_omega_dot give them, for one pose or a batch."""
+    euler_rates_to_omega and euler_accels_to_omega_dot give them, for one pose or a batch (the
+    numpy form; the compiled one is held to it below)."""
     Es, Eds, Edds = (np.stack([a * (1.0 - 0.1 * k) for k in range(n)]) for a in (E, Ed, Edd))
     for args in ((E, Ed, Edd), (Es, Eds, Edds)):
-        R, omega, omega_dot = euler_motion(*args)
+        R, omega, omega_dot = euler_motion(*args, engine="numpy")
         np.testing.assert_array_equal(R, euler_to_matrix(args[0]))
         np.testing.assert_array_equal(omega, euler_rates_to_omega(args[0], args[1]))
         np.testing.assert_array_equal(omega_dot, euler_accels_to_omega_dot(*args))
@@ -75,3 +76,23 @@ def test_geodesic_angle(rng) -> None:
     axis = Rotation.random(20, random_state=2).apply([1.0, 0, 0])
     R1 = R0 @ Rotation.from_rotvec(axis * ang[:, None]).as_matrix()
     np.testing.assert_allclose(geodesic_angle(R0, R1), ang, atol=1e-7)
+
+
+@settings(max_examples=60)
+@given(
+    E=st.tuples(*[st.floats(-7, 7)] * 3).map(np.array),
+    Ed=rates,
+    Edd=rates,
+    n=st.integers(1, 40),
+)
+def test_the_compiled_euler_motion_is_the_numpy_form(E, Ed, Edd, n) -> None:
+    """The compiled pass over a batch gives R, ω and ω̇ as the numpy form does, to rounding
+    (the sine and cosine of two libraries): a swapped sign or term would be off by O(1)."""
+    k = np.arange(n)[:, None]
+    Es, Eds, Edds = E * (1.0 - 0.05 * k), Ed * (1.0 - 0.1 * k), Edd + 0.3 * k
+    got = euler_motion(Es, Eds, Edds)
+    want = euler_motion(Es, Eds, Edds, engine="numpy")
+    scale = 1.0 + np.abs(Eds).max() ** 2 + np.abs(Edds).max()
+    for a, b in zip(got, want, strict=True):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-14 * scale)
