@@ -6,6 +6,8 @@ body outline) and the workspace kernel; they import nothing of the project.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -45,7 +47,7 @@ def edge_lines(hull_ccw: np.ndarray) -> list[tuple[float, float, float]]:
 
 
 def inside_distance(
-    x: np.ndarray, y: np.ndarray, edges: list[tuple[float, float, float]]
+    x: np.ndarray, y: np.ndarray, edges: Sequence[tuple[float, float, float]]
 ) -> np.ndarray:
     """Smallest signed distance to the edge lines: the exact margin wherever it is ≥ 0."""
     nx, ny, c = edges[0]
@@ -55,8 +57,13 @@ def inside_distance(
     return d
 
 
-def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
-    """Signed distance of ``points_xy (..., 2)`` to a CCW convex polygon ``(h, 2)`` → ``(...)``.
+def signed_margin(
+    points_xy: np.ndarray,
+    hull_ccw: np.ndarray,
+    edges: Sequence[tuple[float, float, float]] | None = None,
+) -> np.ndarray:
+    """Signed distance of ``points_xy (..., 2)`` to a CCW convex polygon ``(h, 2)`` → ``(...)``;
+    ``edges``: its :func:`edge_lines`, where the caller has them.
 
     Inside: the smallest distance to an edge line (exact for convex polygons). Outside, or for a
     degenerate polygon (h < 3): minus the distance to the nearest boundary segment (computed only
@@ -70,7 +77,7 @@ def signed_margin(points_xy: np.ndarray, hull_ccw: np.ndarray) -> np.ndarray:
     edge = (np.roll(a, -1, axis=0) - a) if h > 1 else np.zeros_like(a)
     out = np.empty(len(P))
     if h >= 3:
-        out[:] = inside_distance(P[:, 0], P[:, 1], edge_lines(a))
+        out[:] = inside_distance(P[:, 0], P[:, 1], edge_lines(a) if edges is None else edges)
         outside = out < 0.0
     else:
         outside = np.ones(len(P), dtype=bool)

@@ -12,9 +12,17 @@ import numpy as np
 from . import engines
 
 
-def euler_to_matrix(E: np.ndarray) -> np.ndarray:
-    """``E (..., 3)`` = (ψ, θ, φ) → ``O_R_C (..., 3, 3)``."""
+def euler_to_matrix(E: np.ndarray, *, engine: str = "compiled") -> np.ndarray:
+    """``E (..., 3)`` = (ψ, θ, φ) → ``O_R_C (..., 3, 3)``. ``engine="compiled"`` (the default):
+    a batch ``(n, 3)`` in one compiled pass (:mod:`planners.rotations_kernel`, to rounding);
+    ``"numpy"`` (and every other shape): numpy."""
     E = np.asarray(E, dtype=float)
+    if engines.compiled(engine) and E.ndim == 2 and E.shape[1] == 3:
+        from .rotations_kernel import euler_matrices
+
+        R = np.empty((len(E), 3, 3))
+        euler_matrices(engines.kernel_arrays(E)[0], R)
+        return R
     return _zyx(E[..., 0], E[..., 1], E[..., 2])
 
 

@@ -14,7 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from .errors import FieldError
-from .geometry import convex_hull_ccw, signed_margin
+from .geometry import convex_hull_ccw, edge_lines, signed_margin
 from .robot import LEG_NAMES, Robot
 
 
@@ -92,6 +92,13 @@ class Stance:
         hull.setflags(write=False)
         return hull
 
+    @cached_property
+    def edges(self) -> tuple[tuple[float, float, float], ...] | None:
+        """The support polygon's inward edge lines ``(nx, ny, c)`` (:func:`edge_lines`), None
+        for a degenerate polygon (fewer than three corners)."""
+        hull = self.hull()
+        return tuple(edge_lines(hull)) if len(hull) >= 3 else None
+
     def stability_margin(self, com_world: np.ndarray) -> np.ndarray:
         """Signed margin (m) of CoM positions ``(..., 3)`` in the world frame → ``(...)``."""
-        return signed_margin(np.asarray(com_world)[..., :2], self.hull())
+        return signed_margin(np.asarray(com_world)[..., :2], self.hull(), self.edges)

@@ -243,4 +243,5 @@ def warm_up() -> None:
     p, z, R = robot.default_body_position[None], np.zeros((1, 3)), np.eye(3)[None]
     mm = map_body_motion(robot, stance, np.zeros(1), p, z, z, R, z, z)
     support_torques(robot, stance.feet_world, p, R, mm.jacobian, z, z, z)
-    euler_motion(z, z, z)  # a batch of one pose: the compiled pass
+    euler_motion(z, z, z)  # a batch of one pose: the compiled passes
+    euler_to_matrix(z)

@@ -38,7 +38,7 @@ def test_euler_motion_is_the_three_functions_to_the_bit(E, Ed, Edd, n) -> None:
     Es, Eds, Edds = (np.stack([a * (1.0 - 0.1 * k) for k in range(n)]) for a in (E, Ed, Edd))
     for args in ((E, Ed, Edd), (Es, Eds, Edds)):
         R, omega, omega_dot = euler_motion(*args, engine="numpy")
-        np.testing.assert_array_equal(R, euler_to_matrix(args[0]))
+        np.testing.assert_array_equal(R, euler_to_matrix(args[0], engine="numpy"))
         np.testing.assert_array_equal(omega, euler_rates_to_omega(args[0], args[1]))
         np.testing.assert_array_equal(omega_dot, euler_accels_to_omega_dot(*args))
 
@@ -86,12 +86,12 @@ def test_geodesic_angle(rng) -> None:
     n=st.integers(1, 40),
 )
 def test_the_compiled_euler_motion_is_the_numpy_form(E, Ed, Edd, n) -> None:
-    """The compiled pass over a batch gives R, ω and ω̇ as the numpy form does, to rounding
+    """The compiled passes over a batch give R, ω and ω̇ as the numpy forms do, to rounding
     (the sine and cosine of two libraries): a swapped sign or term would be off by O(1)."""
     k = np.arange(n)[:, None]
     Es, Eds, Edds = E * (1.0 - 0.05 * k), Ed * (1.0 - 0.1 * k), Edd + 0.3 * k
-    got = euler_motion(Es, Eds, Edds)
-    want = euler_motion(Es, Eds, Edds, engine="numpy")
+    got = (*euler_motion(Es, Eds, Edds), euler_to_matrix(Es))
+    want = (*euler_motion(Es, Eds, Edds, engine="numpy"), euler_to_matrix(Es, engine="numpy"))
     scale = 1.0 + np.abs(Eds).max() ** 2 + np.abs(Edds).max()
     for a, b in zip(got, want, strict=True):
         assert a.shape == b.shape

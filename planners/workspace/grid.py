@@ -12,7 +12,7 @@ import numpy as np
 from .. import engines
 from ..clearance import clearance_fails, leg_extent
 from ..engines import kernel_arrays
-from ..geometry import edge_lines, inside_distance, signed_margin
+from ..geometry import inside_distance, signed_margin
 from ..limits import Limits
 from ..robot import LEG_NAMES, Robot
 from ..rotations import euler_grid_to_matrix
@@ -113,7 +113,7 @@ class PoseChecker:
         self.sin_mid_col = [self.sin_mid[:, j, None] for j in range(3)]
         self.cos_half_col = [self.cos_half[:, j, None] for j in range(3)]
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
-        self.edges = edge_lines(self.hull) if len(self.hull) >= 3 else None
+        self.edges = stance.edges
         self._legs = self._leg_rows()
 
     def _leg_rows(self) -> np.ndarray:
