@@ -162,3 +162,51 @@ def smooth_consistency(
                 out[1, k, g, j] = value
                 out[2, k, g, j] = limit
                 out[3, k, g, j] = limit - abs(value)
+
+
+@_jit
+def jerk_peak(t: Any, qdd: Any, limit: Any) -> float:
+    """The largest |q⃛| / limit of the numerical jerk of ``qdd (n, m, 3)`` at samples ``t (n,)``
+    (n ≥ 3), ``limit (3,)`` per joint type: ``np.gradient(qdd, t, axis=0, edge_order=2)`` term
+    by term, uniform spacing (every step equal) as numpy's own branch for it; NaN once any
+    share is NaN, as np.max."""
+    n, m = qdd.shape[0], qdd.shape[1]
+    h0 = t[1] - t[0]
+    uniform = True
+    for i in range(1, n - 1):
+        if t[i + 1] - t[i] != h0:
+            uniform = False
+    peak = 0.0
+    for i in range(n):
+        if i == 0:
+            k, dx1, dx2 = 0, t[1] - t[0], t[2] - t[1]
+            if uniform:
+                a, b, c = -1.5 / h0, 2.0 / h0, -0.5 / h0
+            else:
+                a = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2))
+                b = (dx1 + dx2) / (dx1 * dx2)
+                c = -dx1 / (dx2 * (dx1 + dx2))
+        elif i == n - 1:
+            k, dx1, dx2 = n - 3, t[n - 2] - t[n - 3], t[n - 1] - t[n - 2]
+            if uniform:
+                a, b, c = 0.5 / h0, -2.0 / h0, 1.5 / h0
+            else:
+                a = dx2 / (dx1 * (dx1 + dx2))
+                b = -(dx2 + dx1) / (dx1 * dx2)
+                c = (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2))
+        else:
+            k, dx1, dx2 = i - 1, t[i] - t[i - 1], t[i + 1] - t[i]
+            a = -dx2 / (dx1 * (dx1 + dx2))
+            b = (dx2 - dx1) / (dx1 * dx2)
+            c = dx1 / (dx2 * (dx1 + dx2))
+        for g in range(m):
+            for j in range(3):
+                if uniform and 0 < i < n - 1:
+                    x = (qdd[i + 1, g, j] - qdd[i - 1, g, j]) / (2.0 * h0)
+                else:
+                    x = a * qdd[k, g, j] + b * qdd[k + 1, g, j] + c * qdd[k + 2, g, j]
+                r = abs(x) / limit[j]
+                if r != r:
+                    return math.nan
+                peak = r if r > peak else peak
+    return peak

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners import get_preset
 from planners.backends import toppra as tb
@@ -245,9 +247,40 @@ def test_the_numerical_jerk_share_is_the_verifiers() -> None:
     res = plan(pr, "quintic")
     traj = res.motion(verification_grid(res.duration))
     rep = verify(PHX, pr.stance, traj, pr.limits)
-    assert jerk_ratio(traj.t, traj.qdd, jerk) == {"jerk": rep["joint_jerk"].worst.ratio}
-    assert jerk_ratio(traj.t[:2], traj.qdd[:2], jerk) == {}  # no jerk from two samples
-    assert jerk_ratio(traj.t, traj.qdd, np.full(3, np.inf)) == {}  # no finite limit
+    worst = rep["joint_jerk"].worst.ratio
+    for engine in ("compiled", "numpy"):
+        assert jerk_ratio(traj.t, traj.qdd, jerk, engine) == {"jerk": worst}
+        assert jerk_ratio(traj.t[:2], traj.qdd[:2], jerk, engine) == {}  # two samples: no jerk
+        assert jerk_ratio(traj.t, traj.qdd, np.full(3, np.inf), engine) == {}  # no finite limit
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(3, 40),
+    seed=st.integers(0, 2**32 - 1),
+    grid=st.sampled_from(["uniform", "linspace", "random"]),
+    nan=st.booleans(),
+)
+def test_the_compiled_jerk_share_is_np_gradients(n: int, seed: int, grid: str, nan: bool) -> None:
+    """The compiled pass reads the numerical jerk as np.gradient does, on exactly uniform
+    steps (numpy's own branch), on a linspace (steps equal to rounding) and on random steps:
+    the same share to the bit; a NaN anywhere gives INF (a NaN share counts as over)."""
+    from planners.backends.kit import INF, jerk_ratio
+
+    rng = np.random.default_rng(seed)
+    if grid == "uniform":
+        t = np.arange(n) * 0.25
+    elif grid == "linspace":
+        t = np.linspace(0.0, rng.uniform(0.1, 3.0), n)
+    else:
+        t = np.cumsum(rng.uniform(0.01, 0.2, n))
+    qdd = rng.normal(0.0, 20.0, (n, 6, 3))
+    if nan:
+        qdd[rng.integers(n), rng.integers(6), rng.integers(3)] = np.nan
+    limit = rng.uniform(10.0, 100.0, 3)
+    got = jerk_ratio(t, qdd, limit)
+    assert got == jerk_ratio(t, qdd, limit, engine="numpy")
+    assert (got["jerk"] == INF) == nan
 
 
 def test_ruckig_null_move_from_a_tilted_pose() -> None:

@@ -360,6 +360,17 @@ def test_the_compiled_table_round_gives_the_numpy_shares(name, overrides) -> Non
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-300), key
         seen_inf |= max(a.values()) >= 1e9
     assert seen_inf == ("torque" in overrides)
+    # a profile off the straight line (one coordinate shifted by 1e-6 of the move): both forms
+    # map it exactly, as dense_ratios does
+    from planners.backends.ruckig.profile import Profile
+    from planners.backends.ruckig.shares import dense_ratios
+
+    shift = np.zeros_like(profile.p)
+    shift[1] = 1e-6 * np.abs(ends.x1 - ends.x0).max()
+    off = Profile(profile.t0, profile.j, profile.p + shift, profile.v, profile.a, profile.duration)
+    exact = dense_ratios(pr, off, ends.d)
+    assert table_ratios(table, pr, off, ends.d) == exact
+    assert table_ratios(table, pr, off, ends.d, engine="numpy") == exact
     rows = table.rows.copy()
     rows[20, 0, 1, 2] = np.nan
     broken = replace(table, rows=rows)

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import engines
 from ..errors import FieldError
 from ..limits import Limits
 from ..paths import BodyMotion, PosturePath
@@ -332,12 +333,21 @@ def rate_ratios(
     return out
 
 
-def jerk_ratio(t: np.ndarray, qdd: np.ndarray, limit: np.ndarray) -> dict[str, float]:
-    """``{"jerk": worst share}`` of the numerical jerk of q̈ ``(n, ...)`` at samples ``t (n,)``,
-    as the verifier computes it (second order at the ends too), against ``limit``; empty where
-    no limit is finite or fewer than three samples exist."""
+def jerk_ratio(
+    t: np.ndarray, qdd: np.ndarray, limit: np.ndarray, engine: str = "compiled"
+) -> dict[str, float]:
+    """``{"jerk": worst share}`` of the numerical jerk of q̈ ``(n, m, 3)`` at samples ``t (n,)``,
+    as the verifier computes it (second order at the ends too), against ``limit (3,)``; empty
+    where no limit is finite or fewer than three samples exist. ``engine="compiled"``: in one
+    pass (:func:`planners.verify_kernel.jerk_peak`), no jerk array made; ``"numpy"``: by
+    np.gradient; tests require the same share."""
     if not (np.isfinite(limit).any() and len(t) >= 3):
         return {}
+    if engines.compiled(engine) and qdd.ndim == 3:
+        from ..verify_kernel import jerk_peak
+
+        t_, qdd_, limit_ = engines.kernel_arrays(t, qdd, limit)
+        return {"jerk": capped(float(jerk_peak(t_, qdd_, limit_)))}
     jerk = np.gradient(qdd, t, axis=0, edge_order=2)
     return {"jerk": capped(float(np.max(rate_ratio(jerk, limit))))}
 

@@ -94,6 +94,75 @@ def table_peaks(
 
 
 @_jit
+def _grid(t0: Any, T: float, n_round: int, before: float) -> Any:
+    """:func:`planners.backends.ruckig.table.round_grid` of the phase starts ``t0 (d, k)``."""
+    inner = t0.ravel()
+    inner = inner[(inner > 0.0) & (inner < T)]
+    t = np.empty(n_round + 1 + 2 * inner.shape[0])
+    step = T / n_round
+    for i in range(n_round + 1):
+        t[i] = i * step
+    t[n_round] = T
+    for i in range(inner.shape[0]):
+        t[n_round + 1 + i] = inner[i]
+        t[n_round + 1 + inner.shape[0] + i] = inner[i] * (1.0 - before)
+    return np.unique(t)
+
+
+@_jit
+def table_round(
+    t0: Any,
+    j: Any,
+    p: Any,
+    v: Any,
+    a: Any,
+    T: float,
+    x0: Any,
+    delta: Any,
+    kk: int,
+    grid: Any,
+    rows: Any,
+    limits: Any,
+    out: Any,
+) -> int:
+    """A whole round from rest off the table: the profile's coarse grid (``grid (2,)``: its
+    uniform intervals and the relative offset of a boundary's other side), its states there
+    (:meth:`~planners.backends.ruckig.profile.Profile.states`, the phase arrays ``t0, j, p, v, a
+    (d, k)``), the path point and rates read off coordinate ``kk`` (:meth:`PathTable.line
+    <planners.backends.ruckig.table.PathTable.line>`, start ``x0`` and move ``delta (d,)``) and
+    :func:`table_peaks` of them into ``out (6,)``. Returns 0, 1 where the profile leaves the
+    straight line (by more than ``grid``'s tolerance, ``out`` untouched) or 2 where a q̇ or q̈ is
+    not finite."""
+    t = _grid(t0, T, int(grid[0]), grid[1])
+    n, d, nk = t.shape[0], t0.shape[0], t0.shape[1]
+    x = np.empty((n, d))
+    s, sd, sdd, sddd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for c in range(d):
+        for i in range(n):
+            k = 0  # searchsorted(t0[c], t, "right") − 1, clipped to the phases
+            while k + 1 < nk and t0[c, k + 1] <= t[i]:
+                k += 1
+            tau = max(t[i] - t0[c, k], 0.0)
+            jc, ac, vc = j[c, k], a[c, k], v[c, k]
+            x[i, c] = p[c, k] + tau * (vc + tau * (ac / 2.0 + tau * jc / 6.0))
+            if c == kk:
+                s[i] = (x[i, c] - x0[c]) / delta[c]
+                sd[i] = (vc + tau * (ac + tau * jc / 2.0)) / delta[c]
+                sdd[i] = (ac + tau * jc) / delta[c]
+                sddd[i] = jc / delta[c]
+    off, big = 0.0, 0.0
+    for c in range(d):
+        big = max(big, abs(delta[c]))
+    for i in range(n):
+        for c in range(d):
+            e = abs(x[i, c] - (x0[c] + s[i] * delta[c]))
+            off = e if e > off or e != e else off
+    if not off <= grid[2] * big:
+        return 1
+    return 0 if table_peaks(rows, s, sd, sdd, sddd, limits, out) else 2
+
+
+@_jit
 def rate_peaks(qd: Any, qdd: Any, qddd: Any, tau: Any, tau0: Any, limits: Any, out: Any) -> None:
     """:func:`table_peaks` of joint rates, jerks, torques and torques at rest already sampled,
     ``(n, m, 3)`` each (a moving start's round)."""
@@ -110,8 +179,14 @@ def rate_peaks(qd: Any, qdd: Any, qddd: Any, tau: Any, tau0: Any, limits: Any, o
 
 
 def warm_up() -> None:
-    """Load :func:`table_peaks` and :func:`rate_peaks` (from numba's on-disk cache, or compiled
-    into it the first time) so that no request pays for them: the back-end's warm-up runs this."""
+    """Load :func:`table_peaks`, :func:`table_round` and :func:`rate_peaks` (from numba's on-disk
+    cache, or compiled into it the first time) so that no request pays for them: the back-end's
+    warm-up runs this."""
     one, rates = np.zeros(1), np.zeros((1, 1, 3))
     table_peaks(np.zeros((2, 6, 1, 3)), one, one, one, one.copy(), np.ones((6, 3)), np.empty(6))
+    phases, x = np.zeros((1, 2)), np.ones(1)
+    table_round(
+        phases, phases, phases, phases, phases.copy(), 1.0, x, x.copy(), 0,
+        np.array([4.0, 1e-9, 1e-9]), np.zeros((2, 6, 1, 3)), np.ones((6, 3)), np.empty(6),
+    )  # fmt: skip
     rate_peaks(rates, rates, rates, rates, rates, np.ones((6, 3)), np.empty(6))

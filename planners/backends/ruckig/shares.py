@@ -12,7 +12,7 @@ from ...limits import Limits
 from ...planning import PlanningProblem, verification_grid
 from ..kit import INF, capped, rate_ratios
 from .profile import Motion, Profile
-from .table import PathTable, round_grid
+from .table import BEFORE, IN_PROPORTION, N_ROUND, PathTable, round_grid
 
 DEFAULT_JERK_RAMP_S = 0.05  # no jerk limit given: a_max reached in 50 ms
 JERK_STEP_S = 1e-6  # a coarse round's central difference of q̈ in time
@@ -97,23 +97,30 @@ def table_ratios(
     exact jerk (:mod:`.table`; the profile mapped exactly where it leaves the straight line).
     ``engine``: ``"compiled"`` reads the peaks in one pass (:mod:`.kernel`), ``"numpy"`` by
     :meth:`~.table.PathTable.rates_at` and :func:`joint_ratios`; both give the same shares."""
-    t = round_grid(profile)
-    on = table.line(profile, t)
-    if on is None:
-        return dense_ratios(problem, profile, d)
     if not engines.compiled(engine):
+        t = round_grid(profile)
+        on = table.line(profile, t)
+        if on is None:
+            return dense_ratios(problem, profile, d)
         qd, qdd, qddd, tau, tau0 = table.rates_at(*on)
         if not (np.isfinite(qd).all() and np.isfinite(qdd).all()):
             return None
         return joint_ratios(problem, t, qd, qdd, tau, tau0, qddd)
-    from .kernel import table_peaks
+    from .kernel import table_round
 
     lim = problem.limits
     peaks = np.empty(6)
-    rows, s, sd, sdd, sddd = engines.kernel_arrays(table.rows, *on)
-    if not table_peaks(rows, s, sd, sdd, sddd, _limits(lim), peaks):
-        return None
-    return peak_ratios(lim, peaks)
+    pr = profile
+    t0, j, p, v, a, x0, delta, rows = engines.kernel_arrays(
+        pr.t0, pr.j, pr.p, pr.v, pr.a, table.x0, table.delta, table.rows
+    )
+    grid = np.array([N_ROUND, BEFORE, IN_PROPORTION])
+    code = table_round(
+        t0, j, p, v, a, pr.duration, x0, delta, table.k, grid, rows, _limits(lim), peaks
+    )
+    if code == 1:  # off the straight line: mapped exactly
+        return dense_ratios(problem, profile, d)
+    return None if code == 2 else peak_ratios(lim, peaks)
 
 
 def _limits(lim: Limits) -> np.ndarray:
