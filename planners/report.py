@@ -164,13 +164,6 @@ class ReportBuilder:
             i, worst_ratio, n_failed, first_row = report_kernel.scan_ratios(flat)
         else:
             i, worst_ratio, n_failed, first_row = scan_ratios(flat)
-        k, col = divmod(i, flat.shape[1])
-        leg = joint = None
-        if r.ndim >= 2:
-            li = col // 3 if r.ndim == 3 else col
-            leg = self.support[li]
-            if r.ndim == 3:
-                joint = str(self.joint_names[li, col % 3])
         where = np.unravel_index(i, r.shape)
 
         def pick(a: np.ndarray) -> float:
@@ -178,12 +171,37 @@ class ReportBuilder:
             at = where[r.ndim - a.ndim :]
             return float(a[tuple(w if s > 1 else 0 for w, s in zip(at, a.shape, strict=True))])
 
+        scan = (i, worst_ratio, n_failed, first_row)
+        return self.from_scan(name, r.shape, scan, pick(value), pick(limit), pick(margin), detail)
+
+    def from_scan(
+        self,
+        name: Check,
+        shape: tuple[int, ...],
+        scan: tuple[int, float, int, int],
+        value: float,
+        limit: float,
+        margin: float,
+        detail: str,
+    ) -> CheckResult:
+        """A check from the scan of its ratios (:func:`scan_ratios`' four answers) over an array
+        of ``shape`` ``(n, m, 3)``, ``(n, m)`` or ``(n,)``, with the worst element's value, limit
+        and margin (a check's own compiled pass scans its ratios without making them)."""
+        i, worst_ratio, n_failed, first_row = scan
+        n = len(self.t)
+        k, col = divmod(i, int(np.prod(shape[1:])))
+        leg = joint = None
+        if len(shape) >= 2:
+            li = col // 3 if len(shape) == 3 else col
+            leg = self.support[li]
+            if len(shape) == 3:
+                joint = str(self.joint_names[li, col % 3])
         worst = WorstCase(
             time=float(self.t[k]),
             sample=int(k),
-            value=pick(value),
-            limit=pick(limit),
-            margin=pick(margin),
+            value=value,
+            limit=limit,
+            margin=margin,
             ratio=worst_ratio,
             leg=leg,
             joint=joint,

@@ -16,6 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from .consistency import VerifyOptions, consistency
+from .engines import kernel_arrays
 from .errors import FieldError
 from .kinematics import IK_REASON_TEXT, IKReason
 from .limits import Limits
@@ -71,9 +72,10 @@ def verify(
     infeasible trajectory; raises :class:`FieldError` only when ``traj`` does not match
     ``stance``. Checks come in :data:`CHECKS` order. A ``timings`` dict receives the seconds
     of each stage (the per-leg pass, then each check), for ``bench/bench_plan.py``. ``engine``
-    chooses the form of the per-leg pass (:func:`planners.verify_legs.leg_quantities`) and of
-    the scan of each check's ratios (:meth:`~planners.report.ReportBuilder.from_ratio`); both
-    give the same report."""
+    chooses the form of the per-leg pass (:func:`planners.verify_legs.leg_quantities`), of
+    the scan of each check's ratios (:meth:`~planners.report.ReportBuilder.from_ratio`) and of
+    the checks with a compiled pass of their own (the rate checks', the consistency check's);
+    both give the same report."""
     if traj.support != stance.support:
         raise FieldError(
             ("stance", "support"),
@@ -190,10 +192,16 @@ def rate_check(
     finite limit."""
     if not np.isfinite(limit).any():
         return CheckResult(name, "skipped", n_samples=len(ctx.t), detail="no limit given")
+    detail = f"|value| ≤ limit, {unit}"
+    if ctx.compiled and value.ndim == 3:  # the ratios scanned as they are made
+        from .verify_kernel import scan_rates
+
+        flat, lim3 = kernel_arrays(value.reshape(len(value), -1), limit)
+        scan = scan_rates(flat, lim3, flat, lim3, lim3, False)
+        v, cap = float(flat.flat[scan[0]]), float(lim3[scan[0] % 3])
+        return ctx.from_scan(name, value.shape, scan, v, cap, cap - abs(v), detail)
     a = np.abs(value)
-    return ctx.from_ratio(
-        name, rate_ratio(value, limit), value, limit, limit - a, f"|value| ≤ limit, {unit}"
-    )
+    return ctx.from_ratio(name, rate_ratio(value, limit), value, limit, limit - a, detail)
 
 
 def torque_speed_check(
@@ -204,15 +212,23 @@ def torque_speed_check(
         return CheckResult(
             Check.TORQUE_SPEED, "skipped", n_samples=len(ctx.t), detail="no torque-speed curve"
         )
+    detail = "|τ| ≤ τ_stall (1 − |q̇| / ω_no_load), N·m"
+    if ctx.compiled and tau.ndim == 3:  # the ratios scanned as they are made
+        from .verify_kernel import scan_rates
+
+        n = len(tau)
+        qd2, tau2, stall, w0 = kernel_arrays(
+            qd.reshape(n, -1), tau.reshape(n, -1), lim.tau_stall, lim.omega_no_load
+        )
+        scan = scan_rates(qd2, stall, tau2, stall, w0, True)
+        i, j = scan[0], scan[0] % 3
+        cap = float(stall[j] * (1.0 - abs(qd2.flat[i]) / w0[j]))
+        t_i = float(tau2.flat[i])
+        return ctx.from_scan(Check.TORQUE_SPEED, tau.shape, scan, t_i, cap, cap - abs(t_i), detail)
     capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
-    return ctx.from_ratio(
-        Check.TORQUE_SPEED,
-        torque_speed_ratio(tau, qd, lim),
-        tau,
-        capacity,
-        capacity - np.abs(tau),
-        "|τ| ≤ τ_stall (1 − |q̇| / ω_no_load), N·m",
-    )
+    margin = capacity - np.abs(tau)
+    ratio = torque_speed_ratio(tau, qd, lim)
+    return ctx.from_ratio(Check.TORQUE_SPEED, ratio, tau, capacity, margin, detail)
 
 
 def _rate_checks(

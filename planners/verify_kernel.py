@@ -210,3 +210,48 @@ def jerk_peak(t: Any, qdd: Any, limit: Any) -> float:
                     return math.nan
                 peak = r if r > peak else peak
     return peak
+
+
+@_jit
+def _worst(x: float, idx: int, best: float, at_best: int, at_bad: int) -> tuple[float, int, int]:
+    """:func:`planners.report_kernel.scan_ratios`' running worst, one ratio ``x`` at flat
+    index ``idx``: the first NaN or +inf, else the first maximum."""
+    if at_bad < 0:
+        if x != x or x == np.inf:
+            at_bad = idx
+        elif x > best:
+            best, at_best = x, idx
+    return best, at_best, at_bad
+
+
+@_jit
+def scan_rates(
+    value: Any, limit: Any, tau: Any, stall: Any, w0: Any, speed: bool
+) -> tuple[int, float, int, int]:
+    """The scan of a rate check's ratios, made as they are read: ``|value| / limit`` for
+    ``value (n, c)`` (c = 3 m: joint type ``j % 3``) and ``limit (3,)``; with ``speed`` the
+    torque-speed line's, ``|tau| / capacity`` with capacity = stall (1 − |value| / w0) (inf
+    where none is left) for ``tau (n, c)``, ``value`` the rates q̇. Returns what
+    :func:`planners.report_kernel.scan_ratios` returns of the ratio array."""
+    n, c = value.shape
+    best, at_best, at_bad = -np.inf, 0, -1
+    n_failed, first = 0, -1
+    for k in range(n):
+        fails = False
+        for j in range(c):
+            jt = j % 3
+            if speed:
+                capacity = stall[jt] * (1.0 - abs(value[k, j]) / w0[jt])
+                x = abs(tau[k, j]) / capacity if capacity > 0 else np.inf
+            else:
+                x = abs(value[k, j]) / limit[jt]
+            if not x <= 1.0:
+                fails = True
+            best, at_best, at_bad = _worst(x, k * c + j, best, at_best, at_bad)
+        if fails:
+            n_failed += 1
+            if first < 0:
+                first = k
+    if at_bad >= 0:
+        return at_bad, np.inf, n_failed, first
+    return at_best, best, n_failed, first

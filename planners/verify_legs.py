@@ -120,7 +120,7 @@ def warm_up() -> None:
     from .presets import get_preset
     from .report_kernel import scan_ratios
     from .trajectory import map_body_motion
-    from .verify_kernel import jerk_peak, smooth_consistency
+    from .verify_kernel import jerk_peak, scan_rates, smooth_consistency
 
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
@@ -133,3 +133,6 @@ def warm_up() -> None:
         np.arange(3.0), z, z, z, np.ones(3), np.ones(3), 1.0, 1.0, np.empty((4, *z.shape))
     )
     jerk_peak(np.arange(3.0), z, np.ones(3))  # the numerical jerk's share (kit.jerk_ratio)
+    flat, one = np.zeros((1, 3)), np.ones(3)
+    for speed in (False, True):  # the rate checks' scans
+        scan_rates(flat, one, flat, one, one, speed)

@@ -9,6 +9,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from helpers import quintic_trajectory, with_
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planners import Stance, get_preset
 from planners.kinematics import IK_REASON_TEXT
@@ -175,3 +177,41 @@ def test_the_worst_case_is_the_first_maximum_with_nan_as_inf(shape, specials) ->
             assert got.worst.leg == STANCE.support[where[1]]
         if len(shape) == 3:
             assert got.worst.joint == f"{STANCE.support[where[1]]}.{JOINT_NAMES[where[2]]}"
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(1, 30),
+    seed=st.integers(0, 2**32 - 1),
+    specials=st.sampled_from(["none", "nan", "inf", "over", "ties", "no_room"]),
+)
+def test_the_compiled_rate_checks_give_the_numpy_forms_result(n, seed, specials) -> None:
+    """A rate check's ratios scanned as they are made (the compiled form) against the ratio
+    arrays of the numpy form: the same result to the bit (worst sample, leg, joint, value,
+    limit, margin, failures), with NaN and infinite samples, ties, values over the limit and
+    rates past the no-load speed (no torque left: inf); an infinite limit reads as 0 used."""
+    from planners.report import Check, ReportBuilder
+    from planners.verify import rate_check, torque_speed_check
+
+    rng = np.random.default_rng(seed)
+    value = rng.normal(0.0, 2.0, (n, 6, 3))
+    qd = rng.normal(0.0, 2.0, (n, 6, 3))
+    if specials in ("nan", "inf"):
+        for a in (value, qd):
+            a.flat[rng.integers(a.size, size=2)] = np.nan if specials == "nan" else np.inf
+    if specials == "over":
+        value *= 10.0
+    if specials == "ties":
+        value = np.round(value)  # equal ratios: the first one is the worst
+    if specials == "no_room":
+        qd *= 10.0
+    limit = np.array([3.0, np.inf, 1.5])
+    lim = Limits.from_robot(PHX, tau_stall=np.array([4.0, 6.0, 5.0]), omega_no_load=np.full(3, 7.0))
+    t = np.linspace(0.0, 0.1 * n, n)
+    got = []
+    for engine in ("compiled", "numpy"):
+        ctx = ReportBuilder(t, STANCE.support, engine)
+        with np.errstate(invalid="ignore"):  # inf / inf in the numpy form's arrays
+            rate = rate_check(ctx, Check.JOINT_VELOCITY, value, limit, "rad/s")
+            got.append(repr((rate, torque_speed_check(ctx, value, qd, lim))))
+    assert got[0] == got[1]
