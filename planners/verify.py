@@ -130,15 +130,22 @@ def _joint_position(
     """``q (n, m, 3)`` within ``[lo, hi] (m, 3)``; the ratio is the distance from the range's
     centre over its half width."""
     mid, half = (lo + hi) / 2, (hi - lo) / 2
+    detail = "q_min ≤ q ≤ q_max per leg and joint, rad"
+    if ctx.compiled and q.ndim == 3:  # the ratios scanned as they are made
+        from .verify_kernel import scan_range
+
+        flat, mid_, half_ = kernel_arrays(q.reshape(len(q), -1), mid.ravel(), half.ravel())
+        scan = scan_range(flat, mid_, half_)
+        i, c = scan[0], scan[0] % flat.shape[1]
+        v, low, high = flat.flat[i], lo.flat[c], hi.flat[c]
+        near = low if v - low < high - v else high
+        margin = np.minimum(v - low, high - v)
+        return ctx.from_scan(
+            Check.JOINT_POSITION, q.shape, scan, float(v), float(near), float(margin), detail
+        )
     near = np.where(q - lo < hi - q, lo, hi)
-    return ctx.from_ratio(
-        Check.JOINT_POSITION,
-        np.abs(q - mid) / half,
-        q,
-        near,
-        np.minimum(q - lo, hi - q),
-        "q_min ≤ q ≤ q_max per leg and joint, rad",
-    )
+    margin = np.minimum(q - lo, hi - q)
+    return ctx.from_ratio(Check.JOINT_POSITION, np.abs(q - mid) / half, q, near, margin, detail)
 
 
 def servo_range(ctx: ReportBuilder, robot: Robot, traj: Trajectory) -> CheckResult:

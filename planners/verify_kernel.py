@@ -255,3 +255,27 @@ def scan_rates(
     if at_bad >= 0:
         return at_bad, np.inf, n_failed, first
     return at_best, best, n_failed, first
+
+
+@_jit
+def scan_range(value: Any, mid: Any, half: Any) -> tuple[int, float, int, int]:
+    """The scan of a range check's ratios ``|value − mid| / half`` (the distance from the
+    range's centre over its half width) for ``value (n, c)`` and ``mid, half (c,)``, made as
+    they are read: what :func:`planners.report_kernel.scan_ratios` returns of the ratio array."""
+    n, c = value.shape
+    best, at_best, at_bad = -np.inf, 0, -1
+    n_failed, first = 0, -1
+    for k in range(n):
+        fails = False
+        for j in range(c):
+            x = abs(value[k, j] - mid[j]) / half[j]
+            if not x <= 1.0:
+                fails = True
+            best, at_best, at_bad = _worst(x, k * c + j, best, at_best, at_bad)
+        if fails:
+            n_failed += 1
+            if first < 0:
+                first = k
+    if at_bad >= 0:
+        return at_bad, np.inf, n_failed, first
+    return at_best, best, n_failed, first

@@ -120,7 +120,7 @@ def warm_up() -> None:
     from .presets import get_preset
     from .report_kernel import scan_ratios
     from .trajectory import map_body_motion
-    from .verify_kernel import jerk_peak, scan_rates, smooth_consistency
+    from .verify_kernel import jerk_peak, scan_range, scan_rates, smooth_consistency
 
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
@@ -136,3 +136,4 @@ def warm_up() -> None:
     flat, one = np.zeros((1, 3)), np.ones(3)
     for speed in (False, True):  # the rate checks' scans
         scan_rates(flat, one, flat, one, one, speed)
+    scan_range(flat, one, one)  # the joint position check's

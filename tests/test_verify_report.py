@@ -186,12 +186,13 @@ def test_the_worst_case_is_the_first_maximum_with_nan_as_inf(shape, specials) ->
     specials=st.sampled_from(["none", "nan", "inf", "over", "ties", "no_room"]),
 )
 def test_the_compiled_rate_checks_give_the_numpy_forms_result(n, seed, specials) -> None:
-    """A rate check's ratios scanned as they are made (the compiled form) against the ratio
-    arrays of the numpy form: the same result to the bit (worst sample, leg, joint, value,
-    limit, margin, failures), with NaN and infinite samples, ties, values over the limit and
-    rates past the no-load speed (no torque left: inf); an infinite limit reads as 0 used."""
+    """A rate check's ratios (and the joint position check's) scanned as they are made (the
+    compiled form) against the ratio arrays of the numpy form: the same result to the bit
+    (worst sample, leg, joint, value, limit, margin, failures), with NaN and infinite samples,
+    ties, values over the limit and rates past the no-load speed (no torque left: inf); an
+    infinite limit reads as 0 used."""
     from planners.report import Check, ReportBuilder
-    from planners.verify import rate_check, torque_speed_check
+    from planners.verify import _joint_position, rate_check, torque_speed_check
 
     rng = np.random.default_rng(seed)
     value = rng.normal(0.0, 2.0, (n, 6, 3))
@@ -213,5 +214,7 @@ def test_the_compiled_rate_checks_give_the_numpy_forms_result(n, seed, specials)
         ctx = ReportBuilder(t, STANCE.support, engine)
         with np.errstate(invalid="ignore"):  # inf / inf in the numpy form's arrays
             rate = rate_check(ctx, Check.JOINT_VELOCITY, value, limit, "rad/s")
-            got.append(repr((rate, torque_speed_check(ctx, value, qd, lim))))
+            speed = torque_speed_check(ctx, value, qd, lim)
+            position = _joint_position(ctx, 0.3 * value, lim.q_min, lim.q_max)
+            got.append(repr((rate, speed, position)))
     assert got[0] == got[1]
