@@ -132,16 +132,16 @@ def _joint_position(
     mid, half = (lo + hi) / 2, (hi - lo) / 2
     detail = "q_min ≤ q ≤ q_max per leg and joint, rad"
     if ctx.compiled and q.ndim == 3:  # the ratios scanned as they are made
-        from .verify_kernel import scan_range
+        from .report_kernel import RANGE, scan
 
         flat, mid_, half_ = kernel_arrays(q.reshape(len(q), -1), mid.ravel(), half.ravel())
-        scan = scan_range(flat, mid_, half_)
-        i, c = scan[0], scan[0] % flat.shape[1]
+        found = scan(RANGE, flat, flat, mid_, half_)
+        i, c = found[0], found[0] % flat.shape[1]
         v, low, high = flat.flat[i], lo.flat[c], hi.flat[c]
         near = low if v - low < high - v else high
         margin = np.minimum(v - low, high - v)
         return ctx.from_scan(
-            Check.JOINT_POSITION, q.shape, scan, float(v), float(near), float(margin), detail
+            Check.JOINT_POSITION, q.shape, found, float(v), float(near), float(margin), detail
         )
     near = np.where(q - lo < hi - q, lo, hi)
     margin = np.minimum(q - lo, hi - q)
@@ -201,12 +201,12 @@ def rate_check(
         return CheckResult(name, "skipped", n_samples=len(ctx.t), detail="no limit given")
     detail = f"|value| ≤ limit, {unit}"
     if ctx.compiled and value.ndim == 3:  # the ratios scanned as they are made
-        from .verify_kernel import scan_rates
+        from .report_kernel import RATE, scan
 
-        flat, lim3 = kernel_arrays(value.reshape(len(value), -1), limit)
-        scan = scan_rates(flat, lim3, flat, lim3, lim3, False)
-        v, cap = float(flat.flat[scan[0]]), float(lim3[scan[0] % 3])
-        return ctx.from_scan(name, value.shape, scan, v, cap, cap - abs(v), detail)
+        flat, per_col = kernel_arrays(value.reshape(len(value), -1), np.tile(limit, value.shape[1]))
+        found = scan(RATE, flat, flat, per_col, per_col)
+        v, cap = float(flat.flat[found[0]]), float(per_col[found[0] % len(per_col)])
+        return ctx.from_scan(name, value.shape, found, v, cap, cap - abs(v), detail)
     a = np.abs(value)
     return ctx.from_ratio(name, rate_ratio(value, limit), value, limit, limit - a, detail)
 
@@ -221,17 +221,19 @@ def torque_speed_check(
         )
     detail = "|τ| ≤ τ_stall (1 − |q̇| / ω_no_load), N·m"
     if ctx.compiled and tau.ndim == 3:  # the ratios scanned as they are made
-        from .verify_kernel import scan_rates
+        from .report_kernel import TORQUE_SPEED, scan
 
         n = len(tau)
+        m = tau.shape[1]
         qd2, tau2, stall, w0 = kernel_arrays(
-            qd.reshape(n, -1), tau.reshape(n, -1), lim.tau_stall, lim.omega_no_load
-        )
-        scan = scan_rates(qd2, stall, tau2, stall, w0, True)
-        i, j = scan[0], scan[0] % 3
+            qd.reshape(n, -1), tau.reshape(n, -1), np.tile(lim.tau_stall, m),
+            np.tile(lim.omega_no_load, m),
+        )  # fmt: skip
+        found = scan(TORQUE_SPEED, qd2, tau2, stall, w0)
+        i, j = found[0], found[0] % len(stall)
         cap = float(stall[j] * (1.0 - abs(qd2.flat[i]) / w0[j]))
         t_i = float(tau2.flat[i])
-        return ctx.from_scan(Check.TORQUE_SPEED, tau.shape, scan, t_i, cap, cap - abs(t_i), detail)
+        return ctx.from_scan(Check.TORQUE_SPEED, tau.shape, found, t_i, cap, cap - abs(t_i), detail)
     capacity = lim.tau_stall * (1.0 - np.abs(qd) / lim.omega_no_load)
     margin = capacity - np.abs(tau)
     ratio = torque_speed_ratio(tau, qd, lim)

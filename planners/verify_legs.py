@@ -118,9 +118,9 @@ def warm_up() -> None:
     """Load the verifier's compiled passes (from numba's on-disk cache, or compiled into it the
     first time) so that no request pays for them: a worker's warm-up runs this."""
     from .presets import get_preset
-    from .report_kernel import scan_ratios
+    from .report_kernel import RANGE, RATE, TORQUE_SPEED, scan, scan_ratios
     from .trajectory import map_body_motion
-    from .verify_kernel import jerk_peak, scan_range, scan_rates, smooth_consistency
+    from .verify_kernel import jerk_peak, smooth_consistency
 
     robot = get_preset("phantomx")
     stance = Stance.default(robot)
@@ -134,6 +134,5 @@ def warm_up() -> None:
     )
     jerk_peak(np.arange(3.0), z, np.ones(3))  # the numerical jerk's share (kit.jerk_ratio)
     flat, one = np.zeros((1, 3)), np.ones(3)
-    for speed in (False, True):  # the rate checks' scans
-        scan_rates(flat, one, flat, one, one, speed)
-    scan_range(flat, one, one)  # the joint position check's
+    for kind in (RATE, TORQUE_SPEED, RANGE):  # the checks that make their ratios as scanned
+        scan(kind, flat, flat, one, one)
