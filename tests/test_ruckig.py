@@ -491,3 +491,30 @@ def test_a_moving_starts_compiled_round_gives_the_numpy_shares(overrides) -> Non
             assert a[key] == pytest.approx(b[key], rel=1e-12, abs=1e-300), key
         seen_inf |= max(a.values()) >= 1e9
     assert seen >= 2 and seen_inf == ("torque" in overrides)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    d=st.integers(1, 6),
+    k=st.integers(1, 9),
+    T=st.floats(0.01, 20.0),
+)
+def test_the_compiled_round_grid_is_the_numpy_one(seed: int, d: int, k: int, T: float) -> None:
+    """The kernel's round grid (an insertion into the uniform one) holds exactly the times of
+    table.round_grid: phase starts inside (0, T) and just before them, duplicates once, the
+    starts at 0, at T and past it left out."""
+    from planners.backends.ruckig.kernel import round_times
+    from planners.backends.ruckig.table import BEFORE, N_ROUND, round_grid
+
+    rng = np.random.default_rng(seed)
+    t0 = np.sort(rng.uniform(-0.1 * T, 1.1 * T, (d, k)), axis=1)
+    t0[:, 0] = 0.0
+    if k > 2:
+        t0[0, 1] = t0[0, 2]  # a zero-length phase: a boundary twice
+        t0[-1, -1] = T  # a boundary at the end
+        t0[0, -1] = T / N_ROUND * 3  # on a uniform time
+    profile = type("P", (), {"t0": t0, "duration": T})()
+    want = round_grid(profile)  # type: ignore[arg-type]
+    got = round_times(t0, T, N_ROUND, BEFORE)
+    np.testing.assert_array_equal(got, want)

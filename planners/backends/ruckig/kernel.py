@@ -94,46 +94,57 @@ def table_peaks(
 
 
 @_jit
-def _grid(t0: Any, T: float, n_round: int, before: float) -> Any:
-    """:func:`planners.backends.ruckig.table.round_grid` of the phase starts ``t0 (d, k)``."""
-    inner = t0.ravel()
-    inner = inner[(inner > 0.0) & (inner < T)]
-    t = np.empty(n_round + 1 + 2 * inner.shape[0])
+def round_times(t0: Any, T: float, n_round: int, before: float) -> Any:
+    """:func:`planners.backends.ruckig.table.round_grid` of the phase starts ``t0 (d, k)``: the
+    same sorted, distinct times (an insertion into the uniform grid, which is sorted already:
+    numba's sort costs seconds of compiling for a few dozen values)."""
+    t = np.empty(n_round + 1 + 2 * t0.size)
     step = T / n_round
     for i in range(n_round + 1):
         t[i] = i * step
     t[n_round] = T
-    for i in range(inner.shape[0]):
-        t[n_round + 1 + i] = inner[i]
-        t[n_round + 1 + inner.shape[0] + i] = inner[i] * (1.0 - before)
-    return np.unique(t)
+    n = n_round + 1
+    for c in range(t0.shape[0]):
+        for k in range(t0.shape[1]):
+            b = t0[c, k]
+            if not (0.0 < b < T):
+                continue
+            for x in (b, b * (1.0 - before)):
+                i = n  # insert x in t[:n] unless it is there
+                while i > 0 and t[i - 1] > x:
+                    i -= 1
+                if i > 0 and t[i - 1] == x:
+                    continue
+                t[i + 1 : n + 1] = t[i:n].copy()
+                t[i] = x
+                n += 1
+    return t[:n]
 
 
 @_jit
 def table_round(
+    t: Any,
     t0: Any,
     j: Any,
     p: Any,
     v: Any,
     a: Any,
-    T: float,
     x0: Any,
     delta: Any,
     kk: int,
-    grid: Any,
+    tol: float,
     rows: Any,
     limits: Any,
     out: Any,
 ) -> int:
-    """A whole round from rest off the table: the profile's coarse grid (``grid (2,)``: its
-    uniform intervals and the relative offset of a boundary's other side), its states there
+    """A whole round from rest off the table at the times ``t (n,)`` of its coarse grid
+    (:func:`~planners.backends.ruckig.table.round_grid`): the profile's states there
     (:meth:`~planners.backends.ruckig.profile.Profile.states`, the phase arrays ``t0, j, p, v, a
     (d, k)``), the path point and rates read off coordinate ``kk`` (:meth:`PathTable.line
     <planners.backends.ruckig.table.PathTable.line>`, start ``x0`` and move ``delta (d,)``) and
     :func:`table_peaks` of them into ``out (6,)``. Returns 0, 1 where the profile leaves the
-    straight line (by more than ``grid``'s tolerance, ``out`` untouched) or 2 where a q̇ or q̈ is
-    not finite."""
-    t = _grid(t0, T, int(grid[0]), grid[1])
+    straight line (by more than ``tol`` of the largest move, ``out`` untouched) or 2 where a q̇
+    or q̈ is not finite."""
     n, d, nk = t.shape[0], t0.shape[0], t0.shape[1]
     x = np.empty((n, d))
     s, sd, sdd, sddd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -157,7 +168,7 @@ def table_round(
         for c in range(d):
             e = abs(x[i, c] - (x0[c] + s[i] * delta[c]))
             off = e if e > off or e != e else off
-    if not off <= grid[2] * big:
+    if not off <= tol * big:
         return 1
     return 0 if table_peaks(rows, s, sd, sdd, sddd, limits, out) else 2
 
@@ -185,8 +196,9 @@ def warm_up() -> None:
     one, rates = np.zeros(1), np.zeros((1, 1, 3))
     table_peaks(np.zeros((2, 6, 1, 3)), one, one, one, one.copy(), np.ones((6, 3)), np.empty(6))
     phases, x = np.zeros((1, 2)), np.ones(1)
+    t = round_times(phases, 1.0, 4, 1e-9)
     table_round(
-        phases, phases, phases, phases, phases.copy(), 1.0, x, x.copy(), 0,
-        np.array([4.0, 1e-9, 1e-9]), np.zeros((2, 6, 1, 3)), np.ones((6, 3)), np.empty(6),
+        t, phases, phases, phases, phases.copy(), phases.copy(), x, x.copy(), 0,
+        1e-9, np.zeros((2, 6, 1, 3)), np.ones((6, 3)), np.empty(6),
     )  # fmt: skip
     rate_peaks(rates, rates, rates, rates, rates, np.ones((6, 3)), np.empty(6))

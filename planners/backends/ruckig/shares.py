@@ -106,7 +106,7 @@ def table_ratios(
         if not (np.isfinite(qd).all() and np.isfinite(qdd).all()):
             return None
         return joint_ratios(problem, t, qd, qdd, tau, tau0, qddd)
-    from .kernel import table_round
+    from .kernel import round_times, table_round
 
     lim = problem.limits
     peaks = np.empty(6)
@@ -114,9 +114,9 @@ def table_ratios(
     t0, j, p, v, a, x0, delta, rows = engines.kernel_arrays(
         pr.t0, pr.j, pr.p, pr.v, pr.a, table.x0, table.delta, table.rows
     )
-    grid = np.array([N_ROUND, BEFORE, IN_PROPORTION])
+    t = round_times(t0, pr.duration, N_ROUND, BEFORE)
     code = table_round(
-        t0, j, p, v, a, pr.duration, x0, delta, table.k, grid, rows, _limits(lim), peaks
+        t, t0, j, p, v, a, x0, delta, table.k, IN_PROPORTION, rows, _limits(lim), peaks
     )
     if code == 1:  # off the straight line: mapped exactly
         return dense_ratios(problem, profile, d)
