@@ -406,16 +406,6 @@ def test_a_profile_without_a_brake_reads_alike_as_arrays_and_phase_by_phase() ->
     assert a.duration == b.duration
 
 
-def test_the_tables_third_derivative_is_numpys_gradient() -> None:
-    from planners.backends.ruckig.table import _along
-
-    s = np.linspace(0.0, 1.0, 51)
-    f = np.sin(3.0 * s)[:, None, None] * np.arange(1.0, 19.0).reshape(1, 6, 3)
-    want = np.gradient(f, s, axis=0, edge_order=2)
-    np.testing.assert_allclose(_along(f, s[1] - s[0]), want, rtol=1e-12, atol=1e-12)
-    assert np.abs(want[:, 0, 0] - 3.0 * np.cos(3.0 * s)).max() < 1e-2  # a derivative indeed
-
-
 @settings(max_examples=12, deadline=None)
 @given(
     st.tuples(*(st.floats(-12.0, 12.0) for _ in range(3))),
@@ -505,6 +495,7 @@ def test_the_compiled_round_grid_is_the_numpy_one(seed: int, d: int, k: int, T: 
     table.round_grid: phase starts inside (0, T) and just before them, duplicates once, the
     starts at 0, at T and past it left out."""
     from planners.backends.ruckig.kernel import round_times
+    from planners.backends.ruckig.profile import Profile
     from planners.backends.ruckig.table import BEFORE, N_ROUND, round_grid
 
     rng = np.random.default_rng(seed)
@@ -514,7 +505,7 @@ def test_the_compiled_round_grid_is_the_numpy_one(seed: int, d: int, k: int, T: 
         t0[0, 1] = t0[0, 2]  # a zero-length phase: a boundary twice
         t0[-1, -1] = T  # a boundary at the end
         t0[0, -1] = T / N_ROUND * 3  # on a uniform time
-    profile = type("P", (), {"t0": t0, "duration": T})()
-    want = round_grid(profile)  # type: ignore[arg-type]
+    zeros = np.zeros_like(t0)
+    want = round_grid(Profile(t0, zeros, zeros, zeros, zeros, T))
     got = round_times(t0, T, N_ROUND, BEFORE)
     np.testing.assert_array_equal(got, want)

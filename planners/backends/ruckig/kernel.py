@@ -1,9 +1,11 @@
-"""A scaling round's peaks compiled with numba: read off the straight path's table
-(:func:`table_peaks`, for :func:`planners.backends.ruckig.shares.table_ratios`: the same
-interpolation and formulas as :meth:`planners.backends.ruckig.table.PathTable.rates_at`) or
-from joint rates already sampled (:func:`rate_peaks`, a moving start's round), with the same
-ratios as :func:`planners.backends.ruckig.shares.joint_ratios`, in one pass over samples and
-joints instead of a dozen array passes. Tests require the same shares from both forms.
+"""A scaling round's peaks compiled with numba: a whole round from rest
+(:func:`table_round`, for :func:`planners.backends.ruckig.shares.table_ratios`: its grid
+(:func:`round_times`), the profile's states and path point there, and the peaks read off the
+straight path's table by :func:`table_peaks`, with the same interpolation and formulas as
+:meth:`planners.backends.ruckig.table.PathTable.rates_at`) or from joint rates already sampled
+(:func:`rate_peaks`, a moving start's round), with the same ratios as
+:func:`planners.backends.ruckig.shares.joint_ratios`, in one pass over samples and joints
+instead of a dozen array passes. Tests require the same shares from both forms.
 
 numba is imported by the compiled modules only; the functions are cached on disk.
 """

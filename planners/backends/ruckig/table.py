@@ -58,7 +58,7 @@ class PathTable:
         p: PathDerivatives = path_derivatives(problem, straight_path(problem), s)
         if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
             raise TypeError("the path derivatives came without their torque terms")
-        d3 = _along(p.d2, s[1] - s[0])  # Q''', second order in the step
+        d3 = np.gradient(p.d2, s[1] - s[0], axis=0, edge_order=2)  # Q''', second order
         rows = np.stack([p.d1, p.d2, d3, p.tau, p.tau_sdd, p.tau_sd2], axis=1)
         return cls(ends.x0, delta, k, rows)
 
@@ -97,16 +97,6 @@ class PathTable:
         qddd = d1 * sddd + 3.0 * d2 * sd * sdd + d3 * sd2 * sd
         tau = tau0 + tau_sdd * sdd + tau_sd2 * sd2
         return qd, qdd, qddd, tau, tau0
-
-
-def _along(f: np.ndarray, h: float) -> np.ndarray:
-    """The derivative of ``f (N, ...)`` along its first axis, sampled evenly ``h`` apart: central
-    differences, one-sided of second order at the ends (as ``np.gradient(edge_order=2)``)."""
-    out = np.empty_like(f)
-    out[1:-1] = (f[2:] - f[:-2]) / (2.0 * h)
-    out[0] = (-3.0 * f[0] + 4.0 * f[1] - f[2]) / (2.0 * h)
-    out[-1] = (3.0 * f[-1] - 4.0 * f[-2] + f[-3]) / (2.0 * h)
-    return out
 
 
 def round_grid(profile: Profile) -> np.ndarray:
