@@ -305,7 +305,9 @@ def test_compiled_pass_equals_the_numpy_form(n: int, T: float, seed: int, plant:
     t = np.linspace(0.0, T, n)
     q, qd, qdd = _poly(t, _coef(5, seed % 1000))
     k, leg, j = int(rng.integers(1, n - 1)), int(rng.integers(6)), int(rng.integers(3))
-    planted = {"qd": 3.0 * TOL_V[j], "qdd": 3.0 * TOL_A[j], "nan": np.nan, "inf": np.inf}
+    # 10× the tolerance: on a coarse grid the smooth motion's own residual (up to the
+    # tolerance, or it fails anyway) cannot cancel a planted error there (3× could: n = 3, T = 2.5)
+    planted = {"qd": 10.0 * TOL_V[j], "qdd": 10.0 * TOL_A[j], "nan": np.nan, "inf": np.inf}
     arr = {"qd": qd, "qdd": qdd, "nan": q, "inf": qd}.get(plant)
     if arr is not None:  # at an interior sample: the acceleration level sees a wrong q̈ there
         arr[k, leg, j] = (
