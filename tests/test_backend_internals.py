@@ -168,7 +168,8 @@ def test_ruckig_reaches_a_goal_behind_or_below(dp) -> None:
 )
 def test_ruckig_reads_the_region_torques_off_its_table(euler_deg, shift) -> None:
     """From rest the straight path's table gives region_torques' figure (the same N_REGION
-    poses are table points), and the back-end's posture limits are those it gives."""
+    poses are table points), and the back-end's posture limits are those it gives with the
+    table's joint rates per unit path speed."""
     from planners.backends import ruckig as rb
     from planners.backends.kit import PostureEnds
     from planners.backends.ruckig.table import N_TABLE, REGION_STEP, PathTable
@@ -183,9 +184,71 @@ def test_ruckig_reads_the_region_torques_off_its_table(euler_deg, shift) -> None
     np.testing.assert_allclose(table.region_torques(), want, rtol=1e-12, atol=1e-15)
     jerk = pr.limits.acceleration / rb.DEFAULT_JERK_RAMP_S
     res = get_backend("ruckig").solve(pr, 1e18)
-    base = rb.posture_limits(pr, ends.x0, ends.v0, ends.x1, ends.d, jerk)
+    rates = table.path_rates()
+    base = rb.posture_limits(pr, ends.x0, ends.v0, ends.x1, ends.d, jerk, path_rates=rates)
     for kind, lim in base.items():
         np.testing.assert_allclose(res.details["posture_limits"][kind], lim, rtol=1e-12)
+    # the table's rates are the unit rates J_x along the path's direction: Q' = J_x Δ
+    delta = ends.x1 - ends.x0
+    Jx = rb.unit_rates(pr, ends.x0 + delta * np.linspace(0, 1, N_TABLE)[:, None], ends.d)
+    along = np.einsum("kdj,d->kj", Jx, delta)
+    np.testing.assert_allclose(rates, along, rtol=1e-9, atol=1e-12 * np.abs(along).max())
+
+
+def test_ruckig_from_rest_puts_the_binding_joint_exactly_on_its_limit_along_the_path() -> None:
+    """From rest every coordinate moves in proportion (ẋ = Δ ṡ): at the posture velocity
+    limits c_v |Δ| the path speed is c_v, and the binding joint's largest |Q'| c_v over the table
+    is exactly its velocity limit (acceleration: RESERVE of it); the triangle inequality's
+    bound of the general rule is looser (its limits are lower)."""
+    from planners.backends import ruckig as rb
+    from planners.backends.kit import PostureEnds
+    from planners.backends.ruckig.table import PathTable
+
+    pr = PlanningProblem.create(PHX, np.radians([11.0, 7.0, -7.0]))
+    ends = PostureEnds.of(pr)
+    table = PathTable.of(pr, ends)
+    assert table is not None
+    jerk = pr.limits.acceleration / rb.DEFAULT_JERK_RAMP_S
+    tau = table.region_torques()
+    args = (pr, ends.x0, ends.v0, ends.x1, ends.d, jerk, tau)
+    exact = rb.posture_limits(*args, path_rates=table.path_rates())
+    general = rb.posture_limits(*args)
+    delta = np.abs(ends.x1 - ends.x0)
+    c = {k: exact[k] / delta for k in exact}
+    for k in c:
+        np.testing.assert_allclose(c[k], c[k][0], rtol=1e-12)
+        assert np.all(general[k] < exact[k])
+    m = pr.stance.n
+    w0, stall = np.tile(pr.limits.omega_no_load, m), np.tile(pr.limits.tau_stall, m)
+    v_joint = np.minimum(np.tile(pr.limits.velocity, m), w0 * (1.0 - tau / stall))
+    peak = np.abs(table.path_rates()).max(axis=0)  # (dof,) per unit path speed
+    assert np.max(peak * c["velocity"][0] / v_joint) == pytest.approx(1.0, rel=1e-12)
+    a_joint = np.tile(pr.limits.acceleration, m)
+    use_a = np.max(peak * c["acceleration"][0] / a_joint)
+    assert use_a == pytest.approx(rb.RESERVE["acceleration"], rel=1e-12)
+
+
+def test_a_joint_the_motion_does_not_move_bounds_no_posture_limit() -> None:
+    """A joint whose rate is zero all along (S = 0) gives no share: the posture limits are set
+    by the joints that move, not by the fallback for a motion that moves none (c = 1)."""
+    from planners.backends import ruckig as rb
+
+    pr = PlanningProblem.create(PHX, np.radians([0.0, 10.0, 0.0]))
+    x0, x1 = np.zeros(3), pr.goal.euler
+    jerk = pr.limits.acceleration / rb.DEFAULT_JERK_RAMP_S
+    rates = np.abs(rb.unit_rates(pr, x0 + (x1 - x0) * np.linspace(0, 1, 11)[:, None], 3))
+    rates = rates[:, 1] * x1[1]  # (k, dof): the pitch's rates along the path
+    rates[:, 0] = 0.0  # a joint that stays still
+    lims = rb.posture_limits(pr, x0, np.zeros(3), x1, 3, jerk, path_rates=rates)
+    m = pr.stance.n
+    v_joint = np.tile(pr.limits.velocity, m)  # no torque-speed line in the way of the check
+    moved = rates.max(axis=0) > 0
+    c_v = np.min(v_joint[moved] / rates.max(axis=0)[moved])
+    if np.isfinite(pr.limits.omega_no_load).any():
+        c_v = lims["velocity"][1] / x1[1]  # the torque-speed line lowers it: only bounded
+        assert c_v <= np.min(v_joint[moved] / rates.max(axis=0)[moved])
+    assert lims["velocity"][1] == pytest.approx(c_v * x1[1], rel=1e-12)
+    assert lims["velocity"][1] != pytest.approx(x1[1])  # not the fallback c = 1
 
 
 def test_ruckig_posture_limits_put_the_binding_joint_exactly_on_its_limit() -> None:

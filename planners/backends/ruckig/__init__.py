@@ -18,7 +18,11 @@ differential mapping), and weights w_i = |x_goal,i − x_start,i| + 0.6 s · |�
     S_j = max over the samples of Σ_i |J_x,ji| w_i
 
 (v_j from the velocity limit and the torque-speed line at the largest quasi-static torque on
-the segment; the 20 % and 30 % reserves leave room for the velocity-product terms of q̈ and q⃛).
+the segment; the 20 % and 30 % reserves leave room for the velocity-product terms of q̈ and q⃛;
+a joint that no coordinate moves, S_j = 0, bounds nothing). From rest, where phase
+synchronisation moves every coordinate in proportion (ẋ = Δ ṡ, w = |Δ|), the sum's triangle
+inequality is not needed: S_j = max |Q'_j| over the straight path's table (below), the joint's
+rate per unit path speed, so that the binding joint sits exactly on its limit at c.
 The result is then checked in joint space and each posture limit scaled
 by the share of its joint limit used — down past a limit (to land just inside it), up while
 every limit has room (aiming at 99 %, the middle of the band the search stops in) — until the

@@ -101,7 +101,8 @@ class RuckigBackend:
             return BackendOutput(
                 Status.LIMITS_TOO_TIGHT, None, refused[0], {**details, "torque_at_rest": refused[1]}
             )
-        base = posture_limits(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk, tau_region)
+        rates = None if table is None else table.path_rates()
+        base = posture_limits(problem, ends.x0, ends.v0, ends.x1, ends.d, jerk, tau_region, rates)
         details["posture_limits"] = {k: v.tolist() for k, v in base.items()}
         T_low, kind = shortest_duration(base, ends.x1 - ends.x0)
         if not T_low <= MAX_T:

@@ -39,28 +39,36 @@ def _joint_shares(
     d: int,
     jerk: np.ndarray,
     tau_region: np.ndarray | None = None,
+    path_rates: np.ndarray | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The coordinate weights ``w (d,)`` and, per limit class, each joint's limit over its
     weighted posture rate ``(dof,)``: the posture limit of the class is the smallest.
-    ``tau_region``: :func:`region_torques` where the caller has it."""
+    ``tau_region``: :func:`region_torques` where the caller has it; ``path_rates``: from rest,
+    the straight path's joint rates per unit path speed Q' ``(k, dof)`` (the table's), which
+    give S exactly (module docstring)."""
     lim: Limits = problem.limits
     w = np.abs(x1 - x0) + START_WEIGHT_S * np.abs(v0)
     w = np.maximum(w, 1e-6 * max(float(w.max()), 1e-12))
-    s = np.linspace(0.0, 1.0, N_REGION)[:, None]
-    Jx = unit_rates(problem, x0 + (x1 - x0) * s, d)  # (k, d, dof)
     with np.errstate(invalid="ignore"):
-        S = np.nanmax(np.einsum("kdj,d->kj", np.abs(Jx), w), axis=0)  # (dof,)
+        if path_rates is not None:
+            S = np.nanmax(np.abs(path_rates), axis=0)
+        else:
+            s = np.linspace(0.0, 1.0, N_REGION)[:, None]
+            Jx = unit_rates(problem, x0 + (x1 - x0) * s, d)  # (k, d, dof)
+            S = np.nanmax(np.einsum("kdj,d->kj", np.abs(Jx), w), axis=0)  # (dof,)
     m = problem.stance.n
     v_joint = np.tile(lim.velocity, m)
     if np.isfinite(lim.omega_no_load).any():
         tau = region_torques(problem, x0, x1, d) if tau_region is None else tau_region
         cap = np.tile(lim.omega_no_load, m) * (1.0 - tau / np.tile(lim.tau_stall, m))
         v_joint = np.minimum(v_joint, np.maximum(cap, 1e-9))
-    S = np.where(np.isfinite(S) & (S > 0), S, np.inf)
+    # a joint the motion does not move (S = 0, or NaN: out of reach throughout) bounds nothing
+    with np.errstate(divide="ignore"):
+        per_rate = np.where(S > 0, 1.0 / np.where(S > 0, S, 1.0), np.inf)
     shares = {
-        "velocity": v_joint / S,
-        "acceleration": RESERVE["acceleration"] * np.tile(lim.acceleration, m) / S,
-        "jerk": RESERVE["jerk"] * np.tile(jerk, m) / S,
+        "velocity": v_joint * per_rate,
+        "acceleration": RESERVE["acceleration"] * np.tile(lim.acceleration, m) * per_rate,
+        "jerk": RESERVE["jerk"] * np.tile(jerk, m) * per_rate,
     }
     return w, shares
 
@@ -73,10 +81,11 @@ def posture_limits(
     d: int,
     jerk: np.ndarray,
     tau_region: np.ndarray | None = None,
+    path_rates: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Velocity, acceleration and jerk limits per posture coordinate (module docstring);
-    ``tau_region``: :func:`region_torques` where the caller has it."""
-    w, shares = _joint_shares(problem, x0, v0, x1, d, jerk, tau_region)
+    ``tau_region``, ``path_rates``: as for :func:`_joint_shares`."""
+    w, shares = _joint_shares(problem, x0, v0, x1, d, jerk, tau_region, path_rates)
     c = {k: float(np.min(v)) for k, v in shares.items()}
     if not all(math.isfinite(v) and v > 0 for v in c.values()):
         c = dict.fromkeys(c, 1.0)  # nothing moves a joint: any limit will do

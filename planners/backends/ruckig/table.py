@@ -68,6 +68,10 @@ class PathTable:
         tau = np.abs(self.tau[::REGION_STEP])
         return np.nanmax(tau.reshape(len(tau), -1), axis=0)
 
+    def path_rates(self) -> np.ndarray:
+        """The joint rates per unit path speed Q' ``(N_TABLE, dof)`` at the table's points."""
+        return self.rows[:, 0].reshape(N_TABLE, -1)
+
     def line(
         self, profile: Profile, t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
