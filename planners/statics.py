@@ -14,6 +14,8 @@ equilibrium map, which never change the wrench. Joint torques of leg i: ``τ_i =
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from . import engines
@@ -111,6 +113,18 @@ def _distribution(feet: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rho, np.eye(3) * np.sum(rho * rho) - rho.T @ rho
 
 
+def _distribution_inverse(feet: np.ndarray) -> np.ndarray:
+    """K⁻¹ of :func:`_distribution` ``(3, 3)`` for the feet ``(m, 3)``, kept per set of feet
+    (by value): a stance's feet never move, and a plan distributes forces on them several
+    times. The kernels only read it."""
+    return _inverse_of(feet.tobytes(), feet.shape)
+
+
+@lru_cache(maxsize=256)  # a few kB: 256 stances
+def _inverse_of(raw: bytes, shape: tuple[int, ...]) -> np.ndarray:
+    return np.linalg.inv(_distribution(np.frombuffer(raw).reshape(shape))[1])
+
+
 def joint_torques(J: np.ndarray, R: np.ndarray, forces_world: np.ndarray) -> np.ndarray:
     """``τ = −Jᵀ Rᵀ f``. ``J (n, m, 3, 3)``, ``R (n, 3, 3)``, ``forces_world (n, m, 3)`` →
     ``(n, m, 3)`` N·m."""
@@ -155,7 +169,7 @@ def support_torques(
 
     feet = np.asarray(feet_world, dtype=float)
     args = [position, R, acceleration, omega, omega_dot, J, robot.com, robot.inertia_body]
-    args += [np.array([robot.mass, GRAVITY]), feet, np.linalg.inv(_distribution(feet)[1])]
+    args += [np.array([robot.mass, GRAVITY]), feet, _distribution_inverse(feet)]
     P, R_n, A, W, WD, J_n, com, inertia, consts, feet, K_inv = engines.kernel_arrays(*args)
     tau = np.empty((k, len(feet), 3))
     fz = np.empty((k, len(feet))) if normal_forces is None else normal_forces

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from ..clearance import clearance_fails, leg_extent
 from ..engines import kernel_arrays
 from ..geometry import inside_distance, signed_margin
 from ..limits import Limits
+from ..memo import Recent
 from ..robot import LEG_NAMES, Robot
 from ..rotations import euler_grid_to_matrix
 from ..stance import Stance
@@ -115,6 +117,17 @@ class PoseChecker:
         self.d2_lo_col, self.d2_hi_col = self.d2_lo[:, None], self.d2_hi[:, None]
         self.edges = stance.edges
         self._legs = self._leg_rows()
+
+    @classmethod
+    def shared(cls, robot: Robot, stance: Stance, limits: Limits | None = None) -> PoseChecker:
+        """A compiled-engine checker for the robot (by identity), the stance and the limits (by
+        value), kept for the requests after this one (:data:`SHARED`): its constants cost as
+        much as checking a few hundred poses."""
+        lim = limits or Limits.from_robot(robot)
+        values = (getattr(lim, f.name) for f in fields(lim))
+        key: tuple[Any, ...] = (id(robot), stance.support, stance.feet_world.tobytes())
+        key += tuple(v.tobytes() if isinstance(v, np.ndarray) else v for v in values)
+        return SHARED.get(key, lambda: cls(robot, stance, lim))
 
     def _leg_rows(self) -> np.ndarray:
         """The per-leg constants as ``(m, 24)`` rows, in the order the compiled kernel reads
@@ -244,6 +257,9 @@ class PoseChecker:
         if self.limits.min_stability_margin > 0 and self.edges is not None:
             return inside_distance(x, y, self.edges)  # same verdict as the margin when m > 0
         return signed_margin(np.stack([x, y], axis=-1), self.hull)
+
+
+SHARED: Recent[PoseChecker] = Recent(64)  # each holds its robot: an id stays its robot's
 
 
 @dataclass(frozen=True)

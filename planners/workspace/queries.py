@@ -151,7 +151,7 @@ def path_limit(
     The path is sampled at ``samples`` points, then the first transition is refined by bisection
     to ``tol`` in path fraction.
     """
-    checker = PoseChecker(robot, stance, limits)
+    checker = PoseChecker.shared(robot, stance, limits)
     path = PosturePath(
         np.asarray(start[0], float),
         np.asarray(start[1], float),
