@@ -408,3 +408,37 @@ def test_a_buffered_casadi_function_gives_what_its_dm_call_gives() -> None:
         Buffered(ca.Function("g", [b], [ca.diag(b)]))  # a 2 × 2 diagonal: 2 of 4 entries
     with pytest.raises(TypeError, match="argument 1 has 3 values"):
         call(a_val, np.zeros(3))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    d=st.sampled_from([3, 6]),
+    seed=st.integers(0, 2**32 - 1),
+    zero_limit=st.booleans(),
+)
+def test_ruckig_s_shortest_duration_is_the_largest_bang_bang_bound(
+    d: int, seed: int, zero_limit: bool
+) -> None:
+    """Per coordinate that moves: |Δx| / v, 2 √(|Δx| / a) and ∛(32 |Δx| / j), the largest of
+    each class over the coordinates, and the class of the largest; a coordinate that does not
+    move counts for none, a limit that underflowed to 0 gives inf."""
+    from planners.backends.ruckig.limits import shortest_duration
+
+    rng = np.random.default_rng(seed)
+    dx = rng.uniform(-1.0, 1.0, d) * (rng.random(d) < 0.7)
+    lims = {k: 10.0 ** rng.uniform(-3, 3, d) for k in ("velocity", "acceleration", "jerk")}
+    if zero_limit:
+        lims["acceleration"][rng.integers(d)] = 0.0
+    D = np.abs(dx)
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0 / 0 where nothing moves
+        want = {
+            "velocity": D / lims["velocity"],
+            "acceleration": 2.0 * np.sqrt(D / lims["acceleration"]),
+            "jerk": np.cbrt(32.0 * D / lims["jerk"]),
+        }
+    want_max = {k: float(np.max(np.where(D > 0, v, 0.0))) for k, v in want.items()}
+    T, kind = shortest_duration(lims, dx)
+    top = max(want_max.values())
+    assert T == pytest.approx(top, rel=1e-15)  # numpy's cbrt may differ from libm's by an ulp
+    assert want_max[kind] == pytest.approx(T, rel=1e-15)
+    assert all(v <= T * (1 + 1e-15) for v in want_max.values())

@@ -354,7 +354,7 @@ def jerk_ratio(
 
 def capped(ratio: float) -> float:
     """A worst ratio as a scale reads it: NaN or infinite as :data:`INF`, at most INF."""
-    return INF if not np.isfinite(ratio) else min(ratio, INF)
+    return INF if not math.isfinite(ratio) else min(ratio, INF)
 
 
 def report_ratios(report: FeasibilityReport) -> dict[str, float]:

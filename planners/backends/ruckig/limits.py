@@ -56,19 +56,18 @@ def _joint_shares(
             s = np.linspace(0.0, 1.0, N_REGION)[:, None]
             Jx = unit_rates(problem, x0 + (x1 - x0) * s, d)  # (k, d, dof)
             S = np.nanmax(np.einsum("kdj,d->kj", np.abs(Jx), w), axis=0)  # (dof,)
-    m = problem.stance.n
-    v_joint = np.tile(lim.velocity, m)
+    S = S.reshape(-1, 3)  # (m, 3): the limits per joint type broadcast over the legs
+    v_joint = lim.velocity
     if np.isfinite(lim.omega_no_load).any():
         tau = region_torques(problem, x0, x1, d) if tau_region is None else tau_region
-        cap = np.tile(lim.omega_no_load, m) * (1.0 - tau / np.tile(lim.tau_stall, m))
+        cap = lim.omega_no_load * (1.0 - tau.reshape(-1, 3) / lim.tau_stall)
         v_joint = np.minimum(v_joint, np.maximum(cap, 1e-9))
     # a joint the motion does not move (S = 0, or NaN: out of reach throughout) bounds nothing
-    with np.errstate(divide="ignore"):
-        per_rate = np.where(S > 0, 1.0 / np.where(S > 0, S, 1.0), np.inf)
+    per_rate = np.divide(1.0, S, out=np.full(S.shape, np.inf), where=S > 0)
     shares = {
-        "velocity": v_joint * per_rate,
-        "acceleration": RESERVE["acceleration"] * np.tile(lim.acceleration, m) * per_rate,
-        "jerk": RESERVE["jerk"] * np.tile(jerk, m) * per_rate,
+        "velocity": (v_joint * per_rate).ravel(),
+        "acceleration": (RESERVE["acceleration"] * lim.acceleration * per_rate).ravel(),
+        "jerk": (RESERVE["jerk"] * jerk * per_rate).ravel(),
     }
     return w, shares
 
@@ -111,16 +110,20 @@ def shortest_duration(limits: dict[str, np.ndarray], dx: np.ndarray) -> tuple[fl
     """A lower bound on a rest-to-rest move of ``dx (d,)`` under posture ``limits``, and the
     class that sets it: per coordinate |Δx| / v, 2 √(|Δx| / a) and ∛(32 |Δx| / j) (the bang-bang
     profiles of each limit alone)."""
-    D = np.abs(dx)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        bounds = {
-            "velocity": D / limits["velocity"],
-            "acceleration": 2.0 * np.sqrt(D / limits["acceleration"]),
-            "jerk": np.cbrt(32.0 * D / limits["jerk"]),
-        }
-    worst = {k: float(np.nanmax(np.where(D > 0, v, 0.0))) for k, v in bounds.items()}
+    worst = {"velocity": 0.0, "acceleration": 0.0, "jerk": 0.0}
+    per_coordinate = zip(np.abs(dx).tolist(), *(limits[k].tolist() for k in worst), strict=True)
+    for D, v, a, j in per_coordinate:  # d ≤ 6: floats, not arrays
+        if D > 0:
+            worst["velocity"] = max(worst["velocity"], _over(D, v))
+            worst["acceleration"] = max(worst["acceleration"], 2.0 * math.sqrt(_over(D, a)))
+            worst["jerk"] = max(worst["jerk"], math.cbrt(_over(32.0 * D, j)))
     kind = max(worst, key=lambda k: worst[k])
     return worst[kind], kind
+
+
+def _over(a: float, b: float) -> float:
+    """a / b for a > 0, b ≥ 0 (a limit that underflowed to 0: inf, as numpy's)."""
+    return a / b if b > 0 else math.inf
 
 
 def region_torques(problem: PlanningProblem, x0: np.ndarray, x1: np.ndarray, d: int) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 
 from ... import engines
 from ...limits import Limits
+from ...memo import derived
 from ...planning import PlanningProblem, verification_grid
 from ..kit import INF, capped, rate_ratios
 from .profile import Motion, Profile
@@ -125,9 +126,19 @@ def table_ratios(
 
 def _limits(lim: Limits) -> np.ndarray:
     """The kernels' limits ``(6, 3)`` per joint type: velocity, acceleration, the rounds' jerk
-    limit, torque, stall torque, no-load speed."""
-    rows = [lim.velocity, lim.acceleration, jerk_limit(lim), lim.torque, lim.tau_stall]
-    return np.array([*rows, lim.omega_no_load])
+    limit, torque, stall torque, no-load speed (made once per limits: they are immutable)."""
+    return _kernel_limits(lim)[0]
+
+
+def _kernel_limits(lim: Limits) -> tuple[np.ndarray, tuple[bool, ...]]:
+    """:func:`_limits` and which of its six rows have a finite entry, kept with ``lim``."""
+
+    def make() -> tuple[np.ndarray, tuple[bool, ...]]:
+        rows = [lim.velocity, lim.acceleration, jerk_limit(lim), lim.torque, lim.tau_stall]
+        table = np.array([*rows, lim.omega_no_load])
+        return table, tuple(bool(np.isfinite(r).any()) for r in table)
+
+    return derived(lim, "ruckig.kernel_limits", make)
 
 
 def jerk_limit(lim: Limits) -> np.ndarray:
@@ -138,15 +149,16 @@ def jerk_limit(lim: Limits) -> np.ndarray:
 def peak_ratios(lim: Limits, peaks: np.ndarray) -> dict[str, float]:
     """:func:`joint_ratios` from the peaks of :func:`.kernel.table_peaks` or
     :func:`.kernel.rate_peaks` ``(6,)``."""
-    limits = (lim.velocity, lim.acceleration, jerk_limit(lim))
+    finite = _kernel_limits(lim)[1]
+    worst = peaks.tolist()
     ratios = {
-        k: capped(float(peaks[i])) if np.isfinite(limits[i]).any() else 0.0
+        k: capped(worst[i]) if finite[i] else 0.0
         for i, k in enumerate(("velocity", "acceleration", "jerk"))
     }
-    if np.isfinite(lim.torque).any():
-        ratios["acceleration"] = max(ratios["acceleration"], min(float(peaks[5]), INF))
-    if np.isfinite(lim.omega_no_load).any():
-        ratios["velocity"] = max(ratios["velocity"], capped(float(peaks[4])))
+    if finite[3]:  # a torque limit
+        ratios["acceleration"] = max(ratios["acceleration"], min(worst[5], INF))
+    if finite[5]:  # a no-load speed: the torque-speed line
+        ratios["velocity"] = max(ratios["velocity"], capped(worst[4]))
     return ratios
 
 
