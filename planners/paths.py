@@ -8,6 +8,7 @@ singularity). A time law gives s(t) and its derivatives.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -20,6 +21,15 @@ from .rotations import (
 )
 
 PathKind = Literal["euler", "geodesic"]
+
+
+@lru_cache(maxsize=16)
+def unit_grid(n: int) -> np.ndarray:
+    """``n`` evenly spaced path parameters on [0, 1], read-only: the fixed grids of the checks
+    and tables are made once."""
+    s = np.linspace(0.0, 1.0, n)
+    s.setflags(write=False)
+    return s
 
 
 def quintic_s(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

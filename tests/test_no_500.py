@@ -78,7 +78,13 @@ def test_ruckig_failures_are_in_words(api: TestClient) -> None:
     out = _answer(api, {"goal": GOAL, "backend": "ruckig", "output": "none", "robot": heavy})
     assert out["status"] == "limits_too_tight"
     assert out["message"].startswith("no timing meets the limits: the quasi-static torque of")
-    assert out["details"]["torque_at_rest"]["joint"].endswith(".femur")
+    at_rest = out["details"]["torque_at_rest"]
+    assert at_rest["joint"].endswith(".femur")
+    robot = type(get_preset("phantomx")).model_validate(heavy)
+    femur_cap = min(robot.torque_max[1], robot.tau_stall[1])  # the tighter of the two
+    assert at_rest["limit_nm"] == pytest.approx(femur_cap, rel=1e-12)
+    assert at_rest["value_nm"] >= at_rest["limit_nm"]
+    assert f"over its {femur_cap:.3f} N·m limit" in out["message"]
     # a start far faster than the limits: an answer, not a dump
     fast = {"goal": GOAL, "backend": "ruckig", "output": "none", "start": {"omega": [0, 0, 30]}}
     assert _answer(api, fast)["status"] in ("infeasible", "limits_too_tight", "solver_failed")

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import FieldError
 from ..options import BackendOptions, option
-from ..paths import PosturePath, quintic_s
+from ..paths import PosturePath, quintic_s, unit_grid
 from ..planning import (
     MAX_T,
     BackendInfo,
@@ -174,7 +174,7 @@ def minimum_duration(
     (:func:`planners.backends.quintic_bounds.duration_peaks`); both give the same T.
     """
     lim = problem.limits
-    tau = np.linspace(0.0, 1.0, DENSE)
+    tau = unit_grid(DENSE)
     s, s1, s2, s3 = quintic_s(tau)
     jerk_on = bool(np.isfinite(lim.jerk).any())
     pd = path_derivatives(problem, path, s, third=jerk_on)

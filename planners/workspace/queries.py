@@ -12,7 +12,7 @@ import numpy as np
 from ..geometry import convex_hull_ccw, signed_margin
 from ..kinematics import IKReason, ik, normalised_manipulability
 from ..limits import Limits
-from ..paths import PathKind, PosturePath
+from ..paths import PathKind, PosturePath, unit_grid
 from ..pose import feet_hip_from_pose
 from ..robot import JOINT_NAMES, LEG_NAMES, Robot
 from ..rotations import euler_to_matrix
@@ -164,7 +164,7 @@ def path_limit(
         p, R = path.poses(s)
         return checker.codes(p, R)
 
-    s = np.linspace(0.0, 1.0, samples)
+    s = unit_grid(samples)
     c = codes_at(s)
     if c[0] != 0:
         return PathLimit(0.0, tuple(failure_names(int(c[0]))), False)

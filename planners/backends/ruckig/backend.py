@@ -277,14 +277,15 @@ def _rounds(
 def _torque_at_rest(problem: PlanningProblem, tau: np.ndarray) -> tuple[str, dict] | None:
     """A quasi-static torque over its limit on the straight segment (``tau (dof,)``, the
     largest |τ| per joint there): no timing helps."""
-    lim, m = problem.limits, problem.stance.n
-    cap = np.tile(np.minimum(lim.torque, lim.tau_stall), m)
-    if not np.any(tau >= cap):
+    lim = problem.limits
+    cap = np.minimum(lim.torque, lim.tau_stall)  # (3,) per joint type, broadcast over legs
+    over = tau.reshape(-1, 3) >= cap
+    if not over.any():
         return None
-    c = int(np.argmax(tau / cap))
+    c = int(np.argmax((tau.reshape(-1, 3) / cap).ravel()))
     joint = f"{problem.stance.support[c // 3]}.{JOINT_NAMES[c % 3]}"
     msg = (
         f"no timing meets the limits: the quasi-static torque of {joint} on the way reaches "
-        f"{tau[c]:.3f} N·m, over its {cap[c]:.3f} N·m limit even at rest"
+        f"{tau[c]:.3f} N·m, over its {cap[c % 3]:.3f} N·m limit even at rest"
     )
-    return msg, {"joint": joint, "value_nm": float(tau[c]), "limit_nm": float(cap[c])}
+    return msg, {"joint": joint, "value_nm": float(tau[c]), "limit_nm": float(cap[c % 3])}

@@ -39,12 +39,13 @@ class Profile:
     def steady(cls, profiles: Any, d: int, duration: float) -> Profile:
         """The profiles without a brake pre-phase (from rest, always): the seven phases and rest,
         read as arrays (:meth:`braking` gives the same, phase by phase)."""
+        # one conversion of every coordinate's row: t (7), j (7), p (8), v (8), a (8)
+        rows = np.array([[*pr.t, *pr.j, *pr.p, *pr.v, *pr.a] for pr in profiles], dtype=float)
         t0, j, v, a = np.zeros((d, 8)), np.zeros((d, 8)), np.zeros((d, 8)), np.zeros((d, 8))
-        t0[:, 1:] = np.cumsum([pr.t for pr in profiles], axis=1)
-        j[:, :7] = [pr.j for pr in profiles]
-        v[:, :7] = [pr.v[:7] for pr in profiles]
-        a[:, :7] = [pr.a[:7] for pr in profiles]
-        return cls(t0, j, np.array([pr.p for pr in profiles], dtype=float), v, a, duration)
+        np.cumsum(rows[:, :7], axis=1, out=t0[:, 1:])
+        j[:, :7] = rows[:, 7:14]
+        v[:, :7], a[:, :7] = rows[:, 22:29], rows[:, 30:37]
+        return cls(t0, j, rows[:, 14:22], v, a, duration)
 
     @classmethod
     def braking(cls, profiles: Any, d: int, duration: float) -> Profile:

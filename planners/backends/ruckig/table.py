@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...paths import unit_grid
 from ...planning import PlanningProblem
 from ..kit import PathDerivatives, PostureEnds, path_derivatives, straight_path
 from .limits import N_REGION
@@ -54,7 +55,7 @@ class PathTable:
         k = int(np.argmax(np.abs(delta)))
         if delta[k] == 0:
             return None
-        s = np.linspace(0.0, 1.0, N_TABLE)
+        s = unit_grid(N_TABLE)
         p: PathDerivatives = path_derivatives(problem, straight_path(problem), s)
         if p.tau_sdd is None or p.tau_sd2 is None:  # pragma: no cover - always made
             raise TypeError("the path derivatives came without their torque terms")
