@@ -143,9 +143,8 @@ def map_body_motion(
     ``"compiled"`` runs the numba joint pass (:mod:`planners.joint_pass`), ``"numpy"`` the
     numpy one; tests require the same numbers from both.
     """
-    joints = _joints_compiled if engines.compiled(engine) else _joints_numpy
-    q, qd, qdd, reachable, J = joints(
-        robot, stance, position, velocity, acceleration, R, omega, omega_dot
+    q, qd, qdd, reachable, J = joint_motion(
+        robot, stance, position, velocity, acceleration, R, omega, omega_dot, engine=engine
     )
     traj = Trajectory(
         support=stance.support,
@@ -164,6 +163,25 @@ def map_body_motion(
 
 
 _Joints = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def joint_motion(
+    robot: Robot,
+    stance: Stance,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    R: np.ndarray,
+    omega: np.ndarray,
+    omega_dot: np.ndarray,
+    *,
+    engine: str = "compiled",
+) -> _Joints:
+    """:func:`map_body_motion`'s arrays without the trajectory around them, for callers that
+    only read them (a path's derivatives): q, q̇, q̈ ``(n, m, 3)``, reachable ``(n, m)`` and the
+    legs' Jacobians ``(n, m, 3, 3)``."""
+    joints = _joints_compiled if engines.compiled(engine) else _joints_numpy
+    return joints(robot, stance, position, velocity, acceleration, R, omega, omega_dot)
 
 
 def _joints_compiled(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Joints:

@@ -36,7 +36,7 @@ from ..rotations import (
     euler_to_matrix,
 )
 from ..statics import support_torques
-from ..trajectory import MappedMotion, Trajectory, map_body_motion
+from ..trajectory import MappedMotion, Trajectory, joint_motion, map_body_motion
 from ..verify import rate_ratio, torque_speed_ratio
 
 # the straight path and its first violation (planners.backends.violation), part of the kit
@@ -117,9 +117,8 @@ def path_derivatives(
     """
     one, zero = np.ones_like(s), np.zeros_like(s)
     b = path.motion(s, one, zero)  # ṡ = 1: the joint path's derivatives, the ṡ² part of τ
-    mm = map_motion(problem, s, b)
-    traj = mm.trajectory
-    J, R, p = mm.jacobian, b.R, traj.position  # b.R: the rotations mapped, not rebuilt from E
+    q, qd, qdd, _, J = _joints_of(problem, b)
+    R, p = b.R, b.position  # b.R: the rotations mapped, not rebuilt from E
     # the s̈ = 1, ṡ = 0 motion needs no second mapping: its accelerations are the ṡ = 1 rates,
     # v̇ = p' s̈ and ω̇ = ω' s̈ (the ṡ² terms vanish with ṡ)
     # the three wrenches (at rest, ṡ = 1, s̈ = 1) through one distribution, stacked (3 k)
@@ -138,10 +137,24 @@ def path_derivatives(
     d3 = None
     if third:
         h = 1e-4
-        hi = map_path(problem, path, s, s + h, one, zero).trajectory.qdd
-        lo = map_path(problem, path, s, s - h, one, zero).trajectory.qdd
+        hi = _joints_of(problem, path.motion(s + h, one, zero))[2]
+        lo = _joints_of(problem, path.motion(s - h, one, zero))[2]
         d3 = (hi - lo) / (2 * h)
-    return PathDerivatives(s, traj.qd, traj.qdd, tau, d3, traj.q, tau_sdd, tau_sd2)
+    return PathDerivatives(s, qd, qdd, tau, d3, q, tau_sdd, tau_sd2)
+
+
+def _joints_of(problem: PlanningProblem, b: BodyMotion) -> tuple[np.ndarray, ...]:
+    """q, q̇, q̈, reachable and J of the support legs for body motion ``b`` (no trajectory)."""
+    return joint_motion(
+        problem.robot,
+        problem.stance,
+        b.position,
+        b.velocity,
+        b.acceleration,
+        b.R,
+        b.omega,
+        b.omega_dot,
+    )
 
 
 def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
