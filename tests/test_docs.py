@@ -163,6 +163,7 @@ INLINE = re.compile(r"`((?:hexapose|curl) [^`]+)`")
 RUN_ELSEWHERE = {  # inline commands that run in a test of their own
     "hexapose serve": "this module's fixture: the service every block runs against",
     "hexapose view": "tests/test_viewer.py",
+    "hexapose serve --workers N": "tests/test_listeners.py",
     "hexapose plan --backend cubic --cubic-seconds 1.75": "tests/test_example_backend.py",
 }
 

@@ -28,10 +28,27 @@ def serve_cmd(
         from .._lifecycle import start_forkserver
 
         start_forkserver()
+    host, port = host or s.host, port or s.port
+    from .. import _listeners
+
+    if workers > 1 and _listeners.supported(port):  # a listener per worker (app/_listeners.py)
+        config = uvicorn.Config(
+            "app.main:app",
+            host=host,
+            port=port,
+            workers=workers,
+            log_level=log_level,
+            server_header=False,
+        )
+        try:
+            _listeners.run_workers(config)
+        except OSError as e:
+            fail(f"cannot listen on {host}:{port}: {e.strerror or e}", code=1)
+        return
     uvicorn.run(
         "app.main:app",
-        host=host or s.host,
-        port=port or s.port,
+        host=host,
+        port=port,
         workers=workers,
         log_level=log_level,
         server_header=False,

@@ -145,16 +145,8 @@ def path_derivatives(
 
 def _joints_of(problem: PlanningProblem, b: BodyMotion) -> tuple[np.ndarray, ...]:
     """q, q̇, q̈, reachable and J of the support legs for body motion ``b`` (no trajectory)."""
-    return joint_motion(
-        problem.robot,
-        problem.stance,
-        b.position,
-        b.velocity,
-        b.acceleration,
-        b.R,
-        b.omega,
-        b.omega_dot,
-    )
+    motion = (b.position, b.velocity, b.acceleration, b.R, b.omega, b.omega_dot)
+    return joint_motion(problem.robot, problem.stance, *motion)
 
 
 def start_path_speed(problem: PlanningProblem, path: PosturePath) -> float:
