@@ -166,22 +166,14 @@ _Joints = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 def joint_motion(
-    robot: Robot,
-    stance: Stance,
-    position: np.ndarray,
-    velocity: np.ndarray,
-    acceleration: np.ndarray,
-    R: np.ndarray,
-    omega: np.ndarray,
-    omega_dot: np.ndarray,
-    *,
-    engine: str = "compiled",
+    robot: Robot, stance: Stance, *motion: np.ndarray, engine: str = "compiled"
 ) -> _Joints:
     """:func:`map_body_motion`'s arrays without the trajectory around them, for callers that
-    only read them (a path's derivatives): q, q̇, q̈ ``(n, m, 3)``, reachable ``(n, m)`` and the
-    legs' Jacobians ``(n, m, 3, 3)``."""
+    only read them (a path's derivatives): for the body ``motion`` (position, velocity,
+    acceleration, R, omega, omega_dot as there), q, q̇, q̈ ``(n, m, 3)``, reachable ``(n, m)``
+    and the legs' Jacobians ``(n, m, 3, 3)``."""
     joints = _joints_compiled if engines.compiled(engine) else _joints_numpy
-    return joints(robot, stance, position, velocity, acceleration, R, omega, omega_dot)
+    return joints(robot, stance, *motion)
 
 
 def _joints_compiled(robot: Robot, stance: Stance, *motion: np.ndarray) -> _Joints:

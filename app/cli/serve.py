@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -29,30 +29,17 @@ def serve_cmd(
 
         start_forkserver()
     host, port = host or s.host, port or s.port
+    options: dict[str, Any] = {"host": host, "port": port, "workers": workers}
+    options.update(log_level=log_level, server_header=False)
     from .. import _listeners
 
     if workers > 1 and _listeners.supported(port):  # a listener per worker (app/_listeners.py)
-        config = uvicorn.Config(
-            "app.main:app",
-            host=host,
-            port=port,
-            workers=workers,
-            log_level=log_level,
-            server_header=False,
-        )
         try:
-            _listeners.run_workers(config)
+            _listeners.run_workers(uvicorn.Config("app.main:app", **options))
         except OSError as e:
             fail(f"cannot listen on {host}:{port}: {e.strerror or e}", code=1)
         return
-    uvicorn.run(
-        "app.main:app",
-        host=host,
-        port=port,
-        workers=workers,
-        log_level=log_level,
-        server_header=False,
-    )
+    uvicorn.run("app.main:app", **options)
 
 
 def view_cmd(
