@@ -5,7 +5,8 @@ the workers by a hash of their addresses.
 uvicorn's default binds one socket in its supervisor and shares it with the workers: a burst of
 connections (a client's pool opening at once) goes to the worker that wakes first, which accepts
 them all and serves every request on them while the others idle, with their compute pools
-(``bench/bench_api.py`` saw one of two workers take all 16 of wrk's connections). Elsewhere, and
+(wrk's 16 connections, opened at once as ``bench/bench_api.py`` opens them, were once all on one
+of two workers). Elsewhere, and
 for port 0 (each worker would get a port of its own), uvicorn's shared socket is kept.
 
 uvicorn's supervisor (restarts, signals, health checks) is used as it is: it spawns each worker

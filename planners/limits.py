@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FieldError
+from .memo import derived
 from .robot import JOINT_NAMES, LEG_NAMES, Robot
 
 
@@ -79,16 +80,21 @@ class Limits:
 
     @classmethod
     def from_robot(cls, robot: Robot, **overrides: Any) -> Limits:
-        """The robot's limits; keyword overrides replace fields (arrays or scalars)."""
-        base = cls(
-            q_min=robot.q_min,
-            q_max=robot.q_max,
-            velocity=robot.velocity_max,
-            acceleration=robot.acceleration_max,
-            jerk=robot.jerk_max,
-            torque=robot.torque_max,
-            tau_stall=robot.tau_stall,
-            omega_no_load=robot.omega_no_load,
-            friction=robot.friction,
-        )
+        """The robot's limits; keyword overrides replace fields (arrays or scalars). The
+        robot's own are made once per robot (limits are immutable)."""
+
+        def own() -> Limits:
+            return cls(
+                q_min=robot.q_min,
+                q_max=robot.q_max,
+                velocity=robot.velocity_max,
+                acceleration=robot.acceleration_max,
+                jerk=robot.jerk_max,
+                torque=robot.torque_max,
+                tau_stall=robot.tau_stall,
+                omega_no_load=robot.omega_no_load,
+                friction=robot.friction,
+            )
+
+        base = derived(robot, "limits", own)
         return replace(base, **overrides) if overrides else base

@@ -15,6 +15,7 @@ import numpy as np
 
 from .errors import FieldError
 from .geometry import convex_hull_ccw, edge_lines, signed_margin
+from .memo import derived
 from .robot import LEG_NAMES, Robot
 
 
@@ -69,7 +70,8 @@ class Stance:
                 ("stance", "support"), f"unknown legs {unknown}; legs are {list(LEG_NAMES)}"
             )
         idx = [LEG_NAMES.index(n) for n in names]
-        return cls(names, robot.default_feet_world[idx])
+        # made once per robot and legs: a stance is immutable, and its hull and edges with it
+        return derived(robot, ("stance", names), lambda: cls(names, robot.default_feet_world[idx]))
 
     @cached_property  # a stance is immutable: its derived arrays are computed once
     def leg_index(self) -> np.ndarray:

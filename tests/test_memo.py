@@ -121,3 +121,22 @@ def test_support_torques_keep_each_set_of_feet_s_distribution_apart() -> None:
         np.testing.assert_allclose(
             support_torques(*args), support_torques(*args, engine="numpy"), rtol=0, atol=1e-12
         )
+
+
+def test_a_robot_s_default_stance_and_limits_are_made_once_and_stay_unchanged() -> None:
+    """Every default request shares them (and their hull, edges and the kernels' tables made
+    from them); overrides and other robots get their own."""
+    from planners.limits import Limits
+
+    robot = get_preset("phantomx")
+    stance, lim = Stance.default(robot), Limits.from_robot(robot)
+    assert Stance.default(robot) is stance and Limits.from_robot(robot) is lim
+    assert Stance.default(robot, ("RF", "RR", "LM")) is not stance
+    tighter = Limits.from_robot(robot, friction=0.3)
+    assert tighter is not lim and tighter.friction == 0.3 and lim.friction == robot.friction
+    other = robot.model_copy(update={"link_radius": 2 * robot.link_radius})
+    assert Stance.default(other) is not stance and Limits.from_robot(other) is not lim
+    with pytest.raises(ValueError, match="read-only"):
+        stance.feet_world[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        lim.velocity[0] = 1.0
