@@ -252,8 +252,16 @@ def clean_errors(errors: Any) -> list[dict[str, Any]]:
 # ---- core → API ------------------------------------------------------------------------------
 
 
+_PLAIN = frozenset({str, int, bool, type(None)})
+
+
 def jsonable(x: Any) -> Any:
     """numpy and non-finite floats → JSON-safe values (NaN/±Inf → None)."""
+    kind = type(x)  # the leaves first: a plan's details are mostly plain floats
+    if kind is float:
+        return x if math.isfinite(x) else None
+    if kind in _PLAIN:
+        return x
     if isinstance(x, dict):
         return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
