@@ -9,7 +9,8 @@ Run: ``python bench/bench_optimal_solvers.py [--repeats 5] [--objectives min_jer
 The back-end's own NLP under each value of its ``options.solver``
 (planners/backends/optimal/solvers.py):
 
-- ``auto`` — as shipped: ``min_jerk``'s active-set SQP first (other objectives: Ipopt);
+- ``auto`` — as shipped: ``min_jerk``'s active-set SQP first (min_energy and min_time:
+  their own SQPs, then Ipopt);
 - ``ipopt`` — Ipopt alone, as shipped after the active set; ``ipopt_exact`` — exact Hessian;
 - ``sqpmethod`` — CasADi's SQP with its active-set QP solver qrqp, exact Hessian;
 - ``fatrop`` — the structure-exploiting interior-point solver on the variables reordered

@@ -278,13 +278,3 @@ def test_a_later_round_starts_where_the_last_ended() -> None:
     assert again is not None and again.iterations == 1
     assert again.warm.active == first.warm.active
     assert np.abs(again.w - first.w).max() <= 1e-6 * np.abs(first.w).max()
-
-
-def test_min_time_goes_to_ipopt_without_an_attempt_logged() -> None:
-    """The active set does not serve min_time: its rounds are Ipopt's, none says it gave up."""
-    pr = PlanningProblem.create(PHX, G, objective="min_time", budget_s=60.0)
-    res = plan(pr, "optimal")
-    assert res.status == Status.OK, res.message
-    log = res.details["round_log"]
-    assert [r["solver"] for r in log] == ["ipopt"] * len(log)
-    assert all("active_set_gave_up_s" not in r for r in log)

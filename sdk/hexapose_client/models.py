@@ -136,10 +136,11 @@ class PlanOptions(PlanOptionsBase):
     )
     solver: Literal["auto", "ipopt", "ipopt_exact", "sqpmethod", "fatrop"] = Field(
         "auto",
-        description="optimal: auto (min_jerk and min_energy by the active-set SQP first, Ipopt "
-        "where it does not converge; min_time by Ipopt), ipopt (Ipopt alone), ipopt_exact (exact "
-        "Hessian), sqpmethod (CasADi's SQP with qrqp; min_jerk only) or fatrop "
-        "(structure-exploiting; min_jerk only)",
+        description="optimal: auto (min_jerk and min_energy by the active-set SQP first, "
+        "min_time on the free pose without a jerk limit by an SQP in the jerks and T, Ipopt "
+        "where they do not converge), ipopt (Ipopt alone), ipopt_exact (exact Hessian), "
+        "sqpmethod (CasADi's SQP with qrqp; min_jerk only) or fatrop (structure-exploiting; "
+        "min_jerk only)",
     )
     t_search: Literal["closed_form", "iterative"] = Field(
         "closed_form",

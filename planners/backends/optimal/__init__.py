@@ -37,8 +37,11 @@ support set, robot, which limits are finite) and cached per process; start, goal
 and T are parameters. ``min_jerk`` and ``min_energy`` first try the active-set SQP
 (:func:`active.active_set`: the states eliminated, a primal active set on the rows that bind,
 Newton steps for min_jerk's quadratic and Gauss–Newton steps, Anderson-accelerated, for
-min_energy's sum of squared torques), whose fixed point is a KKT point of the same NLP; Ipopt
-takes over where it does not converge. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the
+min_energy's sum of squared torques), whose fixed point is a KKT point of the same NLP;
+``min_time`` on the free pose without a jerk limit first tries an SQP in the jerks and T with
+the Lagrangian's exact Hessian (:func:`timed.time_sqp`: the states eliminated, T's derivatives
+exact, each step's QP over every node row linearised); Ipopt takes over where they do not
+converge, and solves the rest. Ipopt (MUMPS) runs quiet with ``max_cpu_time`` from the
 remaining budget, warm-started from the quintic; one solve at a time per process (a lock: MUMPS
 is not thread-safe). Ipopt's status becomes a status: converged → the verifier decides;
 infeasible → ``infeasible`` naming the constraint with the largest multiplier; CPU time →
@@ -53,14 +56,15 @@ verification of a motion serves both.
 
 The package, one module per concern: :mod:`.options` (what a request may set),
 :mod:`.model` (the core's kinematics and statics in CasADi), :mod:`.transcription` (the NLP),
-:mod:`.active` and :mod:`.reduced` (the active-set SQP and its algebra), :mod:`.solvers`
+:mod:`.active` and :mod:`.reduced` (the active-set SQP and its algebra), :mod:`.timed`
+(min_time's SQP), :mod:`.solvers`
 (Ipopt and the others, chosen by ``options.solver``), :mod:`.cache`
 (built NLPs per structure), :mod:`.sampler` (the solution as a motion) and :mod:`.backend` (the
 rounds and the statuses). casadi is imported by the first NLP build, not by this package.
 """
 
 from ..kit import TIGHTEN_MARGIN
-from . import active, codegen, solvers
+from . import active, codegen, solvers, timed
 from .active import ACTIVE_SET_BACKOFF, active_set, independent
 from .backend import (
     MAX_ROUNDS,
@@ -102,5 +106,6 @@ __all__ = [
     "solvers",
     "structure_key",
     "tighten",
+    "timed",
     "warm_start",
 ]

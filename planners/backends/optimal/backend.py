@@ -26,7 +26,7 @@ from ..kit import (
 )
 from ..violation import check_straight_path, failure_values
 from . import codegen, solvers
-from .active import WarmStart, active_set
+from .active import Solution, WarmStart, active_set
 from .cache import CACHE
 from .layout import Nlp, params, var_bounds, warm_start
 from .options import IPOPT_SOLVERS, OptimalOptions, check_solver
@@ -39,6 +39,7 @@ from .structures import (
     prepare,
     structure_key,
 )
+from .timed import TimeSolution, TimeWarm, time_sqp
 from .transcription import casadi
 
 MAX_ROUNDS = 4
@@ -182,7 +183,7 @@ class _Carry:
     end (its warm start), and whether the active set gave up (it is not tried again)."""
 
     lam: tuple[np.ndarray, np.ndarray] | None = None
-    warm: WarmStart | None = None
+    warm: WarmStart | TimeWarm | None = None
     active_failed: bool = False
     gave_up_s: float | None = None  # s: how long it ran before giving up, in this round
 
@@ -190,19 +191,27 @@ class _Carry:
 def _solve_once(
     nlp: Nlp, own: OptimalOptions, p: np.ndarray, state: tuple[Any, ...], deadline: float
 ) -> tuple[np.ndarray, float, str, dict[str, Any], _Carry]:
-    """One solve of the NLP: the active set (``auto``: min_jerk, min_energy), else the chosen
-    solver. Returns (w, objective, status, round log, what the next round starts from)."""
+    """One solve: with ``auto`` the active set or the SQP in (U, T) (min_time, where built),
+    else or where it does not converge the chosen solver. Returns (w, objective, status, round
+    log, what the next round starts from)."""
     y_start, y_goal, T_ref, w0, carry = state
     with solvers.LOCK:  # the NLP's CasADi functions: one solve per process at a time
         codegen.adopt(nlp, deadline)  # node code compiled since the build
-    serves = nlp.node_values is not None  # built for min_jerk and min_energy (jerk controls)
+    fast_name = "active_set" if nlp.node_values is not None else "time_sqp"  # else min_time
+    serves = nlp.node_values is not None or nlp.node_jac is not None
     if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()
         with solvers.LOCK:
-            fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, carry.warm)
+            fast: Solution | TimeSolution | None
+            if nlp.node_values is not None:
+                warm = carry.warm if isinstance(carry.warm, WarmStart) else None
+                fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, warm)
+            else:
+                timed = carry.warm if isinstance(carry.warm, TimeWarm) else None
+                fast = time_sqp(nlp, p, y_start, y_goal, w0, deadline, timed)
         if fast is not None:  # a KKT point of the NLP: Ipopt not needed
             done = {
-                "solver": "active_set",
+                "solver": fast_name,
                 "ipopt": "not_run",
                 "iterations": fast.iterations,
                 "solve_s": time.perf_counter() - t0,
@@ -211,7 +220,7 @@ def _solve_once(
             return fast.w, fast.f, "not_run", done, replace(carry, warm=fast.warm)
         carry = replace(carry, active_failed=True, gave_up_s=time.perf_counter() - t0)
         if time.perf_counter() >= deadline:  # it stopped at the deadline: nothing left for Ipopt
-            stop = {"solver": "active_set", "ipopt": "not_run", "iterations": 0}
+            stop = {"solver": fast_name, "ipopt": "not_run", "iterations": 0}
             return w0, math.nan, "User_Requested_Stop", {**stop, "solve_s": carry.gave_up_s}, carry
     lbx, ubx = var_bounds(nlp, y_start, y_goal)
     args: dict[str, Any] = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -357,6 +366,7 @@ def solver_status(
 
 SOLVER_WORDS = {
     "active_set": "The active-set SQP",
+    "time_sqp": "The SQP in the jerks and T",
     "ipopt": "Ipopt",
     "sqpmethod": "CasADi's sqpmethod",
     "fatrop": "fatrop",

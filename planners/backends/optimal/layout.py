@@ -82,6 +82,11 @@ class Nlp:
     g_fn: Any = None
     node_values: Any = None
     node_vjp: Any = None
+    # min_time's SQP (jerk controls, :mod:`.timed`): (V, p) → (node rows (n_rows, N+1),
+    # ∂rows/∂v (n_rows, n_v (N+1))); (V, p, μ (n_rows, N+1)) → the node Hessians of μᵀ rows
+    # (n_v, n_v (N+1)); dense, over Ipopt's node derivatives (SX, or their compiled code)
+    node_jac: Any = None
+    node_hess: Any = None
     # the SX functions of one node behind node_values and node_vjp (:mod:`.codegen` compiles them)
     node_sx: dict[str, Any] = field(default_factory=dict)
     code: dict[str, str] = field(default_factory=dict)  # the node functions: vm or compiled

@@ -1,7 +1,8 @@
 """The solvers of the ``optimal`` back-end's NLP, chosen by ``options.solver`` (never patched in).
 
-- ``auto``: ``min_jerk`` and ``min_energy`` by the active-set SQP (:mod:`.active`), Ipopt where
-  it does not converge (limited-memory Hessian for ``min_jerk``); ``min_time`` by Ipopt;
+- ``auto``: ``min_jerk`` and ``min_energy`` by the active-set SQP (:mod:`.active`), ``min_time``
+  on the free pose without a jerk limit by the SQP in the jerks and T (:mod:`.timed`), Ipopt
+  where they do not converge (limited-memory Hessian for ``min_jerk``) and for the rest;
 - ``ipopt`` (Ipopt alone, as ``auto`` after the active set), ``ipopt_exact`` (exact Hessian),
   ``sqpmethod`` (CasADi's SQP with its active-set QP solver qrqp) and ``fatrop`` (the
   structure-exploiting interior point, on the variables reordered stage-wise); the last two

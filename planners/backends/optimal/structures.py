@@ -20,7 +20,7 @@ from .cache import CACHE
 from .derivatives import assemble
 from .layout import Nlp
 from .options import IPOPT_SOLVERS, OptimalOptions
-from .transcription import build, casadi, finite_limits, mapped_values
+from .transcription import build, casadi, finite_limits, mapped_values, time_functions
 
 BUILD_BASE_S, BUILD_PER_NODE_S = 0.35, 0.0025  # expected_build_s
 BUILD_ENERGY = 2.0  # min_energy's factor: its internal forces and their torque Jacobians
@@ -201,6 +201,7 @@ def compilable(nlp: Nlp, own: OptimalOptions) -> dict[str, tuple[Any, codegen.Sw
                 done[name] = ext
                 nlp.derivatives = assemble(ca, {**nodes, **done}, *nlp.extra["assembly"])
                 solvers.attach(nlp, own.solver, own.objective)
+                time_functions(ca, nlp, {**nodes, **done})
 
             return swap
 

@@ -23,6 +23,9 @@ from .layout import Layout, Nlp
 
 REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
 REG_TIME = 1e-4  # … and in min_time
+# above it, min_time's SQP (dense in the N dy jerks) is no faster than Ipopt: on the bench case
+# 0.54 s against 0.89 s at N = 80, 1.48 s against 1.41 s at N = 120 (warm, one run each)
+TIME_SQP_MAX_NODES = 100
 LIMIT_FLAGS = ("jerk", "torque", "omega_no_load")  # which limits are finite: part of the structure
 
 
@@ -226,7 +229,34 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     nlp.extra.update(derivatives_sx=nodes, assembly=assembly)
     if objective in ("min_jerk", "min_energy") and order == 3:
         _active_set_functions(ca, nlp, node, w, p, g, f)
+    # the SQP in (U, T) serves the free pose without a jerk limit (where it is tested against
+    # Ipopt); the straight path's one coordinate and jerk rows make its QPs degenerate
+    nlp.extra["time_sqp"] = (
+        free_time
+        and order == 3
+        and dy > 1
+        and N <= TIME_SQP_MAX_NODES
+        and not finite_limits(problem.limits)[0]
+    )
+    time_functions(ca, nlp, nodes)
     return nlp
+
+
+def time_functions(ca: Any, nlp: Nlp, nodes: dict[str, Any]) -> None:
+    """What :mod:`.timed` evaluates for ``min_time`` on the free pose without a jerk limit
+    (else nothing): the node rows and their Jacobians at every node, and the node Hessians of a
+    Lagrangian of the rows, mapped and dense, from one node's (``nodes``: SX functions or their
+    compiled code)."""
+    if not nlp.extra.get("time_sqp"):
+        return
+    jac, hess = nodes["node_jac"], nodes["node_hess"]
+    n_eval = nlp.N + 1
+    V, p = ca.MX.sym("V", jac.size1_in(0), n_eval), ca.MX.sym("p", jac.size1_in(1))
+    mu = ca.MX.sym("mu", jac.size1_out(0), n_eval)
+    R, J = jac.map(n_eval).call([V, p])
+    H = hess.map(n_eval).call([V, p, mu, ca.MX.zeros(1, n_eval)])[0]
+    nlp.node_jac = ca.Function("node_jac", [V, p], [ca.densify(R), ca.densify(J)])
+    nlp.node_hess = ca.Function("node_hess", [V, p, mu], [ca.densify(H)])
 
 
 def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, f: Any) -> None:
