@@ -3,8 +3,9 @@ its active-set SQP, then Ipopt with a limited-memory Hessian): what each costs a
 gives the same answer.
 
 Run: ``python bench/bench_optimal_solvers.py [--repeats 5] [--objectives min_jerk min_time]
-[--nodes 40]``. Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40 (the default), one core (as
-``bench_optimal.py``).
+[--nodes 40] [--free-pose]``. Case: phantomx, E = (3°, 6°, −7°) from rest, N = 40 (the default),
+one core (as ``bench_optimal.py``); ``min_time`` on the straight path, or with ``--free-pose``
+on the free pose.
 
 The back-end's own NLP under each value of its ``options.solver``
 (planners/backends/optimal/solvers.py):
@@ -44,6 +45,9 @@ def main() -> None:
     ap.add_argument("--objectives", nargs="*", default=["min_jerk", "min_time"])
     ap.add_argument("--nodes", type=int, default=None, help="default: the back-end's (40)")
     ap.add_argument(
+        "--free-pose", action="store_true", help="min_time on the free pose (default: the path)"
+    )
+    ap.add_argument(
         "--solvers",
         nargs="*",
         default=list(optimal.SOLVERS),
@@ -61,7 +65,7 @@ def main() -> None:
             goal,
             objective=objective,
             budget_s=300.0,
-            follow_path=objective == "min_time",
+            follow_path=objective == "min_time" and not args.free_pose,
             **nodes,
         )
         reference = None
@@ -80,7 +84,7 @@ def main() -> None:
             out = backend.solve(pv, time.perf_counter() + 300.0)
             log = out.details.get("round_log", [])
             deriv = None
-            if log and log[-1]["solver"] != "active_set":
+            if log and log[-1]["solver"] not in ("active_set", "time_sqp"):
                 solver = optimal.CACHE.values()[0].solver
                 st = getattr(solver, "solver", solver).stats()
                 deriv = sum(

@@ -34,6 +34,20 @@ def phantomx():
     return get_preset("phantomx")
 
 
+@pytest.fixture(scope="module")
+def tight_ipopt() -> Iterator[None]:
+    """The optimal back-end's Ipopt to 1e-12 (its default 1e-8 leaves q about 1e-5 from the
+    optimum on the fast solvers' comparison cases): built fresh, gone from the cache after."""
+    from planners.backends.optimal import CACHE, solvers
+
+    old = solvers.IPOPT_TOL
+    solvers.IPOPT_TOL = 1e-12
+    CACHE.clear()
+    yield
+    solvers.IPOPT_TOL = old
+    CACHE.clear()
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261214)

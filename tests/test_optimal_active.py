@@ -6,16 +6,16 @@ objective's gradient against finite differences of the NLP's own objective."""
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 import pytest
+from optimal_helpers import ipopt_answer, last_round_nlp
 
 from planners import get_preset
 from planners.backends import optimal
-from planners.backends.optimal import CACHE, OptimalOptions, active, reduced, solvers
+from planners.backends.optimal import OptimalOptions, active, reduced
 from planners.backends.optimal.backend import _Carry, _solve_once, solver_status
-from planners.backends.optimal.layout import params, var_bounds, warm_start
+from planners.backends.optimal.layout import params, warm_start
 from planners.backends.optimal.sampler import Motion
 from planners.backends.optimal.structures import Setup, nlp_for
 from planners.limits import Limits
@@ -26,18 +26,6 @@ PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
 T_Q = 0.4504  # s, about the quintic's minimum T for G (the cases only need a T near it)
 EXTRA = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
-
-
-@pytest.fixture(scope="module")
-def tight_ipopt():
-    """Ipopt to 1e-12 (its default 1e-8 leaves q about 1e-5 from the optimum on these cases):
-    built fresh, and gone from the cache afterwards."""
-    old = solvers.IPOPT_TOL
-    solvers.IPOPT_TOL = 1e-12
-    CACHE.clear()
-    yield
-    solvers.IPOPT_TOL = old
-    CACHE.clear()
 
 
 def _independent_check(res, pr) -> None:
@@ -71,18 +59,6 @@ def _case(name: str) -> tuple[PlanningProblem, str | None]:
     return PlanningProblem.create(PHX, goal, **kw), binds
 
 
-def _last_round_nlp(pr: PlanningProblem, res, solver: str):
-    """The NLP of ``res``'s last round (its tightened limits) for ``solver``: (nlp, p, setup)."""
-    pr = replace(pr, options=pr.options.replace(solver=solver))
-    own = pr.options.of(OptimalOptions)
-    setup = Setup.of(pr, own)
-    nlp, _ = nlp_for(pr, setup.d, setup.dy, own)
-    last = res.details["round_log"][-1]
-    T = res.details["T_reference"]
-    p = params(pr, nlp, setup.x0, setup.B, setup.y_goal, T, last["scale"], last["extra"])
-    return nlp, p, setup, T
-
-
 @pytest.mark.parametrize(
     "case", ["default", "slack", "moving", "translate", "torque", "jerk", "path"]
 )
@@ -96,16 +72,14 @@ def test_min_energy_by_the_active_set_is_ipopts_optimum(tight_ipopt, case) -> No
     assert {r["solver"] for r in fast.details["round_log"]} == {"active_set"}
     if binds is not None:
         assert fast.report[binds].worst.ratio >= 0.99, fast.report[binds].worst
-    nlp, p, setup, T = _last_round_nlp(pr, fast, "auto")
+    nlp, p, setup, T = last_round_nlp(pr, fast, "auto")
     sol = optimal.active_set(nlp, p, setup.y_start, setup.y_goal, T, time.perf_counter() + 60)
     assert sol is not None
-    ref_nlp, p_ref, _, _ = _last_round_nlp(pr, fast, "ipopt")
+    ref_nlp, p_ref, _, _ = last_round_nlp(pr, fast, "ipopt")
     np.testing.assert_array_equal(p_ref, p)
-    lbx, ubx = var_bounds(ref_nlp, setup.y_start, setup.y_goal)
-    w0 = warm_start(ref_nlp, setup.y_start, setup.y_goal, T)
-    args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=ref_nlp.lbg, ubg=ref_nlp.ubg)
-    w_ref, f_ref, status, *_ = solvers.run_nlp_solver(ref_nlp, args, time.perf_counter() + 60)
-    assert status == "Solve_Succeeded"
+    w_ref, f_ref = ipopt_answer(
+        ref_nlp, p, setup, warm_start(ref_nlp, setup.y_start, setup.y_goal, T)
+    )
     assert abs(sol.f - f_ref) <= 1e-6 * abs(f_ref), (sol.f, f_ref)
     mine = Motion(pr, nlp, sol.w, setup.x0, setup.B, T)
     theirs = Motion(pr, ref_nlp, w_ref, setup.x0, setup.B, T)

@@ -5,16 +5,16 @@ second derivatives by (U, T), the objective's, and the whole Lagrangian's Hessia
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 import pytest
+from optimal_helpers import ipopt_answer, last_round_nlp
 
 from planners import get_preset
 from planners.backends import optimal
-from planners.backends.optimal import CACHE, OptimalOptions, solvers, timed
+from planners.backends.optimal import OptimalOptions, step_qp, timed
 from planners.backends.optimal.backend import _Carry, _solve_once, solver_status
-from planners.backends.optimal.layout import params, var_bounds, warm_start
+from planners.backends.optimal.layout import params, warm_start
 from planners.backends.optimal.sampler import Motion
 from planners.backends.optimal.structures import Setup, nlp_for
 from planners.backends.optimal.transcription import TIME_SQP_MAX_NODES
@@ -26,17 +26,6 @@ PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
 T_Q = 0.4504  # s, about the quintic's minimum T for G
 EXTRA = {"q_margin": 0.0, "stability": 0.0, "floor": 1.0, "friction": 1.0}
-
-
-@pytest.fixture(scope="module")
-def tight_ipopt():
-    """Ipopt to 1e-12, built fresh, and gone from the cache afterwards."""
-    old = solvers.IPOPT_TOL
-    solvers.IPOPT_TOL = 1e-12
-    CACHE.clear()
-    yield
-    solvers.IPOPT_TOL = old
-    CACHE.clear()
 
 
 def _case(name: str) -> tuple[PlanningProblem, str]:
@@ -58,18 +47,6 @@ def _case(name: str) -> tuple[PlanningProblem, str]:
     return PlanningProblem.create(PHX, goal, **kw), binds
 
 
-def _last_round(pr: PlanningProblem, res, solver: str):
-    """The NLP of ``res``'s last round (its tightened limits) for ``solver``."""
-    pr = replace(pr, options=pr.options.replace(solver=solver))
-    own = pr.options.of(OptimalOptions)
-    setup = Setup.of(pr, own)
-    nlp, _ = nlp_for(pr, setup.d, setup.dy, own)
-    last = res.details["round_log"][-1]
-    T = res.details["T_reference"]
-    p = params(pr, nlp, setup.x0, setup.B, setup.y_goal, T, last["scale"], last["extra"])
-    return nlp, p, setup, T
-
-
 @pytest.mark.parametrize("case", ["default", "translate", "moving", "torque", "velocity"])
 def test_min_time_by_the_sqp_is_ipopts_optimum(tight_ipopt, case) -> None:
     """The plan passes an independent check with the case's row binding; on its last round's
@@ -82,16 +59,13 @@ def test_min_time_by_the_sqp_is_ipopts_optimum(tight_ipopt, case) -> None:
     assert rep.feasible, rep.summary()
     assert {r["solver"] for r in fast.details["round_log"]} == {"time_sqp"}
     assert fast.report[binds].worst.ratio >= 0.99, fast.report[binds].worst
-    nlp, p, setup, T = _last_round(pr, fast, "auto")
+    nlp, p, setup, T = last_round_nlp(pr, fast, "auto")
     w0 = warm_start(nlp, setup.y_start, setup.y_goal, T)
     sol = timed.time_sqp(nlp, p, setup.y_start, setup.y_goal, w0, time.perf_counter() + 60)
     assert sol is not None
-    ref_nlp, p_ref, _, _ = _last_round(pr, fast, "ipopt")
+    ref_nlp, p_ref, _, _ = last_round_nlp(pr, fast, "ipopt")
     np.testing.assert_array_equal(p_ref, p)
-    lbx, ubx = var_bounds(ref_nlp, setup.y_start, setup.y_goal)
-    args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=ref_nlp.lbg, ubg=ref_nlp.ubg)
-    w_ref, f_ref, status, *_ = solvers.run_nlp_solver(ref_nlp, args, time.perf_counter() + 60)
-    assert status == "Solve_Succeeded"
+    w_ref, f_ref = ipopt_answer(ref_nlp, p, setup, w0)
     assert abs(sol.f - f_ref) <= 1e-6 * abs(f_ref), (sol.f, f_ref)
     mine = Motion(pr, nlp, sol.w, setup.x0, setup.B, T)
     theirs = Motion(pr, ref_nlp, w_ref, setup.x0, setup.B, T)
@@ -190,13 +164,17 @@ def test_the_lagrangians_hessian_is_the_finite_difference_of_its_gradient() -> N
     pt = run.at(x)
     H, grad = run.hessian(pt, ts.jacobian(x), lam, nu)
     np.testing.assert_array_equal(grad, ts.objective(x)[1])
-    eps = 1e-6 * np.maximum(np.abs(x), 1e-3)
-    fd = np.stack(
-        [(grad_lagrangian(x + e) - grad_lagrangian(x - e)) / (2 * e.sum()) for e in np.diag(eps)],
-        axis=1,
-    )
-    assert np.abs(H - fd).max() <= 1e-4 * np.abs(H).max(), np.abs(H - fd).max() / np.abs(H).max()
     np.testing.assert_allclose(H, H.T, rtol=0, atol=1e-9 * np.abs(H).max())
+    # H v against the central difference of the gradient along v: random directions, and the
+    # directions of T alone and of the jerks alone (each block of H is exercised)
+    scale = np.maximum(np.abs(x), 1e-3)
+    e_T = np.zeros(ts.n)
+    e_T[-1] = 1.0
+    for v in [*rng.normal(size=(3, ts.n)), e_T, np.r_[rng.normal(size=ts.n - 1), 0.0]]:
+        step = 1e-6 * v * scale
+        fd = (grad_lagrangian(x + step) - grad_lagrangian(x - step)) / 2
+        Hv = H @ step
+        assert np.abs(Hv - fd).max() <= 1e-4 * np.abs(Hv).max(), np.abs(Hv - fd).max()
 
 
 def test_the_factor_adds_the_held_rows_then_the_identity_only_as_needed() -> None:
@@ -207,14 +185,19 @@ def test_the_factor_adds_the_held_rows_then_the_identity_only_as_needed() -> Non
     Q = np.linalg.qr(np.vstack([A, rng.normal(size=(3, 5))]).T)[0]
     Z = Q[:, 2:]  # the null space of A
     H = Z @ Z.T - 5 * A.T @ A  # positive on null(A), negative on A's rows
-    _, rho = timed._factor(np.eye(5), A)
+    _, rho, M = step_qp.factor(np.eye(5), A)
     assert rho == 0.0
-    cho, rho = timed._factor(H, A)
+    np.testing.assert_array_equal(M, np.eye(5))
+    cho, rho, M = step_qp.factor(H, A)
     assert rho > 0.0
+    np.testing.assert_allclose(M, H + rho * A.T @ A, rtol=0, atol=1e-12)
     L = np.tril(cho[0]) if cho[1] else np.triu(cho[0]).T
-    np.testing.assert_allclose(L @ L.T, H + rho * A.T @ A, atol=1e-9)
+    np.testing.assert_allclose(L @ L.T, M, atol=1e-9)
+    _, rho, M = step_qp.factor(-np.eye(5), A)  # negative everywhere: the identity too
+    assert np.all(np.linalg.eigvalsh(M) > 0)
+    assert not np.allclose(M, -np.eye(5) + rho * A.T @ A)
     with pytest.raises(np.linalg.LinAlgError):
-        timed._factor(np.full((5, 5), np.nan), A)
+        step_qp.factor(np.full((5, 5), np.nan), A)
 
 
 def test_a_later_round_starts_where_the_last_ended() -> None:
@@ -276,11 +259,76 @@ def test_ipopt_alone_when_asked() -> None:
     ids=["jerk_limit", "straight_path", "many_nodes"],
 )
 def test_the_sqp_serves_the_free_pose_without_a_jerk_limit_only(kw) -> None:
-    """A jerk limit, the straight path or more than TIME_SQP_MAX_NODES nodes: Ipopt from the
-    first round, no attempt logged."""
+    """A jerk limit, the straight path or more than TIME_SQP_MAX_NODES nodes: the structure
+    has none of the SQP's functions, so _solve_once does not try it (the straight path: a plan
+    whose rounds are Ipopt's, no attempt logged)."""
     pr = PlanningProblem.create(PHX, G, objective="min_time", budget_s=60.0, **kw)
-    res = plan(pr, "optimal")
-    assert res.status == Status.OK, res.message
-    log = res.details["round_log"]
-    assert [r["solver"] for r in log] == ["ipopt"] * len(log)
-    assert all("active_set_gave_up_s" not in r for r in log)
+    own = pr.options.of(OptimalOptions)
+    setup = Setup.of(pr, own)
+    nlp, _ = nlp_for(pr, setup.d, setup.dy, own)
+    assert nlp.node_jac is None and nlp.node_hess is None and "time_qp" not in nlp.extra
+    if kw.get("follow_path"):
+        res = plan(pr, "optimal")
+        assert res.status == Status.OK, res.message
+        log = res.details["round_log"]
+        assert [r["solver"] for r in log] == ["ipopt"] * len(log)
+        assert all("active_set_gave_up_s" not in r for r in log)
+
+
+def test_the_dual_active_set_qp_is_a_kkt_point_of_its_qp(monkeypatch) -> None:
+    """The QP where the working set does not settle, by daqp on a few rows at a time: a random
+    strictly convex QP (an equality, 200 two-sided rows), two rows joining at a time; its answer
+    satisfies every row, the equality, stationarity and complementarity with λ > 0 at upper
+    bounds, and ``active`` is the rows whose multiplier is not zero."""
+    import casadi as ca
+
+    rng = np.random.default_rng(2)
+    n, e = 6, 1
+    L = rng.normal(size=(n, n))
+    M, q = L @ L.T + np.eye(n), rng.normal(size=n) * 10
+    d_in = rng.normal(size=n) * 0.1  # a point inside every row, on the equality
+    A_goal, A = rng.normal(size=(e, n)), rng.normal(size=(200, n))
+    b_goal = A_goal @ d_in
+    lo, hi = A @ d_in - rng.uniform(0.1, 1.0, 200), A @ d_in + rng.uniform(0.1, 1.0, 200)
+    sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(e + step_qp.QP_ROWS, n)}
+    solver = ca.conic("t", "daqp", sp, {"error_on_fail": False})
+    active: dict[int, bool] = {0: True}
+    monkeypatch.setattr(step_qp, "QP_ADD", 2)  # several generations
+    out = step_qp.dual_qp(solver, M, q, (A_goal, b_goal), (A, lo, hi), active, np.array([1, 2, 3]))
+    assert out is not None
+    d, nu, held, lam = out
+    lin = A @ d
+    assert np.all(lin >= lo - 1e-9) and np.all(lin <= hi + 1e-9)
+    np.testing.assert_allclose(A_goal @ d, b_goal, atol=1e-9)
+    grad = M @ d + q + A_goal.T @ nu + A[held].T @ lam
+    assert np.abs(grad).max() <= 1e-8 * np.abs(q).max()
+    assert len(held) > 0
+    at_hi, at_lo = np.isclose(lin[held], hi[held]), np.isclose(lin[held], lo[held])
+    assert np.all(at_hi | at_lo)
+    assert np.all(lam[at_hi] > 0) and np.all(lam[at_lo] < 0)
+    assert active == {int(r): bool(v > 0) for r, v in zip(held, lam, strict=True)}
+
+
+def test_where_the_working_set_cycles_daqp_finishes_the_qp(monkeypatch) -> None:
+    """The QP's working set cut off after 5 changes: daqp answers each step's QP, and the SQP
+    ends at the same optimum."""
+    nlp, p, setup, _, _ = _timed()
+    w0 = warm_start(nlp, setup.y_start, setup.y_goal, T_Q)
+    ref = timed.time_sqp(nlp, p, setup.y_start, setup.y_goal, w0, time.perf_counter() + 60)
+    calls = []
+    real = step_qp.dual_qp
+
+    def counted(*args):
+        out = real(*args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(step_qp, "QP_CHANGES", 5)
+    monkeypatch.setattr(step_qp, "dual_qp", counted)
+    sol = timed.time_sqp(nlp, p, setup.y_start, setup.y_goal, w0, time.perf_counter() + 60)
+    assert ref is not None and sol is not None
+    assert calls and all(calls)
+    n_Y = 3 * setup.dy * (nlp.N + 1)
+    T, T_ref = sol.w[n_Y + nlp.N * setup.dy], ref.w[n_Y + nlp.N * setup.dy]
+    assert abs(T - T_ref) <= 1e-9 * T_ref
+    assert abs(sol.f - ref.f) <= 1e-9 * abs(ref.f)

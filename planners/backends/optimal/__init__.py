@@ -57,7 +57,7 @@ verification of a motion serves both.
 The package, one module per concern: :mod:`.options` (what a request may set),
 :mod:`.model` (the core's kinematics and statics in CasADi), :mod:`.transcription` (the NLP),
 :mod:`.active` and :mod:`.reduced` (the active-set SQP and its algebra), :mod:`.timed`
-(min_time's SQP), :mod:`.solvers`
+and :mod:`.step_qp` (min_time's SQP and its steps' QP), :mod:`.solvers`
 (Ipopt and the others, chosen by ``options.solver``), :mod:`.cache`
 (built NLPs per structure), :mod:`.sampler` (the solution as a motion) and :mod:`.backend` (the
 rounds and the statuses). casadi is imported by the first NLP build, not by this package.

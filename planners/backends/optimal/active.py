@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -49,6 +50,7 @@ ACTIVE_SET_CHANGES = 15  # changes of the working set (its first included), befo
 ACTIVE_SET_TOL = 1e-8  # rad or m: the last step's largest pose change at a node, at convergence
 ACTIVE_SET_BACKOFF = 1e-7  # the active rows' distance inside their bound (rows are scaled to ±1)
 HALVINGS = 20  # of a step whose poses leave the IK's reach, before Ipopt takes over
+W = TypeVar("W")
 
 
 def _rows_qp(
@@ -85,11 +87,14 @@ class WarmStart:
 
 
 @dataclass(frozen=True)
-class Solution:
+class Solution(Generic[W]):
+    """A fast solver's KKT point of the NLP, and where its next round starts (``W``: this
+    module's :class:`WarmStart`, or :class:`.timed.TimeWarm`)."""
+
     w: np.ndarray  # the NLP's variables
     f: float  # its objective (the NLP's own function)
     iterations: int
-    warm: WarmStart
+    warm: W
 
 
 @dataclass
@@ -199,7 +204,7 @@ class _Iteration:
             upper = bool(g[r] > hi[r])
             active[r] = (hi[r] - ACTIVE_SET_BACKOFF if upper else lo[r] + ACTIVE_SET_BACKOFF, upper)
 
-    def solution(self, pt: _Point, T: float, it: int, active: dict) -> Solution:
+    def solution(self, pt: _Point, T: float, it: int, active: dict) -> Solution[WarmStart]:
         N, dy = self.red.N, self.red.dy
         Y = pt.states.transpose(1, 0, 2).reshape(N + 1, 3 * dy)
         w = pack(self.nlp, Y, pt.u, T, pt.z)
@@ -215,7 +220,7 @@ def active_set(
     T: float,
     deadline: float,
     warm: WarmStart | None = None,
-) -> Solution | None:
+) -> Solution[WarmStart] | None:
     """``min_jerk`` or ``min_energy`` (jerk controls) by the active-set SQP of this module, from
     ``warm`` where given; None for Ipopt to decide: another objective, no convergence in
     ``ACTIVE_SET_ITERATIONS``, a working set that changed more than ``ACTIVE_SET_CHANGES``

@@ -39,7 +39,7 @@ from .structures import (
     prepare,
     structure_key,
 )
-from .timed import TimeSolution, TimeWarm, time_sqp
+from .timed import TimeWarm, time_sqp
 from .transcription import casadi
 
 MAX_ROUNDS = 4
@@ -202,7 +202,7 @@ def _solve_once(
     if own.solver == "auto" and serves and not carry.active_failed:
         t0 = time.perf_counter()
         with solvers.LOCK:
-            fast: Solution | TimeSolution | None
+            fast: Solution[WarmStart] | Solution[TimeWarm] | None
             if nlp.node_values is not None:
                 warm = carry.warm if isinstance(carry.warm, WarmStart) else None
                 fast = active_set(nlp, p, y_start, y_goal, T_ref, deadline, warm)

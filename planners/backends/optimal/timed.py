@@ -1,6 +1,6 @@
 """The SQP of ``min_time`` (the free pose without a jerk limit, ``options.solver`` ``auto``) in
-the jerks and T, before Ipopt: :func:`time_sqp`. The straight path (one coordinate) and jerk
-rows make its QPs degenerate; Ipopt solves those.
+the jerks and T, before Ipopt: :func:`time_sqp`. The straight path (acceleration controls,
+another transcription) and jerk limits (whose rows made its QPs cycle) go to Ipopt.
 
 With the states eliminated, the NLP is a minimum over x = (U (N, dy), T) of
 f = T / T_ref + c Σ_k h u_kᵀ M u_k (h = T / N), with the goal state and the node rows nonlinear
@@ -13,18 +13,20 @@ At its optimum the objective's own curvature (the 1e-4 jerk term) is small besid
 Lagrangian with its exact Hessian: the node Hessians of Ipopt's Lagrangian (``node_hess``, by
 the node's variables), carried to x through ∂v/∂x, plus the states' own second derivatives by
 T weighted by the rows' gradients. Each step solves the inequality QP of every node row
-linearised, by a primal working set on its rows (the violated row joins, held
+linearised (:mod:`.step_qp`), by a primal working set on its rows (the violated row joins, held
 ``ACTIVE_SET_BACKOFF`` inside its bound; a row whose multiplier has the wrong sign leaves),
 each of its equality QPs by the Schur complement of a positive definite Hessian: the exact one
 plus ρ Aᵀ A of the rows that held at the start of the step, which leaves the QP's answer on
-them unchanged (ρ grows until the Cholesky factorisation succeeds). The working set is kept
+them unchanged (ρ grows until the Cholesky factorisation succeeds); where that working set
+does not settle (a row dependent on those held, or cycling), by daqp's dual active set on the
+same QP, rows joining as its answers violate them. The working set is kept
 from step to step and from a round to the next (:class:`TimeWarm`), so after the first QP
 most steps change it by a row or none. A row of the QP bounds the step of T by ``T_STEP`` of
 it (without it the first QP, T's objective linear, wanders through many rows); a step into
 poses out of reach is halved. A fixed point (feasible, multipliers of the right sign, no
 step) is a KKT point of the NLP with its active bounds moved in by the back-off. None (Ipopt
-decides) where it does not converge in ``TIME_SQP_ITERATIONS``, a QP in ``QP_CHANGES``
-working-set changes, or the next step would end past the deadline.
+decides) where it does not converge in ``TIME_SQP_ITERATIONS``, a step's QP is not solved,
+or the next step would end past the deadline.
 """
 
 from __future__ import annotations
@@ -34,19 +36,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.linalg as sla
 
-from .active import ACTIVE_SET_BACKOFF, ACTIVE_SET_TOL
+from .active import ACTIVE_SET_TOL, Solution
 from .buffered import Buffered
 from .layout import T_BOUNDS, Nlp, pack
-from .reduced import independent
+from .step_qp import StepRows, step_qp
 from .transcription import REG_TIME
 
 TIME_SQP_ITERATIONS = 30  # SQP steps before Ipopt takes over
-QP_CHANGES = 200  # working-set changes within one step's QP (a moving start's first needs over 60)
 T_STEP = 0.2  # the largest change of T in one step, relative to T
 HALVINGS = 20  # of a step whose poses leave the IK's reach
-RHO_TRIES = 12  # tenfold increases of ρ (then of a multiple of the identity) before giving up
 
 
 @dataclass(frozen=True)
@@ -58,14 +57,6 @@ class TimeWarm:
     active: dict[int, bool]
     lam: dict[int, float]
     nu: np.ndarray  # (3 dy,)
-
-
-@dataclass(frozen=True)
-class TimeSolution:
-    w: np.ndarray  # the NLP's variables
-    f: float  # its objective (the NLP's own function)
-    iterations: int
-    warm: TimeWarm
 
 
 @dataclass(frozen=True)
@@ -213,6 +204,9 @@ class _Sqp:
         J = J.reshape(self.n_rows, ts.N + 1, ts.n_v).transpose(1, 0, 2)
         return _Point(x, states, V, R.T.ravel(), J)
 
+    def bounds(self, pt: _Point) -> StepRows:
+        return StepRows(pt.g, self.lo, self.hi, T_STEP * pt.x[-1], self.nlp.extra.get("time_qp"))
+
     def move(self, pt: _Point, d: np.ndarray) -> _Point | None:
         """The iterate at x + d, d halved while its poses leave the IK's reach."""
         for _ in range(HALVINGS):
@@ -238,90 +232,6 @@ class _Sqp:
         return H + ts.curvature(pt.x, G), grad
 
 
-def _factor(H: np.ndarray, A: np.ndarray) -> tuple[Any, float]:
-    """A Cholesky factor of H + ρ AᵀA (ρ = 0 first, then growing tenfold), else of a further
-    multiple of the identity added: (factor, ρ). Raises LinAlgError where none succeeds."""
-    if not np.all(np.isfinite(H)):
-        raise np.linalg.LinAlgError("a Hessian that is not finite")
-    scale = max(float(np.abs(H).max()), 1e-12)
-    AtA = A.T @ A
-    rho, k = 0.0, scale / max(float(np.abs(AtA).max()), 1e-300) * 1e-6
-    for _ in range(RHO_TRIES):
-        try:
-            return sla.cho_factor(H + rho * AtA), rho
-        except np.linalg.LinAlgError:
-            rho = k if rho == 0.0 else 10 * rho
-    eye = np.eye(len(H))
-    delta = scale * 1e-8
-    for _ in range(RHO_TRIES):
-        try:
-            return sla.cho_factor(H + rho * AtA + delta * eye), rho
-        except np.linalg.LinAlgError:
-            delta *= 10
-    raise np.linalg.LinAlgError("no positive definite Hessian")
-
-
-def _qp(
-    run: _Sqp,
-    pt: _Point,
-    H: np.ndarray,
-    grad: np.ndarray,
-    A_all: np.ndarray,
-    goal: tuple[np.ndarray, np.ndarray],
-    active: dict[int, bool],
-    deadline: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """The step's QP: min ½ dᵀ H d + ∇fᵀ d subject to the goal linearised (A_goal d = b_goal)
-    and every node row's linearisation within its bounds (moved in by the back-off), by a primal
-    working set ``active`` (updated in place). Returns (d, ν, the working set's rows, λ), None
-    where it does not settle in ``QP_CHANGES`` changes or by the deadline. Raises LinAlgError."""
-    A_goal, b_goal = goal
-    # the node rows, and last a trust region on T: |ΔT| ≤ T_STEP T
-    T_row = np.zeros((1, A_all.shape[1]))
-    T_row[0, -1] = 1.0
-    A_all = np.vstack([A_all, T_row])
-    step = T_STEP * pt.x[-1]
-    lo = np.append(run.lo + ACTIVE_SET_BACKOFF, -step)
-    hi = np.append(run.hi - ACTIVE_SET_BACKOFF, step)
-    g = np.append(pt.g, 0.0)
-    rows = np.fromiter(active, dtype=int)
-    A0 = np.vstack([A_goal, A_all[rows]])
-    b0 = np.concatenate([b_goal, np.where([active[r] for r in rows.tolist()], hi[rows], lo[rows])])
-    b0[len(b_goal) :] -= g[rows]
-    # ρ A0ᵀ (A0 d − b0) added: zero on the rows held, so their QP's answer is the same
-    cho, rho = _factor(H, A0)
-    Hg = sla.cho_solve(cho, grad - rho * A0.T @ b0)
-    for _ in range(QP_CHANGES):
-        if time.perf_counter() > deadline:
-            return None
-        rows = np.fromiter(active, dtype=int)
-        upper = np.array([active[r] for r in rows.tolist()], dtype=bool)
-        A = np.vstack([A_goal, A_all[rows]])
-        b = np.concatenate([b_goal, np.where(upper, hi[rows], lo[rows]) - g[rows]])
-        HA = sla.cho_solve(cho, A.T)
-        lam_all = np.linalg.solve(A @ HA, -(b + A @ Hg))
-        d = -Hg - HA @ lam_all
-        lam = lam_all[len(b_goal) :]
-        wrong = np.where(upper, -lam, lam)  # > 0: the wrong sign
-        lin = g + A_all @ d
-        excess = np.maximum(lo - lin, lin - hi)
-        excess[rows] = -np.inf
-        if wrong.size and wrong.max() > 0:
-            del active[int(rows[np.argmax(wrong)])]
-            continue
-        violated = np.flatnonzero(excess > 1e-12)
-        if not len(violated):
-            return d, lam_all[: len(b_goal)], rows, lam
-        order = violated[np.argsort(-excess[violated])]
-        for r in order[:8].tolist():  # the most violated row independent of those held
-            if independent(A, A_all[r][None])[0]:
-                active[r] = bool(lin[r] > hi[r])
-                break
-        else:
-            return None
-    return None
-
-
 def time_sqp(
     nlp: Nlp,
     p: np.ndarray,
@@ -330,7 +240,7 @@ def time_sqp(
     w0: np.ndarray,
     deadline: float,
     warm: TimeWarm | None = None,
-) -> TimeSolution | None:
+) -> Solution[TimeWarm] | None:
     """``min_time`` (jerk controls) by the SQP of this module, from ``warm`` where given, else
     from the NLP's warm start ``w0`` (its jerks and T); None for Ipopt to decide."""
     if nlp.node_jac is None or nlp.node_hess is None:
@@ -355,7 +265,7 @@ def time_sqp(
         goal = (D[-1, : 3 * dy, :], -(pt.states[:, -1, :] - ts.goal).ravel())
         H, grad = run.hessian(pt, D, lam, nu)
         try:
-            out = _qp(run, pt, H, grad, A_all, goal, active, deadline)
+            out = step_qp(run.bounds(pt), H, grad, A_all, goal, active, deadline)
         except np.linalg.LinAlgError:
             return None
         if out is None:
@@ -380,9 +290,9 @@ def time_sqp(
 
 def _solution(
     nlp: Nlp, p: np.ndarray, ts: TimeScaled, pt: _Point, it: int, warm: TimeWarm
-) -> TimeSolution:
+) -> Solution[TimeWarm]:
     U, T = ts.split(pt.x)
     Y = pt.states.transpose(1, 0, 2).reshape(ts.N + 1, 3 * ts.dy)
     w = pack(nlp, Y, U, T)
     f = float(nlp.derivatives["grad_f"](w, p)[0])  # the NLP's own objective
-    return TimeSolution(w, f, it, warm)
+    return Solution(w, f, it, warm)

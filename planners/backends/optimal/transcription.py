@@ -23,9 +23,10 @@ from .layout import Layout, Nlp
 
 REG_ENERGY = 1e-3  # weight of the normalised jerk cost in min_energy
 REG_TIME = 1e-4  # … and in min_time
-# above it, min_time's SQP (dense in the N dy jerks) is no faster than Ipopt: on the bench case
-# 0.54 s against 0.89 s at N = 80, 1.48 s against 1.41 s at N = 120 (warm, one run each)
+# min_time's SQP is dense in the N dy jerks (its cost grows as N³): bench_optimal_solvers had it
+# 1.8× faster than Ipopt at N = 80, 5× at N = 40; above this, Ipopt alone
 TIME_SQP_MAX_NODES = 100
+QP_ROWS = 512  # the node rows min_time's SQP gives daqp at once (where its working set cycles)
 LIMIT_FLAGS = ("jerk", "torque", "omega_no_load")  # which limits are finite: part of the structure
 
 
@@ -229,12 +230,11 @@ def build(problem: PlanningProblem, d: int, dy: int, objective: str, N: int) -> 
     nlp.extra.update(derivatives_sx=nodes, assembly=assembly)
     if objective in ("min_jerk", "min_energy") and order == 3:
         _active_set_functions(ca, nlp, node, w, p, g, f)
-    # the SQP in (U, T) serves the free pose without a jerk limit (where it is tested against
-    # Ipopt); the straight path's one coordinate and jerk rows make its QPs degenerate
+    # the SQP in (U, T) serves jerk controls without a jerk limit, so the free pose (jerk rows
+    # made its QPs cycle; the straight path without one has acceleration controls)
     nlp.extra["time_sqp"] = (
         free_time
         and order == 3
-        and dy > 1
         and N <= TIME_SQP_MAX_NODES
         and not finite_limits(problem.limits)[0]
     )
@@ -257,6 +257,10 @@ def time_functions(ca: Any, nlp: Nlp, nodes: dict[str, Any]) -> None:
     H = hess.map(n_eval).call([V, p, mu, ca.MX.zeros(1, n_eval)])[0]
     nlp.node_jac = ca.Function("node_jac", [V, p], [ca.densify(R), ca.densify(J)])
     nlp.node_hess = ca.Function("node_hess", [V, p, mu], [ca.densify(H)])
+    if "time_qp" not in nlp.extra:  # a step's QP where its working set does not settle
+        n = nlp.N * nlp.n_y + 1  # (U, T); rows: the goal state, then node rows or T's step
+        sp = {"h": ca.Sparsity.dense(n, n), "a": ca.Sparsity.dense(3 * nlp.n_y + QP_ROWS, n)}
+        nlp.extra["time_qp"] = ca.conic("time_qp", "daqp", sp, {"error_on_fail": False})
 
 
 def _active_set_functions(ca: Any, nlp: Nlp, node: Any, w: Any, p: Any, g: Any, f: Any) -> None:
