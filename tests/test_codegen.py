@@ -26,6 +26,7 @@ from planners import get_preset
 from planners.backends.optimal import CACHE, OptimalOptions, casadi, codegen
 from planners.backends.optimal.structures import Setup, nlp_for
 from planners.planning import PlanningProblem, plan
+from planners.stance import Stance
 
 PHX = get_preset("phantomx")
 G = np.radians([3.0, 6.0, -7.0])
@@ -300,10 +301,14 @@ def test_the_cache_directory_stays_within_its_bound_least_recently_used_first(
 
 
 def test_min_time_runs_ipopt_on_compiled_node_derivatives_with_the_vms_numbers(compiling) -> None:
-    """min_time (on the straight path: the smaller Hessian) compiles Ipopt's node Jacobian and
-    Lagrangian Hessian and builds its solver again over them: the same iterations, T and motion
-    as on the VM, and the same Hessian at random points."""
-    pr = PlanningProblem.create(PHX, G, objective="min_time", follow_path=True, budget_s=60.0)
+    """min_time (on the straight path, on a tripod: the smallest Hessian, a quarter of the six
+    legs' compile) compiles Ipopt's node Jacobian and Lagrangian Hessian and builds its solver
+    again over them: the same iterations, T and motion as on the VM, and the same Hessian at
+    random points."""
+    tripod = Stance.default(PHX, ("RF", "LM", "RR"))
+    pr = PlanningProblem.create(
+        PHX, G, objective="min_time", follow_path=True, budget_s=60.0, stance=tripod
+    )
     codegen.configure("off")
     CACHE.clear()
     vm = plan(pr, "optimal")
