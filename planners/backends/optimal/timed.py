@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -216,7 +215,9 @@ class _Sqp:
             d = d / 2
         return None
 
-    def hessian(self, pt: _Point, D: np.ndarray, lam: dict[int, float], nu: np.ndarray) -> Any:
+    def hessian(
+        self, pt: _Point, D: np.ndarray, lam: dict[int, float], nu: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The Lagrangian's Hessian by x at ``pt`` with the rows' multipliers ``lam`` and the
         goal's ``nu``; and ∇f."""
         ts, K = self.ts, self.ts.N + 1
@@ -274,11 +275,8 @@ def time_sqp(
         node_row = rows < len(pt.g)  # not the trust region's row
         lam = dict(zip(rows[node_row].tolist(), lam_rows[node_row].tolist(), strict=True))
         feasible = not np.any((pt.g < run.lo) | (pt.g > run.hi))
-        if (
-            feasible
-            and np.abs(goal[1]).max() <= ACTIVE_SET_TOL
-            and ts.pose_step(pt.x, d) <= (ACTIVE_SET_TOL)
-        ):
+        at_goal = np.abs(goal[1]).max() <= ACTIVE_SET_TOL
+        if feasible and at_goal and ts.pose_step(pt.x, d) <= ACTIVE_SET_TOL:
             return _solution(nlp, p, ts, pt, it, TimeWarm(pt.x, dict(active), lam, nu))
         T = pt.x[-1]
         d = d * min(1.0, T_STEP * T / max(abs(d[-1]), 1e-300))
