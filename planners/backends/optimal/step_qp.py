@@ -81,10 +81,17 @@ def step_qp(
     lo = np.append(rows_at.lo + ACTIVE_SET_BACKOFF, -rows_at.T_step)
     hi = np.append(rows_at.hi - ACTIVE_SET_BACKOFF, rows_at.T_step)
     g = np.append(rows_at.g, 0.0)
-    rows = np.fromiter(active, dtype=int)
-    A0 = np.vstack([A_goal, A_all[rows]])
-    b0 = np.concatenate([b_goal, np.where([active[r] for r in rows.tolist()], hi[rows], lo[rows])])
-    b0[len(b_goal) :] -= g[rows]
+
+    def held() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The working set's rows, which bound each holds, and the goal's and their rows as
+        equalities A d = b."""
+        rows = np.fromiter(active, dtype=int)
+        upper = np.array([active[r] for r in rows.tolist()], dtype=bool)
+        A = np.vstack([A_goal, A_all[rows]])
+        b = np.concatenate([b_goal, np.where(upper, hi[rows], lo[rows]) - g[rows]])
+        return rows, upper, A, b
+
+    _, _, A0, b0 = held()
     # ρ A0ᵀ (A0 d − b0) added: zero on the rows held, so their QP's answer is the same
     cho, rho, M = factor(H, A0)
     q = grad - rho * A0.T @ b0
@@ -92,10 +99,7 @@ def step_qp(
     for _ in range(QP_CHANGES):
         if time.perf_counter() > deadline:
             return None
-        rows = np.fromiter(active, dtype=int)
-        upper = np.array([active[r] for r in rows.tolist()], dtype=bool)
-        A = np.vstack([A_goal, A_all[rows]])
-        b = np.concatenate([b_goal, np.where(upper, hi[rows], lo[rows]) - g[rows]])
+        rows, upper, A, b = held()
         HA = sla.cho_solve(cho, A.T)
         lam_all = np.linalg.solve(A @ HA, -(b + A @ Hg))
         d = -Hg - HA @ lam_all

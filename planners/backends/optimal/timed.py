@@ -278,8 +278,7 @@ def time_sqp(
         at_goal = np.abs(goal[1]).max() <= ACTIVE_SET_TOL
         if feasible and at_goal and ts.pose_step(pt.x, d) <= ACTIVE_SET_TOL:
             return _solution(nlp, p, ts, pt, it, TimeWarm(pt.x, dict(active), lam, nu))
-        T = pt.x[-1]
-        d = d * min(1.0, T_STEP * T / max(abs(d[-1]), 1e-300))
+        T = pt.x[-1]  # the QP bounds |ΔT| by T_STEP T; T's own bounds here
         d[-1] = np.clip(T + d[-1], *T_BOUNDS) - T
         pt = run.move(pt, d)
         took = time.perf_counter() - t0
